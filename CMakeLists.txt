@@ -1,0 +1,88 @@
+cmake_minimum_required(VERSION 3.18)
+project(circlemap VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+set(CMAKE_CXX_STANDARD 17)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(CM_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(CM_FUZZ "Build libFuzzer harnesses (needs clang)" OFF)
+
+add_compile_options(-Wall -Wextra)
+add_compile_definitions(_DEFAULT_SOURCE)
+if(CM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+find_path(JANSSON_INCLUDE_DIR jansson.h REQUIRED)
+find_library(JANSSON_LIBRARY jansson REQUIRED)
+find_package(Threads REQUIRED)
+
+# core: the numerical pipeline and mesh I/O. Every core/*.c belongs to it.
+file(GLOB CM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.c)
+add_library(circlemap_core STATIC ${CM_CORE_SOURCES})
+target_include_directories(circlemap_core PUBLIC ${CMAKE_SOURCE_DIR}/core)
+target_include_directories(circlemap_core PRIVATE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(circlemap_core PUBLIC ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} m Threads::Threads)
+
+# api: JSON documents (jansson), bytes in and bytes out.
+file(GLOB CM_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/api/*.c)
+if(CM_API_SOURCES)
+  add_library(circlemap_api STATIC ${CM_API_SOURCES})
+  target_include_directories(circlemap_api PUBLIC ${CMAKE_SOURCE_DIR}/api ${JANSSON_INCLUDE_DIR})
+  target_link_libraries(circlemap_api PUBLIC circlemap_core ${JANSSON_LIBRARY})
+endif()
+
+add_executable(circlemap cli/main.c)
+target_link_libraries(circlemap PRIVATE circlemap_api circlemap_core)
+
+add_executable(make_sample tools/make_sample.c)
+target_link_libraries(make_sample PRIVATE m)
+
+add_executable(circlemap_bench bench/bench.c)
+target_link_libraries(circlemap_bench PRIVATE circlemap_api circlemap_core)
+
+enable_testing()
+set(CM_SHARED_MESHES "${CMAKE_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "shared mesh set")
+set(CM_SHARED_REFERENCE "${CMAKE_SOURCE_DIR}/../shared/data/reference" CACHE PATH "reference values")
+
+# One ctest entry per unit test file: tests/unit/test_<module>.c tests core/<module>.c.
+# A test that needs ../shared exits 77 when it is absent, which ctest reports as skipped.
+file(GLOB CM_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/unit/test_*.c)
+foreach(src ${CM_UNIT_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src} ${CMAKE_SOURCE_DIR}/tests/unit/testlib.c)
+  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/tests/unit ${CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(${name} PRIVATE circlemap_api circlemap_core)
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77
+    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_SHARED_REFERENCE=${CM_SHARED_REFERENCE};CM_CLI=$<TARGET_FILE:circlemap>")
+endforeach()
+
+# CLI-level tests (shell scripts driving the real binary).
+file(GLOB CM_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cli/test_*.sh)
+foreach(src ${CM_CLI_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_test(NAME cli_${name} COMMAND bash ${src})
+  set_tests_properties(cli_${name} PROPERTIES SKIP_RETURN_CODE 77
+    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_CLI=$<TARGET_FILE:circlemap>;CM_MAKE_SAMPLE=$<TARGET_FILE:make_sample>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endforeach()
+
+if(CM_FUZZ)
+  file(GLOB CM_FUZZERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_*.c)
+  foreach(src ${CM_FUZZERS})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_libraries(${name} PRIVATE circlemap_core)
+  endforeach()
+endif()

@@ -1,0 +1,22 @@
+/* distortion.h - output quality on the input's own faces (internal):
+ * quasi-conformal distortion sigma_max/sigma_min of the affine map from each
+ * 3D triangle to its UV triangle, area distortion, flips, collapsed faces,
+ * smallest UV angle, boundary self-intersections. */
+#ifndef CM_DISTORTION_H
+#define CM_DISTORTION_H
+#include "circlemap.h"
+
+/* Fills face_qc[nf] (+inf for flipped or collapsed faces) and, in st, the
+ * fields flipped_faces, collapsed_faces, min_uv_angle, qc_*, area_*.
+ * Percentiles and means are weighted by 3D area. Deterministic. */
+cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t nf,
+                                const double *uv, double *face_qc,
+                                cm_stats *st, cm_error *err);
+
+/* Pairs of non-adjacent boundary edges of the closed polygon
+ * loop[0..n-1] (vertex indices into uv) that cross. O(n log n) expected. */
+int64_t cm_boundary_self_intersections(const double *uv, const int32_t *loop, int32_t n);
+
+/* Signed area of UV triangle (a,b,c). */
+double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c);
+#endif

@@ -1,0 +1,29 @@
+/* newton.h - stage 2: Newton's method with a line search on the energy of
+ * energy.h, one CHOLMOD symbolic analysis reused across iterations; the
+ * scale is fixed by holding rho of face 0 (internal). */
+#ifndef CM_NEWTON_H
+#define CM_NEWTON_H
+#include "tri.h"
+#include "progress.h"
+
+typedef struct cm_newton_params {
+    int max_iterations;       /* 0: 200 per phase */
+    double tolerance;         /* 0: 1e-10 on max |grad| */
+    double merge_theta;       /* phase 1 merges faces across edges with theta below
+                                 this (0: default, see newton.c; <0: no phase 1) */
+} cm_newton_params;
+
+typedef struct cm_newton_report {
+    int iterations, phase1_iterations;
+    int64_t merged_faces;
+    double gradient_norm;     /* max |dS/drho_t| at the end */
+    double floor;             /* round-off floor used to judge convergence */
+    double energy;
+} cm_newton_report;
+
+/* rho[nf]: in, a starting point (e.g. log circumradii); out, the minimizer.
+ * CM_ERR_NOT_CONVERGED if neither the tolerance nor the floor is reached. */
+cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
+                          const cm_newton_params *params, const cm_progress *progress,
+                          cm_newton_report *rep, cm_error *err);
+#endif

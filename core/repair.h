@@ -1,0 +1,21 @@
+/* repair.h - local repair of input faces that flip between the solved
+ * vertex UVs (internal). The intrinsic triangulation's layout is flip-free,
+ * but drawing the input's own faces between its vertices can flip a few. */
+#ifndef CM_REPAIR_H
+#define CM_REPAIR_H
+#include "circlemap.h"
+
+typedef struct cm_repair_report {
+    int64_t flipped_before;   /* input faces with UV area <= 0 before repair */
+    int64_t flipped_after;
+    int64_t moved_vertices;   /* vertices whose UV the repair changed */
+    int rounds;
+} cm_repair_report;
+
+/* uv[2*nv] in/out. fixed[nv]: vertices that must not move (boundary
+ * vertices on prescribed shapes), may be NULL. Only vertices near flipped
+ * faces move. Deterministic. */
+cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                          const uint8_t *fixed, double *uv,
+                          cm_repair_report *rep, cm_error *err);
+#endif

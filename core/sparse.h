@@ -1,0 +1,45 @@
+/* sparse.h - the project's only door to CHOLMOD (internal).
+ *
+ * Two uses: (1) a symmetric positive definite matrix given by its upper
+ * triangle in compressed-column form with a fixed pattern (Newton's
+ * Hessian); (2) C*C' + beta*I for a rectangular C with a fixed pattern (the
+ * interior-point Schur complement). In both, the pattern is analysed once
+ * (AMD/METIS ordering, supernodal symbolic factorization) and every later
+ * factorization only refreshes the values. One cm_sparse per thread.
+ */
+#ifndef CM_SPARSE_H
+#define CM_SPARSE_H
+#include <stddef.h>
+#include <stdint.h>
+#include "circlemap.h"
+
+typedef struct cm_sparse cm_sparse; /* opaque */
+
+/* Compressed-column pattern of an n_rows x n_cols matrix: colptr[n_cols+1],
+ * rowidx[nnz], row indices sorted within each column. For the symmetric
+ * kind only the upper triangle (row <= col) is stored. The arrays are
+ * copied. */
+typedef enum cm_sparse_kind { CM_SPARSE_SYMMETRIC_UPPER, CM_SPARSE_AAT } cm_sparse_kind;
+
+cm_status cm_sparse_create(cm_sparse_kind kind, int32_t n_rows, int32_t n_cols,
+                           const int32_t *colptr, const int32_t *rowidx,
+                           cm_sparse **out, cm_error *err);
+void cm_sparse_free(cm_sparse *s); /* accepts NULL */
+
+/* Pointer to the nnz values, in the pattern's order; write them before
+ * cm_sparse_factor. Owned by s. */
+double *cm_sparse_values(cm_sparse *s);
+
+/* Numeric factorization of the matrix (symmetric kind) or of C*C' + beta*I
+ * (AAT kind; beta ignored for symmetric, pass 0). The first call also does
+ * the symbolic analysis. Returns CM_ERR_NOT_CONVERGED (with the column in
+ * err->index) if the matrix is not positive definite. */
+cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err);
+
+/* Solve (factored matrix) x = b; b and x have the factor's dimension
+ * (n_cols for symmetric, n_rows for AAT); x may alias b. */
+cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *err);
+
+/* Nonzeros in the factor L (after the first factorization), for reports. */
+double cm_sparse_factor_nnz(const cm_sparse *s);
+#endif
