@@ -64,7 +64,7 @@ foreach(src ${CM_UNIT_TESTS})
   target_link_libraries(${name} PRIVATE circlemap_api circlemap_core)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77
-    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_SHARED_REFERENCE=${CM_SHARED_REFERENCE};CM_CLI=$<TARGET_FILE:circlemap>")
+    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_SHARED_REFERENCE=${CM_SHARED_REFERENCE};CM_CLI=$<TARGET_FILE:circlemap>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
 
 # CLI-level tests (shell scripts driving the real binary).

@@ -1,0 +1,116 @@
+/* sparse.c - the only file that includes cholmod.h.
+ *
+ * Wraps one cholmod_common, one matrix with a fixed pattern, its factor and
+ * the dense workspaces of cholmod_solve2, so that the iteration loops of
+ * stage 1 (interior point, C*C' + beta*I) and stage 2 (Newton, symmetric
+ * Hessian) allocate nothing: the pattern is analysed once, later calls only
+ * refresh values and refactor. CHOLMOD's own defaults choose the ordering
+ * (AMD, METIS when it pays off) and supernodal vs simplicial.
+ */
+#include "sparse.h"
+#include "error.h"
+#include <cholmod.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct cm_sparse {
+    cm_sparse_kind kind;
+    cholmod_common common;
+    int started;
+    cholmod_sparse *A;      /* the matrix (symmetric upper) or C (AAT) */
+    cholmod_factor *L;      /* NULL until the first factorization */
+    cholmod_dense *b, *x;   /* right-hand side and solution, factor dimension */
+    cholmod_dense *Y, *E;   /* solve2 workspaces, allocated by CHOLMOD once */
+    int32_t dim;            /* factor dimension */
+};
+
+cm_status cm_sparse_create(cm_sparse_kind kind, int32_t n_rows, int32_t n_cols,
+                           const int32_t *colptr, const int32_t *rowidx,
+                           cm_sparse **out, cm_error *err)
+{
+    *out = NULL;
+    if (n_rows < 0 || n_cols < 0 || (kind == CM_SPARSE_SYMMETRIC_UPPER && n_rows != n_cols))
+        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "sparse: bad dimensions %d x %d",
+                       (int)n_rows, (int)n_cols);
+    cm_sparse *s = calloc(1, sizeof *s);
+    if (!s) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (sparse solver)");
+    s->kind = kind;
+    cholmod_start(&s->common);
+    s->started = 1;
+    s->common.print = 0;          /* errors are reported through cm_error */
+    s->common.error_handler = NULL;
+    /* Always LL' (supernodal): a simplicial LDL' would factor an indefinite
+     * matrix without complaint, and Newton must know when that happens. */
+    s->common.supernodal = CHOLMOD_SUPERNODAL;
+    size_t nnz = (size_t)colptr[n_cols];
+    s->A = cholmod_allocate_sparse((size_t)n_rows, (size_t)n_cols, nnz, 1, 1,
+                                   kind == CM_SPARSE_SYMMETRIC_UPPER ? 1 : 0,
+                                   CHOLMOD_REAL, &s->common);
+    s->dim = kind == CM_SPARSE_SYMMETRIC_UPPER ? n_cols : n_rows;
+    if (!s->A) goto nomem;
+    memcpy(s->A->p, colptr, ((size_t)n_cols + 1) * sizeof(int32_t));
+    memcpy(s->A->i, rowidx, nnz * sizeof(int32_t));
+    memset(s->A->x, 0, nnz * sizeof(double));
+    s->b = cholmod_zeros((size_t)s->dim, 1, CHOLMOD_REAL, &s->common);
+    if (!s->b) goto nomem;
+    *out = s;
+    return CM_OK;
+nomem:
+    cm_sparse_free(s);
+    return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (sparse matrix with %zu nonzeros)", nnz);
+}
+
+void cm_sparse_free(cm_sparse *s)
+{
+    if (!s) return;
+    if (s->started) {
+        cholmod_free_sparse(&s->A, &s->common);
+        cholmod_free_factor(&s->L, &s->common);
+        cholmod_free_dense(&s->b, &s->common);
+        cholmod_free_dense(&s->x, &s->common);
+        cholmod_free_dense(&s->Y, &s->common);
+        cholmod_free_dense(&s->E, &s->common);
+        cholmod_finish(&s->common);
+    }
+    free(s);
+}
+
+double *cm_sparse_values(cm_sparse *s) { return (double *)s->A->x; }
+
+cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err)
+{
+    if (!s->L) {
+        s->L = cholmod_analyze(s->A, &s->common);
+        if (!s->L)
+            return cm_fail(err, s->common.status == CHOLMOD_OUT_OF_MEMORY ? CM_ERR_NOMEM : CM_ERR_INTERNAL,
+                           0, -1, "sparse: symbolic analysis failed (CHOLMOD status %d)",
+                           s->common.status);
+    }
+    double b[2] = {beta, 0.0};
+    int ok = cholmod_factorize_p(s->A, b, NULL, 0, s->L, &s->common);
+    if (s->common.status == CHOLMOD_NOT_POSDEF)
+        return cm_fail(err, CM_ERR_NOT_CONVERGED, 0, (int64_t)s->L->minor,
+                       "sparse: matrix not positive definite at column %lld",
+                       (long long)s->L->minor);
+    if (!ok || s->common.status < 0)
+        return cm_fail(err, s->common.status == CHOLMOD_OUT_OF_MEMORY ? CM_ERR_NOMEM : CM_ERR_INTERNAL,
+                       0, -1, "sparse: factorization failed (CHOLMOD status %d)", s->common.status);
+    return CM_OK;
+}
+
+cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *err)
+{
+    if (!s->L) return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "sparse: solve before factor");
+    memcpy(s->b->x, b, (size_t)s->dim * sizeof(double));
+    if (!cholmod_solve2(CHOLMOD_A, s->L, s->b, NULL, &s->x, NULL, &s->Y, &s->E, &s->common))
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "sparse: solve failed (CHOLMOD status %d)",
+                       s->common.status);
+    memcpy(x, s->x->x, (size_t)s->dim * sizeof(double));
+    return CM_OK;
+}
+
+double cm_sparse_factor_nnz(const cm_sparse *s)
+{
+    if (!s->L) return 0.0;
+    return s->common.lnz;
+}
