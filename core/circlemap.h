@@ -10,7 +10,7 @@
  *   cm_mesh_create(pos, nv, tri, nf, &mesh, &err)  mesh from arrays (copied); cm_mesh_free
  *   cm_parameterize(mesh, opts, &result, &err) run the pipeline; free with cm_result_free
  *   cm_result_uv / cm_result_stats / ...       views into the result, owned by it
- *   cm_obj_write(mesh, result, opts, &buf, &len, &err)  OBJ text; free(buf)
+ *   cm_obj_write(mesh, result, &buf, &len, &err)  OBJ text; free(buf)
  *   cm_svg_write(mesh, result, &buf, &len, &err)        SVG text; free(buf)
  *
  * Conventions: every fallible call returns a cm_status (0 ok, negative error)
@@ -257,6 +257,8 @@ size_t cm_result_triangle_count(const cm_result *r);
  * input edge (a, b): parents[2k], parents[2k+1]. */
 const int32_t *cm_result_split_parents(const cm_result *r);
 const double *cm_result_face_qc(const cm_result *r); /* per output triangle */
+/* The boundary loop of the output, in order (interior on the left). */
+const int32_t *cm_result_boundary_loop(const cm_result *r, size_t *n);
 const cm_stats *cm_result_stats(const cm_result *r);
 
 /* ---- output ------------------------------------------------------------ */
