@@ -14,7 +14,10 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
                                 cm_stats *st, cm_error *err);
 
 /* Pairs of non-adjacent boundary edges of the closed polygon
- * loop[0..n-1] (vertex indices into uv) that cross. O(n log n) expected. */
+ * loop[0..n-1] (vertex indices into uv) that cross. O(n log n) expected.
+ * Touching (a vertex on a non-adjacent edge, collinear overlap) counts;
+ * predicates are exact. Returns -1 if a loop vertex's UV is not finite or
+ * memory runs out. */
 int64_t cm_boundary_self_intersections(const double *uv, const int32_t *loop, int32_t n);
 
 /* Signed area of UV triangle (a,b,c). */

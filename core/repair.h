@@ -9,7 +9,12 @@ typedef struct cm_repair_report {
     int64_t flipped_before;   /* input faces with UV area <= 0 before repair */
     int64_t flipped_after;
     int64_t moved_vertices;   /* vertices whose UV the repair changed */
-    int rounds;
+    int rounds;               /* region solves attempted + kernel sweeps */
+    int64_t solver_sweeps;    /* Gauss-Seidel sweeps over all region solves */
+    double solver_residual;   /* largest final relative update of an accepted solve */
+    int max_rings;            /* largest ring count k of an accepted region */
+    int64_t kernel_moves;     /* vertices moved by the one-ring kernel fallback */
+    int64_t unrepairable_faces; /* flipped faces whose three vertices are all fixed */
 } cm_repair_report;
 
 /* uv[2*nv] in/out. fixed[nv]: vertices that must not move (boundary

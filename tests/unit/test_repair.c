@@ -1,0 +1,434 @@
+/* test_repair.c - tests of core/repair.c: folds made by hand on planar and
+ * curved grids are repaired with few moved vertices; faces with only fixed
+ * vertices are reported, not touched; the result is deterministic. */
+#include "repair.h"
+#include "distortion.h"
+#include "testlib.h"
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+#include <time.h>
+
+static double cm_now_test(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+typedef struct grid {
+    int n;            /* vertices per side */
+    int32_t nv, nf;
+    double *pos, *uv, *uv0;
+    int32_t *tri;
+    uint8_t *boundary;
+} grid;
+
+/* n x n grid with spacing 1, z = bump * (smooth bump), uv = (x, y). */
+static grid make_grid(int n, double bump)
+{
+    grid g;
+    g.n = n;
+    g.nv = n * n;
+    g.nf = 2 * (n - 1) * (n - 1);
+    g.pos = malloc(3 * sizeof(double) * (size_t)g.nv);
+    g.uv = malloc(2 * sizeof(double) * (size_t)g.nv);
+    g.uv0 = malloc(2 * sizeof(double) * (size_t)g.nv);
+    g.tri = malloc(3 * sizeof(int32_t) * (size_t)g.nf);
+    g.boundary = calloc((size_t)g.nv, 1);
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            int v = j * n + i;
+            double x = i, y = j, c = 0.5 * (n - 1);
+            g.pos[3 * v] = x;
+            g.pos[3 * v + 1] = y;
+            g.pos[3 * v + 2] = bump * exp(-((x - c) * (x - c) + (y - c) * (y - c)) / (0.1 * n * n));
+            g.uv[2 * v] = x;
+            g.uv[2 * v + 1] = y;
+            g.boundary[v] = i == 0 || j == 0 || i == n - 1 || j == n - 1;
+        }
+    int f = 0;
+    for (int j = 0; j + 1 < n; j++)
+        for (int i = 0; i + 1 < n; i++) {
+            int a = j * n + i, b = a + 1, c = a + n, d = c + 1;
+            /* alternate the diagonal so vertex degrees vary (4 and 8) */
+            if ((i + j) % 2 == 0) {
+                g.tri[3 * f] = a; g.tri[3 * f + 1] = b; g.tri[3 * f + 2] = d; f++;
+                g.tri[3 * f] = a; g.tri[3 * f + 1] = d; g.tri[3 * f + 2] = c; f++;
+            } else {
+                g.tri[3 * f] = a; g.tri[3 * f + 1] = b; g.tri[3 * f + 2] = c; f++;
+                g.tri[3 * f] = b; g.tri[3 * f + 1] = d; g.tri[3 * f + 2] = c; f++;
+            }
+        }
+    return g;
+}
+
+static void free_grid(grid *g)
+{
+    free(g->pos); free(g->uv); free(g->uv0); free(g->tri); free(g->boundary);
+}
+
+static int64_t flipped(const grid *g)
+{
+    int64_t n = 0;
+    for (int32_t f = 0; f < g->nf; f++)
+        n += !(cm_uv_signed_area(g->uv, g->tri[3 * f], g->tri[3 * f + 1], g->tri[3 * f + 2]) > 0);
+    return n;
+}
+
+/* Number of vertices within graph distance r of v. */
+static int ring_size(const grid *g, int32_t v, int r)
+{
+    int *dist = malloc(sizeof(int) * (size_t)g->nv);
+    for (int32_t i = 0; i < g->nv; i++) dist[i] = -1;
+    dist[v] = 0;
+    for (int d = 0; d < r; d++)
+        for (int32_t f = 0; f < g->nf; f++) {
+            int has = 0;
+            for (int k = 0; k < 3; k++) has |= dist[g->tri[3 * f + k]] == d;
+            if (!has) continue;
+            for (int k = 0; k < 3; k++)
+                if (dist[g->tri[3 * f + k]] < 0) dist[g->tri[3 * f + k]] = d + 1;
+        }
+    int n = 0;
+    for (int32_t i = 0; i < g->nv; i++) n += dist[i] >= 0;
+    free(dist);
+    return n;
+}
+
+/* Vertices more than tol away from their uv0. */
+static int changed(const grid *g, double tol)
+{
+    int n = 0;
+    for (int32_t v = 0; v < g->nv; v++)
+        n += fabs(g->uv[2 * v] - g->uv0[2 * v]) > tol || fabs(g->uv[2 * v + 1] - g->uv0[2 * v + 1]) > tol;
+    return n;
+}
+
+static void print_rep(const char *what, const cm_repair_report *r)
+{
+    printf("%s: flipped %lld -> %lld, moved %lld, rounds %d, sweeps %lld, residual %.2e, rings %d, kernel %lld\n",
+           what, (long long)r->flipped_before, (long long)r->flipped_after, (long long)r->moved_vertices,
+           r->rounds, (long long)r->solver_sweeps, r->solver_residual, r->max_rings, (long long)r->kernel_moves);
+}
+
+static void test_no_flips(void)
+{
+    grid g = make_grid(6, 0);
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    cm_repair_report rep;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
+    CHECK_EQ_INT(rep.flipped_before, 0);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(rep.moved_vertices, 0);
+    CHECK(memcmp(g.uv, g.uv0, 2 * sizeof(double) * (size_t)g.nv) == 0);
+    free_grid(&g);
+}
+
+/* One interior vertex pushed past its neighbour. */
+static void test_single_vertex(void)
+{
+    grid g = make_grid(11, 0);
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    int32_t v = 5 * 11 + 5;
+    g.uv[2 * v] += 1.4;
+    g.uv[2 * v + 1] += 0.3;
+    int64_t before = flipped(&g);
+    CHECK(before >= 1 && before <= 6);
+    cm_repair_report rep;
+    cm_error err;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, &err), CM_OK);
+    print_rep("single vertex", &rep);
+    CHECK_EQ_INT(rep.flipped_before, before);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    CHECK(rep.moved_vertices >= 1);
+    CHECK_LE(rep.moved_vertices, ring_size(&g, v, 2));
+    /* The mesh is planar and uv0 its own geometry: mean-value weights
+     * reproduce it, so the vertex returns home (to the solver tolerance). */
+    CHECK_LE(fabs(g.uv[2 * v] - g.uv0[2 * v]) + fabs(g.uv[2 * v + 1] - g.uv0[2 * v + 1]), 1e-9);
+    CHECK_EQ_INT(changed(&g, 1e-9), 0);
+    CHECK_LE(rep.solver_residual, 1e-12);
+    free_grid(&g);
+}
+
+/* A vertex pushed across two rings, on a curved surface: many faces fold
+ * over; the repair still ends flip-free. */
+static void test_big_fold(void)
+{
+    grid g = make_grid(15, 3.0);
+    int32_t v = 7 * 15 + 7;
+    g.uv[2 * v] += 2.6;
+    g.uv[2 * v + 1] -= 0.4;
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    int64_t before = flipped(&g);
+    CHECK(before >= 2);
+    cm_repair_report rep;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
+    print_rep("two-ring fold", &rep);
+    CHECK_EQ_INT(rep.flipped_before, before);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    CHECK_EQ_INT(rep.moved_vertices, changed(&g, 0));
+    CHECK_LE(rep.moved_vertices, ring_size(&g, v, 5));
+    /* Boundary vertices are fixed: untouched. */
+    for (int32_t w = 0; w < g.nv; w++)
+        if (g.boundary[w]) CHECK(g.uv[2 * w] == g.uv0[2 * w] && g.uv[2 * w + 1] == g.uv0[2 * w + 1]);
+    /* Quality: no face collapsed either. */
+    double *qc = malloc(sizeof(double) * (size_t)g.nf);
+    cm_stats st;
+    CHECK_EQ_INT(cm_distortion_compute(g.pos, g.tri, g.nf, g.uv, qc, &st, NULL), CM_OK);
+    CHECK_EQ_INT(st.flipped_faces, 0);
+    CHECK_EQ_INT(st.collapsed_faces, 0);
+    printf("two-ring fold after repair: qc max %.3f mean %.4f\n", st.qc_max, st.qc_mean);
+    free(qc);
+
+    /* Deterministic: the same input gives the same bytes. */
+    double *first = malloc(2 * sizeof(double) * (size_t)g.nv);
+    memcpy(first, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    memcpy(g.uv, g.uv0, 2 * sizeof(double) * (size_t)g.nv);
+    cm_repair_report rep2;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep2, NULL), CM_OK);
+    CHECK(memcmp(first, g.uv, 2 * sizeof(double) * (size_t)g.nv) == 0);
+    CHECK_EQ_INT(rep2.moved_vertices, rep.moved_vertices);
+    free(first);
+    free_grid(&g);
+}
+
+/* Two neighbouring vertices swapped: a tangle of several vertices. */
+static void test_swap(void)
+{
+    grid g = make_grid(12, 1.0);
+    int32_t a = 6 * 12 + 5, b = a + 1;
+    double t0 = g.uv[2 * a], t1 = g.uv[2 * a + 1];
+    g.uv[2 * a] = g.uv[2 * b]; g.uv[2 * a + 1] = g.uv[2 * b + 1];
+    g.uv[2 * b] = t0; g.uv[2 * b + 1] = t1;
+    int64_t before = flipped(&g);
+    CHECK(before >= 2);
+    cm_repair_report rep;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
+    print_rep("swap", &rep);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    free_grid(&g);
+}
+
+/* A vortex: vertices within radius R of the centre rotated by an angle
+ * falling from `twist` at the centre to 0 at R; strong twists fold many
+ * faces over several rings. */
+static void test_twist(double twist, double R)
+{
+    grid g = make_grid(21, 2.0);
+    double c = 10;
+    for (int32_t v = 0; v < g.nv; v++) {
+        double x = g.uv[2 * v] - c, y = g.uv[2 * v + 1] - c, r = sqrt(x * x + y * y);
+        if (r >= R) continue;
+        double a = twist * (1 - r / R) * (1 - r / R);
+        g.uv[2 * v] = c + cos(a) * x - sin(a) * y;
+        g.uv[2 * v + 1] = c + sin(a) * x + cos(a) * y;
+    }
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    int64_t before = flipped(&g);
+    CHECK(before >= 4);
+    cm_repair_report rep;
+    double t0 = cm_now_test();
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
+    double dt = cm_now_test() - t0;
+    char what[64];
+    snprintf(what, sizeof what, "twist %.1f rad radius %.1f (%.3f s)", twist, R, dt);
+    print_rep(what, &rep);
+    CHECK_EQ_INT(rep.flipped_before, before);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    CHECK_EQ_INT(rep.moved_vertices, changed(&g, 0));
+    free_grid(&g);
+}
+
+/* One free vertex whose neighbours are all fixed and scattered: the
+ * region cannot grow, the Tutte position may lie outside the one-ring's
+ * kernel, and the kernel fallback must find a place whenever one exists.
+ * Existence is checked independently by sampling a 300 x 300 lattice. */
+static void test_kernel_fallback(void)
+{
+    uint64_t s = 7;
+    int kernel_cases = 0, unsolvable = 0, trials = 0;
+    for (int trial = 0; trial < 300; trial++) {
+        grid g = make_grid(7, 0);
+        int32_t v = 3 * 7 + 3;
+        uint8_t *fixed = malloc((size_t)g.nv);
+        memset(fixed, 1, (size_t)g.nv);
+        fixed[v] = 0;
+        const int32_t nb[8] = {2 * 7 + 2, 2 * 7 + 3, 2 * 7 + 4, 3 * 7 + 4, 4 * 7 + 4, 4 * 7 + 3, 4 * 7 + 2, 3 * 7 + 2};
+        for (int k = 0; k < 8; k++) {
+            s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+            double r = 0.05 + 1.5 * ((double)(s >> 11) / 9007199254740992.0);
+            s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+            double a = 1.6 * ((double)(s >> 11) / 9007199254740992.0 - 0.5); /* angular jitter */
+            double x = g.uv[2 * nb[k]] - 3, y = g.uv[2 * nb[k] + 1] - 3;
+            g.uv[2 * nb[k]] = 3 + r * (cos(a) * x - sin(a) * y);
+            g.uv[2 * nb[k] + 1] = 3 + r * (sin(a) * x + cos(a) * y);
+        }
+        g.uv[2 * v] += 1.5;
+        int64_t before = flipped(&g);
+        /* Only faces at v may be flipped for the test to be meaningful. */
+        int64_t at_v = 0;
+        for (int32_t f = 0; f < g.nf; f++) {
+            const int32_t *t = g.tri + 3 * f;
+            if (!(cm_uv_signed_area(g.uv, t[0], t[1], t[2]) > 0)) at_v += t[0] == v || t[1] == v || t[2] == v;
+        }
+        if (before == 0 || at_v != before) { free(fixed); free_grid(&g); continue; }
+        trials++;
+        double home[2] = {g.uv[2 * v], g.uv[2 * v + 1]};
+        cm_repair_report rep;
+        CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, fixed, g.uv, &rep, NULL), CM_OK);
+        CHECK_EQ_INT(rep.flipped_after, flipped(&g));
+        CHECK_LE(rep.moved_vertices, 1);
+        if (rep.kernel_moves) kernel_cases++;
+        if (rep.flipped_after == 0) { free(fixed); free_grid(&g); continue; }
+        /* Not repaired: then no lattice point may make v's faces positive. */
+        CHECK(g.uv[2 * v] == home[0] && g.uv[2 * v + 1] == home[1]);
+        int exists = 0;
+        for (int i = 0; i <= 300 && !exists; i++)
+            for (int j = 0; j <= 300 && !exists; j++) {
+                g.uv[2 * v] = 1.5 + 3.0 * i / 300;
+                g.uv[2 * v + 1] = 1.5 + 3.0 * j / 300;
+                exists = 1;
+                for (int32_t f = 0; f < g.nf && exists; f++) {
+                    const int32_t *t = g.tri + 3 * f;
+                    if (t[0] == v || t[1] == v || t[2] == v)
+                        exists = cm_uv_signed_area(g.uv, t[0], t[1], t[2]) > 0;
+                }
+            }
+        CHECK(!exists);
+        unsolvable++;
+        free(fixed);
+        free_grid(&g);
+    }
+    printf("kernel fallback: %d trials, %d used the kernel, %d without any valid position\n",
+           trials, kernel_cases, unsolvable);
+    CHECK(trials >= 50);
+    CHECK(kernel_cases >= 1);
+}
+
+/* A flipped face whose three vertices are fixed cannot be repaired: it is
+ * reported in flipped_after and unrepairable_faces, and the repair still
+ * fixes what it can elsewhere. */
+static void test_fixed_only(void)
+{
+    grid g = make_grid(8, 0);
+    uint8_t *fixed = calloc((size_t)g.nv, 1);
+    memcpy(fixed, g.boundary, (size_t)g.nv);
+    /* Face 0 is (0, 1, 9) at the grid's corner; fix its interior vertex 9
+     * too and move it outside so face 0 flips. */
+    int32_t f0[3] = {g.tri[0], g.tri[1], g.tri[2]};
+    for (int k = 0; k < 3; k++) fixed[f0[k]] = 1;
+    g.uv[2 * 9] = -0.5; /* vertex 9 = (1, 1) to (-0.5, -0.5) */
+    g.uv[2 * 9 + 1] = -0.5;
+    /* And an unrelated repairable fold in the interior. */
+    int32_t v = 4 * 8 + 4;
+    g.uv[2 * v] += 1.3;
+    int64_t before = flipped(&g);
+    cm_repair_report rep;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, fixed, g.uv, &rep, NULL), CM_OK);
+    print_rep("fixed-only", &rep);
+    CHECK_EQ_INT(rep.flipped_before, before);
+    CHECK(rep.flipped_after >= 1);
+    CHECK_EQ_INT(rep.flipped_after, flipped(&g));
+    int64_t all_fixed = 0;
+    for (int32_t f = 0; f < g.nf; f++)
+        all_fixed += cm_uv_signed_area(g.uv, g.tri[3 * f], g.tri[3 * f + 1], g.tri[3 * f + 2]) <= 0 &&
+                     fixed[g.tri[3 * f]] && fixed[g.tri[3 * f + 1]] && fixed[g.tri[3 * f + 2]];
+    CHECK(all_fixed >= 1);
+    CHECK_EQ_INT(rep.unrepairable_faces, all_fixed);
+    /* Face 0 is still flipped and its vertices did not move. */
+    CHECK(cm_uv_signed_area(g.uv, g.tri[0], g.tri[1], g.tri[2]) <= 0);
+    CHECK(g.uv[2 * 9] == -0.5 && g.uv[2 * 9 + 1] == -0.5);
+    /* The interior fold is gone: every flipped face left has a fixed
+     * vertex. */
+    for (int32_t f = 0; f < g.nf; f++) {
+        if (cm_uv_signed_area(g.uv, g.tri[3 * f], g.tri[3 * f + 1], g.tri[3 * f + 2]) > 0) continue;
+        CHECK(fixed[g.tri[3 * f]] || fixed[g.tri[3 * f + 1]] || fixed[g.tri[3 * f + 2]]);
+    }
+    free(fixed);
+    free_grid(&g);
+}
+
+/* Natural boundary (fixed == NULL): a boundary vertex pushed inward past
+ * the first interior row. Boundary vertices may move when needed. */
+static void test_natural_boundary(void)
+{
+    grid g = make_grid(10, 0.5);
+    int32_t v = 0 * 10 + 4; /* bottom row */
+    g.uv[2 * v + 1] = 1.6;
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    int64_t before = flipped(&g);
+    CHECK(before >= 1);
+    cm_repair_report rep;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, NULL, g.uv, &rep, NULL), CM_OK);
+    print_rep("natural boundary", &rep);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    CHECK_EQ_INT(rep.moved_vertices, changed(&g, 0));
+
+    /* With the boundary prescribed (all boundary vertices fixed), the same
+     * fold is repaired by moving interior vertices out of the way, if at
+     * all: the pushed boundary vertex itself must stay. */
+    memcpy(g.uv, g.uv0, 2 * sizeof(double) * (size_t)g.nv);
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
+    print_rep("prescribed boundary", &rep);
+    CHECK(g.uv[2 * v + 1] == 1.6);
+    CHECK_EQ_INT(rep.flipped_after, flipped(&g));
+    free_grid(&g);
+
+    /* An ear: corner vertex 9 of a planar 10 x 10 grid lies in one face,
+     * (8, 9, 19), whose vertices are all on the boundary. Folded over, it
+     * cannot be repaired with the boundary fixed; with a natural boundary
+     * the boundary vertices are freed and the ear's shape is restored. */
+    g = make_grid(10, 0);
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    g.uv[2 * 9] = 8.5;
+    g.uv[2 * 9 + 1] = 1.5;
+    CHECK_EQ_INT(flipped(&g), 1);
+    double *keep = malloc(2 * sizeof(double) * (size_t)g.nv);
+    memcpy(keep, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
+    print_rep("ear, boundary fixed", &rep);
+    CHECK_EQ_INT(rep.flipped_after, 1);
+    CHECK_EQ_INT(rep.unrepairable_faces, 1);
+    CHECK(memcmp(keep, g.uv, 2 * sizeof(double) * (size_t)g.nv) == 0);
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, NULL, g.uv, &rep, NULL), CM_OK);
+    print_rep("ear, natural boundary", &rep);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    CHECK_LE(rep.moved_vertices, 4);
+    CHECK_LE(fabs(g.uv[2 * 9] - 9) + fabs(g.uv[2 * 9 + 1]), 1e-9);
+    CHECK_EQ_INT(changed(&g, 1e-9), 0);
+    free(keep);
+    free_grid(&g);
+}
+
+static void test_errors(void)
+{
+    grid g = make_grid(4, 0);
+    cm_error err;
+    g.tri[5] = 99;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, NULL, g.uv, NULL, &err), CM_ERR_INDEX_RANGE);
+    CHECK_EQ_INT(err.index, 1);
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, 0, NULL, g.uv, NULL, &err), CM_ERR_EMPTY);
+    free_grid(&g);
+}
+
+int main(void)
+{
+    test_no_flips();
+    test_single_vertex();
+    test_big_fold();
+    test_swap();
+    test_twist(8.0, 3.0);
+    test_twist(4.0, 4.5);
+    test_kernel_fallback();
+    test_fixed_only();
+    test_natural_boundary();
+    test_errors();
+    return cm_test_finish("repair");
+}
