@@ -1,0 +1,817 @@
+/* spec.c - the JSON boundary specification of a job: a strict parser into
+ * cm_options, its canonical form, and its JSON Schema.
+ *
+ * The spec carries the same choices as the CLI (boundary kind, corners with
+ * turning angles, curvatures, disk centre, triangulation, normalisation,
+ * welding, glTF primitive, output format). Boundary kinds follow the paper:
+ * natural and prescribed curvature are section 2.3, the polygon is the
+ * curvature case with the turning angle kappa_i = pi - (angle sum) at a few
+ * corners and 0 elsewhere, the disk is section 2.3.1. Turning angles are in
+ * degrees, curvatures in radians, like the CLI.
+ *
+ * Strict means: every unknown member, wrong type, out-of-range value, or a
+ * member that the chosen boundary kind does not use is refused, with the
+ * message starting with the JSON path of the offending value
+ * ("$.corners[2].turning: expected a number"). Checks that need no mesh are
+ * done here, so that a client hears about them when it submits the job:
+ * the polygon turning angles must sum to 360 degrees and the curvatures to
+ * 2 pi, with the tolerance boundary.c uses (1e-9 rad); a vertex index may be
+ * named only once. Whether a vertex exists or is on the boundary needs the
+ * mesh and is left to cm_parameterize.
+ *
+ * Malformed JSON is CM_ERR_PARSE with err->line the line, the column in the
+ * message, and the path of the innermost value the parser was in (found by
+ * rescanning the valid prefix, since jansson reports only a position).
+ */
+#include "spec.h"
+#include "error.h"
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Same tolerance as core/boundary.c for the sums (radians). */
+#define SPEC_SUM_TOL 1e-9
+#define SPEC_MAX_INDEX 2147483647LL /* vertex and glTF indices are int32 */
+#define SPEC_PATH_MAX 256           /* longer paths stop at an ancestor */
+#define SPEC_KEY_MAX 64             /* longer member names stop the path too */
+
+/* ---- JSON paths ---------------------------------------------------------- */
+
+typedef struct spec_path {
+    char buf[SPEC_PATH_MAX];
+    size_t len;
+    int truncated; /* a segment did not fit: buf names an ancestor */
+} spec_path;
+
+static int is_ident(const char *s, size_t n)
+{
+    if (n == 0 || (s[0] >= '0' && s[0] <= '9')) return 0;
+    for (size_t i = 0; i < n; i++) {
+        char c = s[i];
+        if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_'))
+            return 0;
+    }
+    return 1;
+}
+
+/* Append a segment (already formatted) or mark the path truncated; once
+ * truncated, deeper segments are dropped so the path stays a real ancestor. */
+static void path_append(spec_path *p, const char *seg, size_t n)
+{
+    if (p->truncated || p->len + n + 1 > sizeof p->buf) { p->truncated = 1; return; }
+    memcpy(p->buf + p->len, seg, n);
+    p->len += n;
+    p->buf[p->len] = 0;
+}
+
+static void path_init(spec_path *p)
+{
+    p->buf[0] = '$';
+    p->buf[1] = 0;
+    p->len = 1;
+    p->truncated = 0;
+}
+
+/* Member name, decoded (from jansson): .name when it is an identifier,
+ * otherwise ["name"] with '"', '\\' and control characters escaped. */
+static void path_push_key(spec_path *p, const char *key, size_t n)
+{
+    char seg[SPEC_KEY_MAX * 6 + 8];
+    size_t k = 0;
+    if (n > SPEC_KEY_MAX) { p->truncated = 1; return; }
+    if (is_ident(key, n)) {
+        seg[k++] = '.';
+        memcpy(seg + k, key, n);
+        k += n;
+    } else {
+        seg[k++] = '[';
+        seg[k++] = '"';
+        for (size_t i = 0; i < n; i++) {
+            unsigned char c = (unsigned char)key[i];
+            if (c == '"' || c == '\\') { seg[k++] = '\\'; seg[k++] = (char)c; }
+            else if (c < 0x20) k += (size_t)snprintf(seg + k, sizeof seg - k, "\\u%04x", c);
+            else seg[k++] = (char)c;
+        }
+        seg[k++] = '"';
+        seg[k++] = ']';
+    }
+    path_append(p, seg, k);
+}
+
+static void path_push_index(spec_path *p, size_t i)
+{
+    char seg[32];
+    int k = snprintf(seg, sizeof seg, "[%zu]", i);
+    path_append(p, seg, (size_t)k);
+}
+
+/* Save/restore: segments are pushed and popped around each member. */
+typedef struct { size_t len; int truncated; } path_mark;
+static path_mark path_save(const spec_path *p) { path_mark m = {p->len, p->truncated}; return m; }
+static void path_restore(spec_path *p, path_mark m)
+{
+    p->len = m.len;
+    p->truncated = m.truncated;
+    p->buf[p->len] = 0;
+}
+
+/* CM_ERR_BAD_OPTION with "PATH: message"; index is the corner's position
+ * in its list, or -1. */
+static cm_status bad(cm_error *err, const spec_path *p, int64_t index, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 4, 5)))
+#endif
+    ;
+static cm_status bad(cm_error *err, const spec_path *p, int64_t index, const char *fmt, ...)
+{
+    char msg[400];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    return cm_fail(err, CM_ERR_BAD_OPTION, 0, index, "%s: %s", p->buf, msg);
+}
+
+static const char *type_name(const json_t *v)
+{
+    switch (json_typeof(v)) {
+    case JSON_OBJECT: return "an object";
+    case JSON_ARRAY: return "an array";
+    case JSON_STRING: return "a string";
+    case JSON_INTEGER: return "an integer";
+    case JSON_REAL: return "a number";
+    case JSON_TRUE: case JSON_FALSE: return "a boolean";
+    case JSON_NULL: return "null";
+    }
+    return "a value";
+}
+
+/* A string value for a message: at most 32 bytes, printable ASCII only,
+ * so that a hostile value cannot fill or garble the message. */
+static void quote_value(const char *s, size_t n, char *out, size_t cap)
+{
+    size_t k = 0;
+    out[k++] = '"';
+    for (size_t i = 0; i < n && k + 6 < cap; i++) {
+        if (i == 32) { memcpy(out + k, "...", 3); k += 3; break; }
+        unsigned char c = (unsigned char)s[i];
+        out[k++] = (c >= 0x20 && c < 0x7f && c != '"' && c != '\\') ? (char)c : '?';
+    }
+    out[k++] = '"';
+    out[k] = 0;
+}
+
+/* ---- the path at a parse error --------------------------------------------- */
+
+/* Rescan text[0..pos) (the part jansson consumed before failing) and leave
+ * in p the path of the innermost value being parsed. The prefix may end in
+ * the middle of anything, so the scan only tracks containers, member names
+ * and element counts, and ignores what it does not understand. Member names
+ * are taken raw from the text: the raw body of a JSON string is itself a
+ * valid escaped string for the bracket form. */
+static void path_at(const char *text, size_t pos, spec_path *p)
+{
+    enum { MAXD = 64 };
+    struct { char kind; size_t index; size_t key_off, key_len; int has_key; } st[MAXD];
+    size_t depth = 0, deep = 0; /* deep: levels beyond MAXD (not shown) */
+    int expect_key = 0;
+    size_t i = 0;
+    while (i < pos) {
+        char c = text[i];
+        if (c == '"') {
+            size_t start = ++i;
+            while (i < pos && text[i] != '"') i += (text[i] == '\\') ? 2 : 1;
+            if (i > pos) i = pos;
+            size_t n = i - start;
+            int closed = i < pos;
+            if (closed) i++; /* closing quote */
+            /* a name cut by the error is not a name: the object is the place */
+            if (!deep && depth && st[depth - 1].kind == '{' && expect_key && closed) {
+                st[depth - 1].key_off = start;
+                st[depth - 1].key_len = n;
+                st[depth - 1].has_key = 1;
+                expect_key = 0;
+            }
+            continue;
+        }
+        if (c == '{' || c == '[') {
+            if (depth < MAXD && !deep) {
+                st[depth].kind = c;
+                st[depth].index = 0;
+                st[depth].has_key = 0;
+                depth++;
+            } else {
+                deep++;
+            }
+            expect_key = (c == '{');
+        } else if (c == '}' || c == ']') {
+            if (deep) deep--;
+            else if (depth) depth--;
+            expect_key = 0;
+        } else if (c == ',') {
+            if (!deep && depth) {
+                if (st[depth - 1].kind == '[') st[depth - 1].index++;
+                else { st[depth - 1].has_key = 0; expect_key = 1; }
+            }
+        }
+        i++;
+    }
+    path_init(p);
+    for (size_t d = 0; d < depth; d++) {
+        if (st[d].kind == '[') {
+            /* the element being parsed: "[" at the end names element 0 */
+            path_push_index(p, st[d].index);
+        } else if (st[d].has_key) {
+            const char *k = text + st[d].key_off;
+            size_t n = st[d].key_len, j;
+            /* the text failed to parse, so a name may hold anything: keep
+             * printable ASCII names only, so the message stays UTF-8 */
+            for (j = 0; j < n; j++)
+                if ((unsigned char)k[j] < 0x20 || (unsigned char)k[j] >= 0x7f) break;
+            if (j < n || n > SPEC_KEY_MAX) { p->truncated = 1; break; }
+            if (is_ident(k, n)) {
+                path_push_key(p, k, n);
+            } else {
+                char seg[SPEC_KEY_MAX + 8];
+                seg[0] = '[';
+                seg[1] = '"';
+                memcpy(seg + 2, k, n);
+                seg[n + 2] = '"';
+                seg[n + 3] = ']';
+                path_append(p, seg, n + 4);
+            }
+        } else {
+            break; /* in an object between members: the object is the place */
+        }
+    }
+}
+
+/* ---- values ---------------------------------------------------------------- */
+
+/* An integer 0..SPEC_MAX_INDEX. A real with no fractional part counts as an
+ * integer, as in JSON Schema, so the published schema and the parser agree. */
+static cm_status get_index(const json_t *v, const spec_path *p, int64_t index, int64_t *out, cm_error *err)
+{
+    if (json_is_integer(v)) {
+        json_int_t x = json_integer_value(v);
+        if (x < 0 || x > SPEC_MAX_INDEX)
+            return bad(err, p, index, "expected an integer in 0..%lld, got %lld",
+                       SPEC_MAX_INDEX, (long long)x);
+        *out = (int64_t)x;
+        return CM_OK;
+    }
+    if (json_is_real(v)) {
+        double x = json_real_value(v);
+        if (x != floor(x))
+            return bad(err, p, index, "expected an integer, got %.17g", x);
+        if (x < 0 || x > (double)SPEC_MAX_INDEX)
+            return bad(err, p, index, "expected an integer in 0..%lld, got %.17g", SPEC_MAX_INDEX, x);
+        *out = (int64_t)x;
+        return CM_OK;
+    }
+    return bad(err, p, index, "expected a non-negative integer, got %s", type_name(v));
+}
+
+static cm_status get_number(const json_t *v, const spec_path *p, int64_t index, double *out, cm_error *err)
+{
+    if (!json_is_number(v))
+        return bad(err, p, index, "expected a number, got %s", type_name(v));
+    *out = json_number_value(v);
+    if (!isfinite(*out)) /* jansson refuses overflow, but be sure */
+        return bad(err, p, index, "expected a finite number");
+    return CM_OK;
+}
+
+static cm_status get_bool(const json_t *v, const spec_path *p, int *out, cm_error *err)
+{
+    if (!json_is_boolean(v))
+        return bad(err, p, -1, "expected true or false, got %s", type_name(v));
+    *out = json_is_true(v) ? 1 : 0;
+    return CM_OK;
+}
+
+/* A string from a fixed list; returns its position in *out. */
+static cm_status get_enum(const json_t *v, const spec_path *p, const char *const *names, int n,
+                          int *out, cm_error *err)
+{
+    char list[160] = "";
+    size_t k = 0;
+    for (int i = 0; i < n; i++)
+        k += (size_t)snprintf(list + k, sizeof list - k, "%s%s", i ? ", " : "", names[i]);
+    if (!json_is_string(v))
+        return bad(err, p, -1, "expected one of %s, got %s", list, type_name(v));
+    const char *s = json_string_value(v);
+    size_t len = json_string_length(v);
+    for (int i = 0; i < n; i++)
+        if (strlen(names[i]) == len && memcmp(names[i], s, len) == 0) { *out = i; return CM_OK; }
+    char q[48];
+    quote_value(s, len, q, sizeof q);
+    return bad(err, p, -1, "expected one of %s, got %s", list, q);
+}
+
+static const char *const BOUNDARY_NAMES[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
+static const char *const TRIANGULATION_NAMES[] = {"intrinsic", "input"};
+static const char *const OUTPUT_NAMES[] = {"glb", "gltf", "obj"};
+
+/* What the value member of a vertex reference means for each list. */
+typedef enum ref_value {
+    REF_NONE,      /* center: no value */
+    REF_TURNING,   /* polygon corner: "turning" required, degrees in (-180, 180) */
+    REF_RECT,      /* rectangle corner: "turning" optional, must be 90 */
+    REF_KAPPA      /* curvature: "value" required, radians in (-pi, pi) */
+} ref_value;
+
+/* {"vertex": i} or {"point": [x, y, z]}, plus the value member of `kind`.
+ * index is the position in the list (for err->index), or -1. */
+static cm_status parse_ref(const json_t *o, spec_path *p, int64_t index, ref_value kind,
+                           cm_vertex_ref *ref, double *value, cm_error *err)
+{
+    const char *vkey = kind == REF_KAPPA ? "value" : (kind == REF_NONE ? NULL : "turning");
+    const char *allowed = kind == REF_NONE ? "vertex, point"
+                        : kind == REF_KAPPA ? "vertex, point, value" : "vertex, point, turning";
+    if (!json_is_object(o))
+        return bad(err, p, index, "expected an object with \"vertex\" or \"point\", got %s", type_name(o));
+    int has_vertex = 0, has_point = 0, has_value = 0;
+    memset(ref, 0, sizeof *ref);
+    if (value) *value = kind == REF_RECT ? 90.0 : 0.0;
+    const char *key;
+    size_t klen;
+    json_t *v;
+    json_object_keylen_foreach((json_t *)o, key, klen, v) {
+        path_mark m = path_save(p);
+        path_push_key(p, key, klen);
+        cm_status st = CM_OK;
+        if (klen == 6 && !memcmp(key, "vertex", 6)) {
+            has_vertex = 1;
+            st = get_index(v, p, index, &ref->index, err);
+        } else if (klen == 5 && !memcmp(key, "point", 5)) {
+            has_point = 1;
+            ref->by_point = 1;
+            if (!json_is_array(v))
+                st = bad(err, p, index, "expected an array of 3 numbers, got %s", type_name(v));
+            else if (json_array_size(v) != 3)
+                st = bad(err, p, index, "expected 3 coordinates, got %zu", json_array_size(v));
+            for (size_t j = 0; st == CM_OK && j < 3; j++) {
+                path_mark m2 = path_save(p);
+                path_push_index(p, j);
+                st = get_number(json_array_get(v, j), p, index, &ref->point[j], err);
+                path_restore(p, m2);
+            }
+        } else if (vkey && klen == strlen(vkey) && !memcmp(key, vkey, klen)) {
+            has_value = 1;
+            double x = 0;
+            st = get_number(v, p, index, &x, err);
+            if (st == CM_OK && kind == REF_TURNING && !(x > -180.0 && x < 180.0))
+                st = bad(err, p, index, "turning angle %.17g is not in (-180, 180) degrees", x);
+            else if (st == CM_OK && kind == REF_RECT && x != 90.0)
+                st = bad(err, p, index, "a rectangle's corners turn by 90 degrees, got %.17g", x);
+            else if (st == CM_OK && kind == REF_KAPPA && !(x > -M_PI && x < M_PI))
+                st = bad(err, p, index, "curvature %.17g is not in (-pi, pi) radians", x);
+            if (st == CM_OK) *value = x;
+        } else {
+            st = bad(err, p, index, "unknown field (expected %s)", allowed);
+        }
+        if (st != CM_OK) return st;
+        path_restore(p, m);
+    }
+    if (has_vertex && has_point)
+        return bad(err, p, index, "give either \"vertex\" or \"point\", not both");
+    if (!has_vertex && !has_point)
+        return bad(err, p, index, "needs \"vertex\" (an index) or \"point\" ([x, y, z])");
+    if (!has_value && (kind == REF_TURNING || kind == REF_KAPPA))
+        return bad(err, p, index, "needs \"%s\" (%s)", vkey,
+                   kind == REF_KAPPA ? "the curvature in radians" : "the turning angle in degrees");
+    return CM_OK;
+}
+
+static int cmp_pair(const void *a, const void *b)
+{
+    const int64_t *x = a, *y = b; /* (vertex, position) */
+    if (x[0] != y[0]) return x[0] < y[0] ? -1 : 1;
+    return x[1] < y[1] ? -1 : x[1] > y[1];
+}
+
+/* The first list position (in document order) whose vertex index repeats an
+ * earlier one, in *dup (and the earlier position in *first); -1 if none.
+ * O(n log n), since a hostile list may be long. */
+static cm_status find_duplicate(const cm_corner *c, size_t n, int64_t *dup, int64_t *first)
+{
+    *dup = *first = -1;
+    if (n < 2) return CM_OK;
+    int64_t *pairs = malloc(2 * n * sizeof *pairs);
+    if (!pairs) return CM_ERR_NOMEM;
+    size_t m = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (c[i].vertex.by_point) continue;
+        pairs[2 * m] = c[i].vertex.index;
+        pairs[2 * m + 1] = (int64_t)i;
+        m++;
+    }
+    qsort(pairs, m, 2 * sizeof *pairs, cmp_pair);
+    for (size_t i = 1; i < m; i++)
+        if (pairs[2 * i] == pairs[2 * i - 2]) {
+            /* within a run of equal vertices, positions are sorted: the
+             * second one is the earliest repeat of this vertex */
+            if (*dup < 0 || pairs[2 * i + 1] < *dup) {
+                *dup = pairs[2 * i + 1];
+                *first = pairs[2 * i - 1];
+            }
+            while (i + 1 < m && pairs[2 * i + 2] == pairs[2 * i]) i++;
+        }
+    free(pairs);
+    return CM_OK;
+}
+
+/* "corners" or "kappa": an array of references with values. */
+static cm_status parse_list(const json_t *v, spec_path *p, ref_value kind, cm_spec *s, cm_error *err)
+{
+    if (!json_is_array(v))
+        return bad(err, p, -1, "expected an array, got %s", type_name(v));
+    size_t n = json_array_size(v);
+    if (n) {
+        s->corners = calloc(n, sizeof *s->corners);
+        if (!s->corners) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory reading %s", p->buf);
+    }
+    for (size_t i = 0; i < n; i++) {
+        path_mark m = path_save(p);
+        path_push_index(p, i);
+        cm_status st = parse_ref(json_array_get(v, i), p, (int64_t)i, kind,
+                                 &s->corners[i].vertex, &s->corners[i].value, err);
+        if (st != CM_OK) return st;
+        path_restore(p, m);
+    }
+    s->options.corners = s->corners;
+    s->options.corner_count = n;
+    int64_t dup, first;
+    if (find_duplicate(s->corners, n, &dup, &first) != CM_OK)
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory reading %s", p->buf);
+    if (dup >= 0) {
+        path_mark m = path_save(p);
+        path_push_index(p, (size_t)dup);
+        path_push_key(p, "vertex", 6);
+        cm_status st = bad(err, p, dup, "vertex %lld is already named at index %lld of the list",
+                           (long long)s->corners[dup].vertex.index, (long long)first);
+        path_restore(p, m);
+        return st;
+    }
+    return CM_OK;
+}
+
+static cm_status parse_gltf(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
+{
+    if (!json_is_object(v))
+        return bad(err, p, -1, "expected an object {\"mesh\": M, \"primitive\": P}, got %s", type_name(v));
+    int has_mesh = 0;
+    const char *key;
+    size_t klen;
+    json_t *x;
+    json_object_keylen_foreach((json_t *)v, key, klen, x) {
+        path_mark m = path_save(p);
+        path_push_key(p, key, klen);
+        int64_t idx = 0;
+        cm_status st;
+        if (klen == 4 && !memcmp(key, "mesh", 4)) {
+            has_mesh = 1;
+            st = get_index(x, p, -1, &idx, err);
+            s->mesh_index = (int)idx;
+        } else if (klen == 9 && !memcmp(key, "primitive", 9)) {
+            st = get_index(x, p, -1, &idx, err);
+            s->primitive_index = (int)idx;
+        } else {
+            st = bad(err, p, -1, "unknown field (expected mesh, primitive)");
+        }
+        if (st != CM_OK) return st;
+        path_restore(p, m);
+    }
+    if (!has_mesh) return bad(err, p, -1, "needs \"mesh\" (the glTF mesh index)");
+    s->has_primitive = 1;
+    return CM_OK;
+}
+
+/* Which boundary kinds use a member. */
+static cm_status check_allowed(const char *member, cm_boundary_kind kind, spec_path *p, cm_error *err)
+{
+    const char *only = NULL;
+    int ok = 1;
+    if (!strcmp(member, "corners")) {
+        ok = kind == CM_BOUNDARY_POLYGON || kind == CM_BOUNDARY_RECTANGLE;
+        only = "polygon and rectangle";
+    } else if (!strcmp(member, "kappa")) {
+        ok = kind == CM_BOUNDARY_CURVATURE;
+        only = "curvature";
+    } else if (!strcmp(member, "center")) {
+        ok = kind == CM_BOUNDARY_DISK;
+        only = "disk";
+    }
+    if (ok) return CM_OK;
+    return bad(err, p, -1, "not allowed with boundary \"%s\" (only with %s)", BOUNDARY_NAMES[kind], only);
+}
+
+static int all_space(const char *t, size_t n)
+{
+    for (size_t i = 0; i < n; i++)
+        if (t[i] != ' ' && t[i] != '\t' && t[i] != '\n' && t[i] != '\r') return 0;
+    return 1;
+}
+
+/* The checks across members, once all are read. */
+static cm_status check_whole(const cm_spec *s, int has_list, spec_path *p, cm_error *err)
+{
+    const cm_options *o = &s->options;
+    path_mark m = path_save(p);
+    cm_status st = CM_OK;
+    if (o->boundary == CM_BOUNDARY_POLYGON || o->boundary == CM_BOUNDARY_CURVATURE) {
+        int poly = o->boundary == CM_BOUNDARY_POLYGON;
+        path_push_key(p, poly ? "corners" : "kappa", poly ? 7 : 5);
+        if (!has_list)
+            return bad(err, p, -1, "required with boundary \"%s\"", BOUNDARY_NAMES[o->boundary]);
+        double sum = 0;
+        for (size_t i = 0; i < o->corner_count; i++)
+            sum += poly ? o->corners[i].value * M_PI / 180.0 : o->corners[i].value;
+        if (fabs(sum - 2 * M_PI) > SPEC_SUM_TOL) {
+            if (poly)
+                st = bad(err, p, -1, "the turning angles sum to %.10g degrees; they must sum to 360",
+                         sum * 180.0 / M_PI);
+            else
+                st = bad(err, p, -1, "the curvatures sum to %.12g rad; they must sum to 2 pi (%.12g)",
+                         sum, 2 * M_PI);
+        }
+    } else if (o->boundary == CM_BOUNDARY_RECTANGLE && o->corner_count != 0 && o->corner_count != 4) {
+        path_push_key(p, "corners", 7);
+        st = bad(err, p, -1, "a rectangle takes 4 corners or none (chosen automatically), got %zu",
+                 o->corner_count);
+    }
+    path_restore(p, m);
+    return st;
+}
+
+cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *err)
+{
+    cm_error_clear(err);
+    *out = NULL;
+    cm_spec *s = calloc(1, sizeof *s);
+    if (!s) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
+    s->weld = -1;
+    if (len == 0 || all_space(text, len)) { *out = s; return CM_OK; }
+
+    spec_path path;
+    path_init(&path);
+    json_error_t jerr;
+    /* DECODE_ANY: a scalar at the top is valid JSON of the wrong type, which
+     * we report as such instead of as a syntax error. */
+    json_t *root = json_loadb(text, len, JSON_REJECT_DUPLICATES | JSON_DECODE_ANY, &jerr);
+    if (!root) {
+        size_t pos = jerr.position > 0 ? (size_t)jerr.position : 0;
+        if (pos > len) pos = len;
+        /* jansson's position is after the offending token, which may close
+         * the container the error is in ({"vertex": }): rescan up to the
+         * token's start. Not for a duplicate name, which is the place. */
+        const char *near = strstr(jerr.text, " near '");
+        if (near && json_error_code(&jerr) != json_error_duplicate_key) {
+            const char *tok = near + 7;
+            size_t tl = strlen(tok);
+            if (tl > 1 && tok[tl - 1] == '\'' && tl - 1 <= pos &&
+                memcmp(text + pos - (tl - 1), tok, tl - 1) == 0)
+                pos -= tl - 1;
+        }
+        path_at(text, pos, &path);
+        cm_spec_free(s);
+        if (json_error_code(&jerr) == json_error_out_of_memory)
+            return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory parsing the spec");
+        return cm_fail(err, CM_ERR_PARSE, jerr.line > 0 ? jerr.line : 1, -1,
+                       "%s: malformed JSON at line %d, column %d: %s", path.buf,
+                       jerr.line > 0 ? jerr.line : 1, jerr.column > 0 ? jerr.column : 1, jerr.text);
+    }
+    cm_status st = CM_OK;
+    if (!json_is_object(root)) {
+        st = bad(err, &path, -1, "expected an object, got %s", type_name(root));
+        goto done;
+    }
+    /* The boundary first: what the other members may be depends on it. */
+    json_t *b = json_object_get(root, "boundary");
+    if (b) {
+        int k = 0;
+        path_push_key(&path, "boundary", 8);
+        if ((st = get_enum(b, &path, BOUNDARY_NAMES, 5, &k, err)) != CM_OK) goto done;
+        s->options.boundary = (cm_boundary_kind)k;
+        path_init(&path);
+    }
+    int has_list = 0;
+    const char *key;
+    size_t klen;
+    json_t *v;
+    json_object_keylen_foreach(root, key, klen, v) {
+        path_init(&path);
+        path_push_key(&path, key, klen);
+        int k = 0;
+        if (strlen(key) != klen) {
+            st = bad(err, &path, -1, "unknown field");
+        } else if (!strcmp(key, "boundary")) {
+            continue; /* done above */
+        } else if (!strcmp(key, "corners")) {
+            if ((st = check_allowed(key, s->options.boundary, &path, err)) == CM_OK)
+                st = parse_list(v, &path, s->options.boundary == CM_BOUNDARY_RECTANGLE ? REF_RECT : REF_TURNING, s, err);
+            has_list = 1;
+        } else if (!strcmp(key, "kappa")) {
+            if ((st = check_allowed(key, s->options.boundary, &path, err)) == CM_OK)
+                st = parse_list(v, &path, REF_KAPPA, s, err);
+            has_list = 1;
+        } else if (!strcmp(key, "center")) {
+            if ((st = check_allowed(key, s->options.boundary, &path, err)) == CM_OK)
+                st = parse_ref(v, &path, -1, REF_NONE, &s->options.center, NULL, err);
+            s->options.has_center = 1;
+        } else if (!strcmp(key, "triangulation")) {
+            st = get_enum(v, &path, TRIANGULATION_NAMES, 2, &k, err);
+            s->options.triangulation = k ? CM_TRIANGULATION_INPUT : CM_TRIANGULATION_INTRINSIC_DELAUNAY;
+        } else if (!strcmp(key, "normalize")) {
+            st = get_bool(v, &path, &s->options.normalize, err);
+        } else if (!strcmp(key, "weld")) {
+            st = get_bool(v, &path, &s->weld, err);
+        } else if (!strcmp(key, "gltf")) {
+            st = parse_gltf(v, &path, s, err);
+        } else if (!strcmp(key, "output")) {
+            if ((st = get_enum(v, &path, OUTPUT_NAMES, 3, &k, err)) == CM_OK)
+                snprintf(s->output, sizeof s->output, "%s", OUTPUT_NAMES[k]);
+        } else {
+            st = bad(err, &path, -1, "unknown field (expected boundary, corners, kappa, center, "
+                     "triangulation, normalize, weld, gltf, output)");
+        }
+        if (st != CM_OK) goto done;
+    }
+    path_init(&path);
+    st = check_whole(s, has_list, &path, err);
+done:
+    json_decref(root);
+    if (st != CM_OK) { cm_spec_free(s); return st; }
+    *out = s;
+    return CM_OK;
+}
+
+void cm_spec_free(cm_spec *s)
+{
+    if (!s) return;
+    free(s->corners);
+    free(s);
+}
+
+/* ---- canonical form -------------------------------------------------------- */
+
+/* Members are inserted in sorted order, so the document dumps the same with
+ * or without JSON_SORT_KEYS. */
+static json_t *ref_json(const cm_vertex_ref *r, const char *vkey, double value)
+{
+    json_t *o = json_object();
+    if (!o) return NULL;
+    int bad_alloc = 0;
+    if (r->by_point) {
+        json_t *pt = json_pack("[f,f,f]", r->point[0], r->point[1], r->point[2]);
+        bad_alloc |= json_object_set_new(o, "point", pt);
+    }
+    if (vkey) bad_alloc |= json_object_set_new(o, vkey, json_real(value)); /* "turning" / "value" */
+    if (!r->by_point) bad_alloc |= json_object_set_new(o, "vertex", json_integer((json_int_t)r->index));
+    if (bad_alloc) { json_decref(o); return NULL; }
+    return o;
+}
+
+json_t *cm_spec_to_json(const cm_spec *s)
+{
+    if (!s) return NULL;
+    const cm_options *o = &s->options;
+    json_t *j = json_object();
+    if (!j) return NULL;
+    int fail = json_object_set_new(j, "boundary", json_string(BOUNDARY_NAMES[o->boundary]));
+    if (o->boundary == CM_BOUNDARY_DISK && o->has_center)
+        fail |= json_object_set_new(j, "center", ref_json(&o->center, NULL, 0));
+    int poly = o->boundary == CM_BOUNDARY_POLYGON, rect = o->boundary == CM_BOUNDARY_RECTANGLE;
+    int curv = o->boundary == CM_BOUNDARY_CURVATURE;
+    json_t *list = NULL;
+    if (poly || (rect && o->corner_count) || curv) {
+        list = json_array();
+        for (size_t i = 0; list && i < o->corner_count; i++)
+            if (json_array_append_new(list, ref_json(&o->corners[i].vertex, curv ? "value" : "turning",
+                                                     o->corners[i].value)))
+                fail = 1;
+        if (!curv) fail |= json_object_set_new(j, "corners", list);
+    }
+    if (s->has_primitive)
+        fail |= json_object_set_new(j, "gltf", json_pack("{s:i,s:i}", "mesh", s->mesh_index,
+                                                         "primitive", s->primitive_index));
+    if (curv) fail |= json_object_set_new(j, "kappa", list);
+    fail |= json_object_set_new(j, "normalize", json_boolean(o->normalize));
+    if (s->output[0]) fail |= json_object_set_new(j, "output", json_string(s->output));
+    fail |= json_object_set_new(j, "triangulation",
+        json_string(TRIANGULATION_NAMES[o->triangulation == CM_TRIANGULATION_INPUT]));
+    if (s->weld >= 0) fail |= json_object_set_new(j, "weld", json_boolean(s->weld));
+    if (fail) { json_decref(j); return NULL; }
+    return j;
+}
+
+char *cm_spec_canonical_text(const cm_spec *s)
+{
+    json_t *j = cm_spec_to_json(s);
+    if (!j) return NULL;
+    char *t = json_dumps(j, JSON_COMPACT | JSON_SORT_KEYS | JSON_REAL_PRECISION(17));
+    json_decref(j);
+    return t;
+}
+
+/* ---- JSON Schema ----------------------------------------------------------- */
+
+/* {"vertex"} or {"point"}: oneOf with required makes "both" and "neither"
+ * invalid, like the parser. */
+static json_t *ref_schema(const char *description, const char *vkey, json_t *vschema, int value_required)
+{
+    json_t *props = json_pack("{s:{s:s,s:i,s:I,s:s},s:{s:s,s:{s:s},s:i,s:i,s:s}}",
+        "vertex", "type", "integer", "minimum", 0, "maximum", (json_int_t)SPEC_MAX_INDEX,
+        "description", "0-based vertex index (for glTF: element of the primitive's POSITION accessor)",
+        "point", "type", "array", "items", "type", "number", "minItems", 3, "maxItems", 3,
+        "description", "a 3D point [x, y, z]: the nearest (boundary) vertex is used");
+    if (vkey) json_object_set_new(props, vkey, vschema);
+    json_t *o = json_pack("{s:s,s:s,s:b,s:o,s:[{s:[s]},{s:[s]}]}",
+        "type", "object", "description", description, "additionalProperties", 0,
+        "properties", props, "oneOf", "required", "vertex", "required", "point");
+    if (o && vkey && value_required) json_object_set_new(o, "required", json_pack("[s]", vkey));
+    return o;
+}
+
+/* "if boundary is K then ...". A missing boundary is natural, so natural's
+ * condition does not require the member. */
+static json_t *when(const char *kind, json_t *then)
+{
+    json_t *cond = json_pack("{s:{s:{s:s}}}", "properties", "boundary", "const", kind);
+    if (cond && strcmp(kind, "natural") != 0) json_object_set_new(cond, "required", json_pack("[s]", "boundary"));
+    return json_pack("{s:o,s:o}", "if", cond, "then", then);
+}
+
+json_t *cm_spec_schema(void)
+{
+    json_t *turning = json_pack("{s:s,s:f,s:f,s:s}", "type", "number",
+        "exclusiveMinimum", -180.0, "exclusiveMaximum", 180.0,
+        "description", "turning angle in degrees: 90 for a convex right-angled corner, -90 for a reflex "
+                       "one (required for polygon; for rectangle it may be given and must be 90)");
+    json_t *kvalue = json_pack("{s:s,s:f,s:f,s:s}", "type", "number",
+        "exclusiveMinimum", -M_PI, "exclusiveMaximum", M_PI,
+        "description", "geodesic curvature kappa in radians (the turning angle)");
+    json_t *corner = ref_schema("a boundary corner", "turning", turning, 0);
+    json_t *kappa = ref_schema("a boundary vertex with its curvature", "value", kvalue, 1);
+    json_t *center = ref_schema("the vertex mapped to the centre of the disk", NULL, NULL, 0);
+    json_t *props = json_pack(
+        "{s:{s:s,s:[s,s,s,s,s],s:s,s:s},"
+        " s:{s:s,s:o,s:s},"
+        " s:{s:s,s:o,s:s},"
+        " s:o,"
+        " s:{s:s,s:[s,s],s:s,s:s},"
+        " s:{s:s,s:b,s:s},"
+        " s:{s:s,s:s},"
+        " s:{s:s,s:b,s:[s],s:{s:{s:s,s:i,s:I},s:{s:s,s:i,s:I,s:i}},s:s},"
+        " s:{s:s,s:[s,s,s],s:s}}",
+        "boundary", "type", "string", "enum", "natural", "curvature", "polygon", "rectangle", "disk",
+            "default", "natural",
+            "description", "natural: free boundary; curvature: kappa per boundary vertex (others 0, "
+                           "sum 2 pi); polygon: corners with turning angles (sum 360 degrees); "
+                           "rectangle: four corners, given or chosen automatically; disk: the unit disk",
+        "corners", "type", "array", "items", corner,
+            "description", "polygon (required) and rectangle (4 corners, or none for automatic) only. "
+                           "The turning angles of a polygon must sum to 360 degrees; a vertex index "
+                           "may appear once",
+        "kappa", "type", "array", "items", kappa,
+            "description", "curvature only (required): the curvatures must sum to 2 pi; other "
+                           "boundary vertices get 0",
+        "center", center,
+        "triangulation", "type", "string", "enum", "intrinsic", "input", "default", "intrinsic",
+            "description", "intrinsic: run on the intrinsic Delaunay triangulation; input: on the "
+                           "mesh's own triangles (the paper's plain mode)",
+        "normalize", "type", "boolean", "default", 0,
+            "description", "scale and translate the UVs into the unit square keeping the aspect ratio",
+        "weld", "type", "boolean",
+            "description", "merge vertices with equal positions (default: false for OBJ, true for glTF)",
+        "gltf", "type", "object", "additionalProperties", 0, "required", "mesh", "properties",
+            "mesh", "type", "integer", "minimum", 0, "maximum", (json_int_t)SPEC_MAX_INDEX,
+            "primitive", "type", "integer", "minimum", 0, "maximum", (json_int_t)SPEC_MAX_INDEX,
+                "default", 0,
+            "description", "which glTF primitive to map (default: the only triangle primitive)",
+        "output", "type", "string", "enum", "glb", "gltf", "obj",
+            "description", "format of the result (default: the input's format)");
+    json_t *rules = json_pack("[o,o,o,o,o]",
+        when("natural", json_pack("{s:{s:b,s:b,s:b}}", "properties", "corners", 0, "kappa", 0, "center", 0)),
+        when("curvature", json_pack("{s:[s],s:{s:b,s:b,s:{s:i}}}", "required", "kappa",
+             "properties", "corners", 0, "center", 0, "kappa", "minItems", 1)),
+        when("polygon", json_pack("{s:[s],s:{s:b,s:b,s:{s:i,s:{s:[s],s:{s:{s:s}}}}}}", "required", "corners",
+             "properties", "kappa", 0, "center", 0, "corners", "minItems", 3,
+             "items", "required", "turning", "properties", "turning", "type", "number")),
+        when("rectangle", json_pack("{s:{s:b,s:b,s:{s:[{s:i},{s:i,s:i}],s:{s:{s:{s:f}}}}}}",
+             "properties", "kappa", 0, "center", 0, "corners",
+             "anyOf", "maxItems", 0, "minItems", 4, "maxItems", 4,
+             "items", "properties", "turning", "const", 90.0)),
+        when("disk", json_pack("{s:{s:b,s:b}}", "properties", "corners", 0, "kappa", 0)));
+    return json_pack("{s:s,s:s,s:s,s:b,s:o,s:o}",
+        "title", "BoundarySpec", "description",
+        "The boundary specification of a job. An empty body or {} means a natural boundary with "
+        "the defaults. Unknown members are refused. Sums (polygon 360 degrees, curvature 2 pi, "
+        "within 1e-9 rad) and repeated vertex indices are checked by the server too; whether a "
+        "vertex exists and lies on the boundary is checked when the job runs.",
+        "type", "object", "additionalProperties", 0, "properties", props, "allOf", rules);
+}

@@ -1,0 +1,60 @@
+/* spec.h - the JSON boundary specification of a job (jansson), the same
+ * choices as the CLI. Example:
+ *
+ *   {"boundary": "polygon",
+ *    "corners": [{"vertex": 12, "turning": 90}, {"point": [0.1, 0.2, 0.3], "turning": 90}, ...],
+ *    "center": {"vertex": 5},            (disk)
+ *    "kappa": [{"vertex": 3, "value": 0.5}, ...],   (curvature, radians)
+ *    "triangulation": "intrinsic" | "input",
+ *    "normalize": true,
+ *    "weld": true,                       (OBJ: default false; glTF: default true)
+ *    "gltf": {"mesh": 0, "primitive": 0},
+ *    "output": "glb" | "gltf" | "obj"}   (default: the input's format)
+ *
+ * No spec, or {}, means natural boundary with the defaults. Unknown fields
+ * and wrong types are refused with the field's JSON path ("$.corners[2].turning").
+ */
+#ifndef CM_SPEC_H
+#define CM_SPEC_H
+#include <jansson.h>
+#include "circlemap.h"
+
+typedef struct cm_spec {
+    cm_options options;      /* corners point into the spec's own array */
+    cm_corner *corners;      /* owned */
+    int weld;                /* -1 default for the format, 0 no, 1 yes */
+    int has_primitive;
+    int mesh_index, primitive_index;
+    char output[8];          /* "" default, or "glb", "gltf", "obj" */
+} cm_spec;
+
+/* Parse text (len bytes, not necessarily NUL-terminated; len 0 or only
+ * whitespace means {}). On error returns CM_ERR_BAD_OPTION (or CM_ERR_PARSE
+ * for malformed JSON, with err->line the line and the column in the
+ * message; CM_ERR_NOMEM) with err->message starting with the JSON path and
+ * ": " ("$.corners[2].turning: expected a number, got a string"); err->index
+ * is the position in "corners"/"kappa" for errors inside one, else -1.
+ * Checked here besides types: polygon turning angles sum to 360 degrees,
+ * curvatures to 2 pi (1e-9 rad, as core/boundary.c), a rectangle has 0 or
+ * 4 corners, a vertex index is named once. Caller frees with cm_spec_free. */
+cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *err);
+void cm_spec_free(cm_spec *s); /* accepts NULL */
+
+/* The spec as canonical JSON (for job records and idempotency checks):
+ * members in sorted order, defaults explicit ("boundary", "normalize",
+ * "triangulation" always; a rectangle corner's "turning": 90), members the
+ * boundary kind does not use left out, and "weld", "gltf", "output" only
+ * when given (their defaults depend on the upload's format). Two specs that
+ * mean the same give the same document, and the document parses back to
+ * itself. Caller owns the reference; NULL on allocation failure. */
+json_t *cm_spec_to_json(const cm_spec *s);
+
+/* cm_spec_to_json as compact text with sorted keys (malloc'd, caller frees;
+ * NULL on allocation failure): compare or hash it for Idempotency-Key. */
+char *cm_spec_canonical_text(const cm_spec *s);
+
+/* The JSON Schema of the spec (draft 2020-12 subset usable in OpenAPI 3.1;
+ * the sums above are stated in descriptions, not in the schema). Caller
+ * owns the reference. */
+json_t *cm_spec_schema(void);
+#endif
