@@ -1,0 +1,476 @@
+/* test_angles.c - stage 1, the angle QP (core/angles.c).
+ *
+ * Small triangulations built here: a jittered planar grid made Delaunay by
+ * edge flips (its own angles are feasible, hence optimal), the same grid
+ * lifted onto a sphere (curved: the solver must move angles; checked
+ * through the constraints, first-order optimality along the free
+ * directions of the nullspace of A and random feasible competitors), the
+ * unweighted objective, infeasible data (an ear with target pi,
+ * Gauss-Bonnet, boundary bounds that are too tight together), cancellation
+ * and bad options.
+ */
+#include "angles.h"
+#include "error.h"
+#include "tri.h"
+#include "testlib.h"
+#include <string.h>
+
+static uint64_t rng_state = 88172645463325252ull;
+static double urand(void) /* xorshift, uniform in [0,1) */
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return (double)(rng_state >> 11) / 9007199254740992.0;
+}
+
+static double dist3(const double *p, int32_t a, int32_t b)
+{
+    double dx = p[3 * a] - p[3 * b], dy = p[3 * a + 1] - p[3 * b + 1], dz = p[3 * a + 2] - p[3 * b + 2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+static void set_lengths(cm_tri *t, const double *p)
+{
+    for (int32_t h = 0; h < 3 * t->nf; h++) t->len[h] = dist3(p, t->tri[h], t->tri[cm_next(h)]);
+}
+
+/* Jittered nx x ny grid in the plane z = 0, flipped to Delaunay. p gets
+ * 3*nx*ny coordinates. */
+static cm_tri *planar_delaunay(int nx, int ny, double jitter, double *p)
+{
+    int32_t nv = nx * ny, nf = 2 * (nx - 1) * (ny - 1);
+    cm_tri *t = cm_tri_create(nv, nf, nv, nf);
+    if (!t) return NULL;
+    for (int j = 0; j < ny; j++)
+        for (int i = 0; i < nx; i++) {
+            int32_t v = j * nx + i;
+            /* boundary vertices move along the boundary only (the domain
+             * stays a rectangle), corners stay */
+            int ex = i == 0 || i == nx - 1, ey = j == 0 || j == ny - 1;
+            p[3 * v] = i + (ex ? 0.0 : jitter * (2 * urand() - 1));
+            p[3 * v + 1] = j + (ey ? 0.0 : jitter * (2 * urand() - 1));
+            p[3 * v + 2] = 0.0;
+        }
+    int32_t f = 0;
+    for (int j = 0; j + 1 < ny; j++)
+        for (int i = 0; i + 1 < nx; i++) {
+            int32_t a = j * nx + i, b = a + 1, c = a + nx + 1, d = a + nx;
+            int32_t *q = t->tri + 3 * f;
+            q[0] = a; q[1] = b; q[2] = c;
+            q[3] = a; q[4] = c; q[5] = d;
+            f += 2;
+        }
+    cm_tri_build_twins(t, NULL);
+    set_lengths(t, p);
+    /* flip until locally Delaunay: (i,j,k),(j,i,l) -> (i,l,k),(l,j,k) */
+    for (int changed = 1, pass = 0; changed && pass < 100; pass++) {
+        changed = 0;
+        for (int32_t h = 0; h < 3 * t->nf; h++) {
+            int32_t g = t->twin[h];
+            if (g < h) continue;
+            if (cm_tri_corner_angle(t, h) + cm_tri_corner_angle(t, g) <= M_PI + 1e-12) continue;
+            int32_t i = t->tri[h], jj = t->tri[cm_next(h)], k = t->tri[cm_prev(h)], l = t->tri[cm_prev(g)];
+            int32_t *f1 = t->tri + 3 * (h / 3), *f2 = t->tri + 3 * (g / 3);
+            f1[0] = i; f1[1] = l; f1[2] = k;
+            f2[0] = l; f2[1] = jj; f2[2] = k;
+            cm_tri_build_twins(t, NULL);
+            set_lengths(t, p);
+            changed = 1;
+        }
+    }
+    return t;
+}
+
+/* Boundary flags and corner sums per vertex. */
+static void vertex_info(const cm_tri *t, const double *ang, uint8_t *bd, double *sum)
+{
+    memset(bd, 0, (size_t)t->nv);
+    for (int32_t v = 0; v < t->nv; v++) sum[v] = 0;
+    for (int32_t h = 0; h < 3 * t->nf; h++) {
+        if (t->twin[h] < 0) bd[t->tri[h]] = bd[t->tri[cm_next(h)]] = 1;
+        sum[t->tri[cm_prev(h)]] += ang[h];
+    }
+}
+
+/* Natural boundary: interior EQUAL 2pi, boundary AT_MOST 2pi. */
+static void natural_rows(const cm_tri *t, uint8_t *kind, double *target)
+{
+    uint8_t *bd = malloc((size_t)t->nv);
+    double *sum = malloc((size_t)t->nv * sizeof *sum);
+    double *zero = calloc(3 * (size_t)t->nf, sizeof *zero);
+    vertex_info(t, zero, bd, sum);
+    for (int32_t v = 0; v < t->nv; v++) {
+        kind[v] = bd[v] ? CM_VROW_AT_MOST : CM_VROW_EQUAL;
+        target[v] = 2 * M_PI;
+    }
+    free(bd);
+    free(sum);
+    free(zero);
+}
+
+/* All constraints of angles.h, to 1e-10 for the equalities and strictly
+ * for the margins (up to 1e-12 of rounding). */
+static void check_feasible(const cm_tri *t, const double *a, const double *theta, const uint8_t *kind,
+                           const double *target, const cm_angle_report *rep)
+{
+    double *sum = calloc((size_t)t->nv, sizeof *sum);
+    int *corners = calloc((size_t)t->nv, sizeof *corners);
+    int bad_face = 0, bad_vertex = 0, bad_pos = 0, bad_del = 0, bad_theta = 0;
+    for (int32_t f = 0; f < t->nf; f++)
+        if (fabs(a[3 * f] + a[3 * f + 1] + a[3 * f + 2] - M_PI) > 1e-10) bad_face++;
+    for (int32_t h = 0; h < 3 * t->nf; h++) {
+        sum[t->tri[cm_prev(h)]] += a[h];
+        corners[t->tri[cm_prev(h)]]++;
+        if (!(a[h] > 0) || a[h] < rep->angle_margin - 1e-12) bad_pos++;
+        int32_t g = t->twin[h];
+        double th = g < 0 ? M_PI - a[h] : M_PI - a[h] - a[g];
+        if (fabs(th - theta[h]) > 1e-14) bad_theta++;
+        if (g >= 0 && (!(a[h] + a[g] < M_PI) || th < rep->theta_margin - 1e-12)) bad_del++;
+    }
+    for (int32_t v = 0; v < t->nv; v++) {
+        if (corners[v] == 0) continue;  /* unreferenced: no row */
+        if (kind[v] == CM_VROW_EQUAL && fabs(sum[v] - target[v]) > 1e-10) bad_vertex++;
+        if (kind[v] == CM_VROW_AT_MOST && sum[v] > target[v] - rep->theta_margin + 1e-10) bad_vertex++;
+    }
+    CHECK_EQ_INT(bad_face, 0);
+    CHECK_EQ_INT(bad_vertex, 0);
+    CHECK_EQ_INT(bad_pos, 0);
+    CHECK_EQ_INT(bad_del, 0);
+    CHECK_EQ_INT(bad_theta, 0);
+    CHECK_LE(rep->primal_residual, 1e-12);
+    CHECK_LE(rep->dual_residual, 1e-12);
+    CHECK_LE(rep->gap, 1e-12);
+    CHECK(rep->min_angle >= rep->angle_margin - 1e-12);
+    CHECK(rep->theta_min >= rep->theta_margin - 1e-12);
+    CHECK(rep->theta_max < M_PI);
+    free(sum);
+    free(corners);
+}
+
+static double objective(int n, const double *a, const double *alpha, int unweighted)
+{
+    double f = 0;
+    for (int h = 0; h < n; h++) {
+        double w = unweighted ? 1.0 : 1.0 / (fmax(alpha[h], 1e-6) * fmax(alpha[h], 1e-6));
+        f += w * (a[h] - alpha[h]) * (a[h] - alpha[h]);
+    }
+    return f;
+}
+
+static void test_planar(void)
+{
+    double p[3 * 100];
+    cm_tri *t = planar_delaunay(10, 10, 0.3, p);
+    CHECK(t != NULL);
+    int32_t nh = 3 * t->nf;
+    double *alpha = malloc(nh * sizeof *alpha), *ah = malloc(nh * sizeof *ah), *th = malloc(nh * sizeof *th);
+    uint8_t kind[100];
+    double target[100], sum[100];
+    uint8_t bd[100];
+    cm_tri_corner_angles(t, alpha);
+    /* precondition: the input is Delaunay and keeps the default margins
+     * (1e-3 rad) with room to spare, so it is feasible and optimal */
+    double worst = M_PI;
+    for (int32_t h = 0; h < nh; h++) {
+        int32_t g = t->twin[h];
+        if (g >= 0) worst = fmin(worst, M_PI - alpha[h] - alpha[g]);
+        worst = fmin(worst, alpha[h]);
+    }
+    CHECK(worst > 2e-3);
+
+    natural_rows(t, kind, target);
+    cm_angle_report rep;
+    cm_error err;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_OK);
+    double dmax = 0;
+    for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(ah[h] - alpha[h]));
+    CHECK_LE(dmax, 1e-10);
+    check_feasible(t, ah, th, kind, target, &rep);
+    CHECK_EQ_INT(rep.active_positivity + rep.active_delaunay + rep.active_boundary, 0);
+    printf("planar natural: %d iterations, |alpha_hat - alpha| %.2e, primal %.1e dual %.1e gap %.1e "
+           "(smallest angle or theta of the input %.3g)\n",
+           rep.iterations, dmax, rep.primal_residual, rep.dual_residual, rep.gap, worst);
+
+    /* boundary rows EQUAL to their own sums: all rows EQUAL (rank deficient) */
+    vertex_info(t, alpha, bd, sum);
+    for (int32_t v = 0; v < t->nv; v++) {
+        kind[v] = CM_VROW_EQUAL;
+        target[v] = bd[v] ? sum[v] : 2 * M_PI;
+    }
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_OK);
+    dmax = 0;
+    for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(ah[h] - alpha[h]));
+    CHECK_LE(dmax, 1e-10);
+    check_feasible(t, ah, th, kind, target, &rep);
+    printf("planar all EQUAL: %d iterations, |alpha_hat - alpha| %.2e\n", rep.iterations, dmax);
+
+    /* an interior vertex without a row (NONE) changes nothing here */
+    kind[44] = CM_VROW_NONE;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_OK);
+    dmax = 0;
+    for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(ah[h] - alpha[h]));
+    CHECK_LE(dmax, 1e-10);
+    kind[44] = CM_VROW_EQUAL;
+
+    /* Gauss-Bonnet broken by 0.01 rad at one boundary vertex */
+    target[0] += 0.01;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_ERR_INFEASIBLE);
+    CHECK(strstr(err.message, "Gauss-Bonnet") != NULL);
+    printf("  expected error: %s\n", err.message);
+    target[0] -= 0.01;
+
+    /* boundary bounds too tight together (each one alone is fine): the sum
+     * of boundary corners is forced to (nb - 2) pi by Gauss-Bonnet */
+    for (int32_t v = 0; v < t->nv; v++)
+        if (bd[v]) { kind[v] = CM_VROW_AT_MOST; target[v] = sum[v] - 0.05; }
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_ERR_INFEASIBLE);
+    CHECK(strstr(err.message, "infeasible") != NULL);
+    printf("  expected error (%d iterations): %s\n", rep.iterations, err.message);
+
+    free(alpha); free(ah); free(th);
+    cm_tri_free(t);
+}
+
+/* The four-corner cycle through interior edge h: +d at the corners of i
+ * and -d at those of j in one face, the reverse in the other; A d = 0. */
+static void edge_cycle(const cm_tri *t, int32_t h, int32_t c[4], double sgn[4])
+{
+    int32_t g = t->twin[h];
+    c[0] = cm_next(h); sgn[0] = 1;
+    c[1] = cm_prev(h); sgn[1] = -1;
+    c[2] = cm_next(g); sgn[2] = 1;
+    c[3] = cm_prev(g); sgn[3] = -1;
+}
+
+/* Whether every inequality touched by the cycle of h is inactive by > tol. */
+static int cycle_free(const cm_tri *t, const double *a, double am, double tm, int32_t h, double tol)
+{
+    int32_t c[4];
+    double sg[4];
+    edge_cycle(t, h, c, sg);
+    for (int k = 0; k < 4; k++) {
+        if (a[c[k]] - am <= tol) return 0;
+        int32_t g = t->twin[c[k]];
+        if (g >= 0 && M_PI - tm - a[c[k]] - a[g] <= tol) return 0;
+    }
+    return 1;
+}
+
+static int feasible_point(const cm_tri *t, const double *a, const uint8_t *kind, const double *target,
+                          double am, double tm)
+{
+    int ok = 1;
+    double *sum = calloc((size_t)t->nv, sizeof *sum);
+    for (int32_t h = 0; h < 3 * t->nf; h++) {
+        sum[t->tri[cm_prev(h)]] += a[h];
+        if (a[h] < am - 1e-12) ok = 0;
+        if (t->twin[h] >= 0 && a[h] + a[t->twin[h]] > M_PI - tm + 1e-12) ok = 0;
+    }
+    for (int32_t v = 0; v < t->nv; v++)
+        if (kind[v] == CM_VROW_AT_MOST && sum[v] > target[v] - tm + 1e-12) ok = 0;
+    free(sum);
+    return ok;
+}
+
+static void test_sphere(int unweighted)
+{
+    double p[3 * 144];
+    cm_tri *t = planar_delaunay(12, 12, 0.3, p);
+    /* lift onto a sphere of radius 9 around the grid's centre: curvature
+     * makes interior sums < 2 pi, so the solution must differ from alpha */
+    for (int32_t v = 0; v < t->nv; v++) {
+        double x = p[3 * v] - 5.5, y = p[3 * v + 1] - 5.5, R = 9.0;
+        p[3 * v] = x; p[3 * v + 1] = y; p[3 * v + 2] = sqrt(R * R - x * x - y * y);
+    }
+    set_lengths(t, p);
+    int32_t nh = 3 * t->nf;
+    double *alpha = malloc(nh * sizeof *alpha), *ah = malloc(nh * sizeof *ah), *th = malloc(nh * sizeof *th);
+    double *grad = malloc(nh * sizeof *grad), *cand = malloc(nh * sizeof *cand);
+    uint8_t kind[144];
+    double target[144];
+    cm_tri_corner_angles(t, alpha);
+    natural_rows(t, kind, target);
+    cm_angle_params prm = {0};
+    prm.unweighted = unweighted;
+    cm_angle_report rep;
+    cm_error err;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, ah, th, &rep, &err), CM_OK);
+    check_feasible(t, ah, th, kind, target, &rep);
+    double dmax = 0;
+    for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(ah[h] - alpha[h]));
+    CHECK(dmax > 1e-4); /* the sphere is not flat: angles had to move */
+    CHECK_LE(rep.iterations, 40);
+    CHECK_NEAR(rep.objective, objective(nh, ah, alpha, unweighted), 1e-9 * fmax(1, rep.objective));
+    printf("sphere %s: %d iterations, objective %.6g, max change %.3g rad, primal %.1e dual %.1e gap %.1e, "
+           "active pos/del/bd %lld/%lld/%lld, theta [%.4g, %.4g]\n",
+           unweighted ? "unweighted" : "weighted", rep.iterations, rep.objective, dmax, rep.primal_residual,
+           rep.dual_residual, rep.gap, (long long)rep.active_positivity, (long long)rep.active_delaunay,
+           (long long)rep.active_boundary, rep.theta_min, rep.theta_max);
+
+    /* First-order optimality: along every edge cycle whose constraints are
+     * all inactive, the objective gradient must be orthogonal to it. */
+    for (int32_t h = 0; h < nh; h++) {
+        double w = unweighted ? 1.0 : 1.0 / (alpha[h] * alpha[h]);
+        grad[h] = 2 * w * (ah[h] - alpha[h]);
+    }
+    int nfree = 0, bad = 0;
+    double worst = 0;
+    for (int32_t h = 0; h < nh; h++) {
+        if (t->twin[h] < h || !cycle_free(t, ah, rep.angle_margin, rep.theta_margin, h, 1e-6)) continue;
+        int32_t c[4];
+        double sg[4], gd = 0, gs = 0;
+        edge_cycle(t, h, c, sg);
+        for (int k = 0; k < 4; k++) { gd += sg[k] * grad[c[k]]; gs = fmax(gs, fabs(grad[c[k]])); }
+        nfree++;
+        double rel = fabs(gd) / fmax(gs, 1e-3);
+        worst = fmax(worst, rel);
+        if (rel > 1e-7) bad++;
+    }
+    CHECK(nfree > 50);
+    CHECK_EQ_INT(bad, 0);
+    printf("  stationarity along %d free edge cycles: worst relative |g.d| %.2e\n", nfree, worst);
+
+    /* Random feasible competitors: the optimum plus random combinations of
+     * the free edge cycles (halved until feasible) never have a lower
+     * objective; nor does a small step either way along any other cycle
+     * when that step is feasible (the sign conditions on the multipliers
+     * of active constraints). */
+    double fopt = objective(nh, ah, alpha, unweighted);
+    int tried = 0, lower = 0;
+    for (int trial = 0; trial < 20; trial++) {
+        double scale = 0.02;
+        for (int shrink = 0; shrink < 30; shrink++, scale *= 0.5) {
+            memcpy(cand, ah, nh * sizeof *cand);
+            uint64_t saved = rng_state;
+            for (int32_t h = 0; h < nh; h++) {
+                if (t->twin[h] < h || !cycle_free(t, ah, rep.angle_margin, rep.theta_margin, h, 1e-6))
+                    continue;
+                int32_t c[4];
+                double sg[4], d = scale * (2 * urand() - 1);
+                edge_cycle(t, h, c, sg);
+                for (int k = 0; k < 4; k++) cand[c[k]] += sg[k] * d;
+            }
+            if (feasible_point(t, cand, kind, target, rep.angle_margin, rep.theta_margin)) break;
+            if (shrink < 29) rng_state = saved;
+        }
+        if (!feasible_point(t, cand, kind, target, rep.angle_margin, rep.theta_margin)) continue;
+        tried++;
+        if (objective(nh, cand, alpha, unweighted) < fopt - 1e-12 * fmax(1, fopt)) lower++;
+    }
+    CHECK(tried >= 10);
+    CHECK_EQ_INT(lower, 0);
+    int one_sided = 0, lower1 = 0;
+    for (int32_t h = 0; h < nh; h++) {
+        if (t->twin[h] < h || cycle_free(t, ah, rep.angle_margin, rep.theta_margin, h, 1e-6)) continue;
+        for (int sgn = -1; sgn <= 1; sgn += 2) {
+            int32_t c[4];
+            double sg[4];
+            memcpy(cand, ah, nh * sizeof *cand);
+            edge_cycle(t, h, c, sg);
+            for (int k = 0; k < 4; k++) cand[c[k]] += sg[k] * sgn * 1e-5;
+            if (!feasible_point(t, cand, kind, target, rep.angle_margin, rep.theta_margin)) continue;
+            one_sided++;
+            if (objective(nh, cand, alpha, unweighted) < fopt - 1e-12 * fmax(1, fopt)) lower1++;
+        }
+    }
+    CHECK(one_sided > 0);
+    CHECK_EQ_INT(lower1, 0);
+    printf("  %d random feasible competitors and %d one-sided steps at active constraints, %d lower\n",
+           tried, one_sided, lower + lower1);
+
+    free(alpha); free(ah); free(th); free(grad); free(cand);
+    cm_tri_free(t);
+}
+
+static int cancel_at_three(void *user, cm_stage stage, double fraction)
+{
+    int *calls = user;
+    (void)fraction;
+    CHECK_EQ_INT(stage, CM_STAGE_ANGLES);
+    return ++*calls >= 3;
+}
+
+static void test_errors(void)
+{
+    /* two triangles (a square): vertices 1 and 3 are ears (one corner);
+     * vertex 4 has no corners, so its row is ignored */
+    cm_tri *t = cm_tri_create(5, 2, 5, 2);
+    int32_t tri[6] = {0, 1, 2, 0, 2, 3};
+    memcpy(t->tri, tri, sizeof tri);
+    cm_tri_build_twins(t, NULL);
+    double p[15] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 5, 5, 5};
+    set_lengths(t, p);
+    double alpha[6], ah[6], th[6];
+    cm_tri_corner_angles(t, alpha);
+    uint8_t kind[5] = {CM_VROW_AT_MOST, CM_VROW_EQUAL, CM_VROW_AT_MOST, CM_VROW_AT_MOST, CM_VROW_EQUAL};
+    double target[5] = {2 * M_PI, M_PI, 2 * M_PI, 2 * M_PI, 2 * M_PI};
+    cm_angle_report rep;
+    cm_error err;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_ERR_INFEASIBLE);
+    CHECK_EQ_INT(err.index, 1);
+    CHECK(strstr(err.message, "vertex 1") != NULL);
+    printf("ear: %s\n", err.message);
+
+    /* the square with natural boundary solves (a right angle per ear) */
+    kind[1] = CM_VROW_AT_MOST;
+    target[1] = 2 * M_PI;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_OK);
+    check_feasible(t, ah, th, kind, target, &rep);
+    /* the diagonal is cocircular (theta = 0): pushed to the theta margin */
+    CHECK_EQ_INT(rep.active_delaunay, 1);
+    CHECK_NEAR(rep.theta_min, rep.theta_margin, 1e-8);
+
+    /* cancellation on the third progress call */
+    double p2[3 * 64];
+    cm_tri *g = planar_delaunay(8, 8, 0.3, p2);
+    for (int32_t v = 0; v < g->nv; v++) p2[3 * v + 2] = 0.05 * (p2[3 * v] - 3.5) * (p2[3 * v + 1] - 3.5);
+    set_lengths(g, p2);
+    double *ga = malloc(3 * g->nf * sizeof *ga), *gh = malloc(3 * g->nf * sizeof *gh);
+    double *gt = malloc(3 * g->nf * sizeof *gt);
+    uint8_t gk[64];
+    double gtar[64];
+    cm_tri_corner_angles(g, ga);
+    natural_rows(g, gk, gtar);
+    int calls = 0;
+    cm_progress prog = {cancel_at_three, &calls};
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, NULL, &prog, gh, gt, &rep, &err), CM_ERR_CANCELED);
+    CHECK_EQ_INT(calls, 3);
+    /* a saddle: runs to completion */
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, NULL, NULL, gh, gt, &rep, &err), CM_OK);
+    check_feasible(g, gh, gt, gk, gtar, &rep);
+    printf("saddle: %d iterations, objective %.4g\n", rep.iterations, rep.objective);
+
+    /* hitting max_iterations before the tolerance */
+    cm_angle_params prm = {0};
+    prm.max_iterations = 2;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_NOT_CONVERGED);
+    printf("  expected error: %s\n", err.message);
+
+    /* bad options */
+    prm.max_iterations = 0;
+    prm.angle_margin = -1;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_BAD_OPTION);
+    prm.angle_margin = 0;
+    prm.tolerance = -1e-3;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_BAD_OPTION);
+    /* an EQUAL vertex row that no margin-respecting corners can meet */
+    prm.tolerance = 0;
+    gk[9] = CM_VROW_EQUAL;
+    gtar[9] = 0.5e-3;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_INFEASIBLE);
+    CHECK_EQ_INT(err.index, 9);
+
+    free(ga); free(gh); free(gt);
+    cm_tri_free(g);
+    cm_tri_free(t);
+}
+
+int main(void)
+{
+    test_planar();
+    test_sphere(0);
+    test_sphere(1);
+    test_errors();
+    return cm_test_finish("angles");
+}
