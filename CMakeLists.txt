@@ -44,6 +44,16 @@ endif()
 add_executable(circlemap cli/main.c)
 target_link_libraries(circlemap PRIVATE circlemap_api circlemap_core)
 
+# circlemapd: the HTTP job service (libmicrohttpd), every server/*.c.
+find_path(MHD_INCLUDE_DIR microhttpd.h)
+find_library(MHD_LIBRARY microhttpd)
+file(GLOB CM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.c)
+if(CM_SERVER_SOURCES AND MHD_LIBRARY)
+  add_executable(circlemapd ${CM_SERVER_SOURCES})
+  target_include_directories(circlemapd PRIVATE ${CMAKE_SOURCE_DIR}/server ${MHD_INCLUDE_DIR})
+  target_link_libraries(circlemapd PRIVATE circlemap_api circlemap_core ${MHD_LIBRARY} Threads::Threads)
+endif()
+
 add_executable(make_sample tools/make_sample.c)
 target_link_libraries(make_sample PRIVATE m)
 
@@ -67,6 +77,15 @@ foreach(src ${CM_UNIT_TESTS})
     ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_SHARED_REFERENCE=${CM_SHARED_REFERENCE};CM_CLI=$<TARGET_FILE:circlemap>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
 
+# Integration tests: the real daemon on a loopback port, driven with curl.
+file(GLOB CM_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/integration/test_*.sh)
+foreach(src ${CM_INTEGRATION_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_test(NAME integration_${name} COMMAND bash ${src})
+  set_tests_properties(integration_${name} PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_DAEMON=$<TARGET_FILE_DIR:circlemap>/circlemapd;CM_CLI=$<TARGET_FILE:circlemap>;CM_MAKE_SAMPLE=$<TARGET_FILE:make_sample>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+endforeach()
+
 # CLI-level tests (shell scripts driving the real binary).
 file(GLOB CM_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cli/test_*.sh)
 foreach(src ${CM_CLI_TESTS})
@@ -77,6 +96,8 @@ foreach(src ${CM_CLI_TESTS})
 endforeach()
 
 if(CM_FUZZ)
+  # Instrument the library too, so that the fuzzers see coverage inside it.
+  target_compile_options(circlemap_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
   file(GLOB CM_FUZZERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_*.c)
   foreach(src ${CM_FUZZERS})
     get_filename_component(name ${src} NAME_WE)

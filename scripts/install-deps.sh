@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# install-deps.sh - install the Debian 12 packages circlemap builds and tests with.
+#
+# Idempotent: asks dpkg which packages are already installed and runs
+# `apt-get update` + `apt-get install` only for the missing ones, so a second
+# run does nothing and needs no network. Works as root directly, otherwise
+# through sudo when sudo exists. Set CM_SKIP_DEPS=1 to skip it entirely (for
+# machines that are not Debian and have the libraries some other way).
+#
+# Why each package:
+#   build-essential cmake pkg-config   the C/C++ toolchain and the build
+#   clang libclang-rt-14-dev           libFuzzer and the sanitizer runtimes for clang
+#   libsuitesparse-dev                 CHOLMOD (sparse Cholesky for Newton, paper 4.2)
+#   libopenblas0-pthread               a fast BLAS under CHOLMOD's supernodal factorisation
+#   libjansson-dev                     JSON (stats files, the API documents)
+#   libmicrohttpd-dev                  the HTTP daemon (server/)
+#   libtinygltf-dev nlohmann-json3-dev                    glTF input (core/gltf.cc)
+#   python3                            shared/tools scripts (mesh checks, subdivision)
+#   curl                               the daemon's integration tests
+set -euo pipefail
+
+PACKAGES=(
+    build-essential cmake pkg-config
+    clang libclang-rt-14-dev
+    libsuitesparse-dev libopenblas0-pthread
+    libjansson-dev libmicrohttpd-dev libtinygltf-dev nlohmann-json3-dev
+    python3 curl
+)
+
+log() { printf 'install-deps: %s\n' "$*"; }
+
+if [[ "${CM_SKIP_DEPS:-0}" == "1" ]]; then
+    log "CM_SKIP_DEPS=1: not checking system packages"
+    exit 0
+fi
+
+if ! command -v dpkg-query >/dev/null 2>&1 || ! command -v apt-get >/dev/null 2>&1; then
+    log "this is not a Debian-like system (no dpkg-query/apt-get)."
+    log "install these packages' equivalents by hand, then rerun with CM_SKIP_DEPS=1:"
+    log "  ${PACKAGES[*]}"
+    exit 1
+fi
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+    status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+    if [[ "$status" != "install ok installed" ]]; then
+        missing+=("$p")
+    fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+    log "all ${#PACKAGES[@]} packages already installed"
+    exit 0
+fi
+
+log "missing: ${missing[*]}"
+
+SUDO=()
+if [[ "$(id -u)" -ne 0 ]]; then
+    if command -v sudo >/dev/null 2>&1; then
+        SUDO=(sudo)
+        log "not root: using sudo"
+    else
+        log "not root and sudo is not available: run as root: apt-get install ${missing[*]}"
+        exit 1
+    fi
+fi
+
+export DEBIAN_FRONTEND=noninteractive
+log "running: apt-get update"
+"${SUDO[@]}" apt-get update
+log "running: apt-get install -y --no-install-recommends ${missing[*]}"
+"${SUDO[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+
+# Check again, so that a package apt silently skipped is reported here
+# rather than as a confusing CMake error later.
+still=()
+for p in "${missing[@]}"; do
+    status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
+    [[ "$status" == "install ok installed" ]] || still+=("$p")
+done
+if [[ ${#still[@]} -gt 0 ]]; then
+    log "still missing after install: ${still[*]}"
+    exit 1
+fi
+log "installed ${#missing[@]} package(s)"

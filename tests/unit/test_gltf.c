@@ -1,0 +1,1145 @@
+/* test_gltf.c - core/gltf.cc on small glTF documents built here: the three
+ * triangle modes, index types, sparse and quantized positions, node
+ * transforms, welding, every refusal (compressed extensions, external URIs,
+ * overruns, bad indices, several primitives, garbage), and writing UVs back:
+ * the output is taken apart with an independent reader (jansson + base64
+ * here) to check TEXCOORD_0, the moved old set, materials, nodes, extras,
+ * images and the ear-split rewrite. */
+#include "testlib.h"
+#include "gltf.h"
+#include "mesh.h"
+#include "result.h"
+#include <jansson.h>
+#include <stdint.h>
+#include <string.h>
+
+/* ---- building documents ------------------------------------------------- */
+
+typedef struct blob {
+    uint8_t b[4096];
+    size_t n;
+} blob;
+
+static void put_u8(blob *x, unsigned v) { x->b[x->n++] = (uint8_t)v; }
+static void put_u16(blob *x, unsigned v) { put_u8(x, v & 0xff); put_u8(x, v >> 8); }
+static void put_u32(blob *x, uint32_t v) { put_u16(x, v & 0xffff); put_u16(x, v >> 16); }
+static void put_f32(blob *x, float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, 4);
+    put_u32(x, u);
+}
+static void pad4(blob *x) { while (x->n % 4) put_u8(x, 0); }
+
+static const float square[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+static void put_square(blob *x)
+{
+    for (int v = 0; v < 4; v++)
+        for (int c = 0; c < 3; c++) put_f32(x, square[v][c]);
+}
+
+static const char b64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+static char *base64(const uint8_t *p, size_t n)
+{
+    char *s = malloc(4 * (n / 3 + 1) + 1), *o = s;
+    for (size_t i = 0; i < n; i += 3) {
+        uint32_t v = (uint32_t)p[i] << 16 | (i + 1 < n ? (uint32_t)p[i + 1] << 8 : 0) | (i + 2 < n ? p[i + 2] : 0);
+        *o++ = b64[v >> 18 & 63];
+        *o++ = b64[v >> 12 & 63];
+        *o++ = i + 1 < n ? b64[v >> 6 & 63] : '=';
+        *o++ = i + 2 < n ? b64[v & 63] : '=';
+    }
+    *o = 0;
+    return s;
+}
+
+static uint8_t *unbase64(const char *s, size_t *n)
+{
+    size_t len = strlen(s);
+    uint8_t *out = malloc(len / 4 * 3 + 3);
+    uint32_t acc = 0;
+    int bits = 0;
+    *n = 0;
+    for (size_t i = 0; i < len && s[i] != '='; i++) {
+        const char *q = strchr(b64, s[i]);
+        if (!q || !*q) continue;
+        acc = acc << 6 | (uint32_t)(q - b64);
+        bits += 6;
+        if (bits >= 8) {
+            bits -= 8;
+            out[(*n)++] = (uint8_t)(acc >> bits);
+        }
+    }
+    return out;
+}
+
+/* A .gltf text: body (with ' for ") inside {asset, BODY, buffers:[x]}. */
+static char *doc(const char *body, const blob *x)
+{
+    char *enc = base64(x->b, x->n);
+    size_t cap = strlen(body) + strlen(enc) + 256;
+    char *s = malloc(cap);
+    snprintf(s, cap, "{'asset':{'version':'2.0'},%s,'buffers':[{'byteLength':%zu,"
+             "'uri':'data:application/octet-stream;base64,%s'}]}", body, x->n, enc);
+    for (char *c = s; *c; c++)
+        if (*c == '\'') *c = '"';
+    free(enc);
+    return s;
+}
+
+/* Same with a single quote translation but no buffer (for refusals). */
+static char *text(const char *body)
+{
+    char *s = strdup(body);
+    for (char *c = s; *c; c++)
+        if (*c == '\'') *c = '"';
+    return s;
+}
+
+static cm_status rd(const char *s, const cm_gltf_options *o, cm_gltf **d, cm_mesh **m, cm_error *e)
+{
+    return cm_gltf_read(s, strlen(s), o, d, m, e);
+}
+
+/* Read and expect status st; frees everything. */
+static void expect(const char *s, const cm_gltf_options *o, cm_status st, const char *needle)
+{
+    cm_gltf *d = (cm_gltf *)1;
+    cm_mesh *m = (cm_mesh *)1;
+    cm_error e;
+    cm_status got = rd(s, o, &d, &m, &e);
+    CHECK_EQ_INT(got, st);
+    if (st != CM_OK) CHECK(d == NULL && m == NULL);
+    CHECK_EQ_INT(e.status, got);
+    if (getenv("CM_TEST_VERBOSE")) printf("  %s: %s\n", cm_status_name(got), e.message);
+    if (needle && !strstr(e.message, needle)) {
+        fprintf(stderr, "message \"%s\" lacks \"%s\"\n", e.message, needle);
+        CHECK(0);
+    }
+    cm_gltf_free(d == (cm_gltf *)1 ? NULL : d);
+    cm_mesh_free(m == (cm_mesh *)1 ? NULL : m);
+}
+
+static int tri_is(const cm_mesh *m, int f, int a, int b, int c)
+{
+    return m->tri[3 * f] == a && m->tri[3 * f + 1] == b && m->tri[3 * f + 2] == c;
+}
+
+/* ---- reading ------------------------------------------------------------ */
+
+/* bufferView 0: indices (ushort), bufferView 1: positions; one square. */
+static const char *square_body =
+    "'scene':0,'scenes':[{'nodes':[0]}],'nodes':[{'mesh':0}],"
+    "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+    "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+    "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+    "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3','min':[0,0,0],'max':[1,1,0]}]";
+
+static void square_blob(blob *x)
+{
+    x->n = 0;
+    unsigned idx[6] = {0, 1, 2, 0, 2, 3};
+    for (int i = 0; i < 6; i++) put_u16(x, idx[i]);
+    put_square(x);
+}
+
+static void test_square(void)
+{
+    blob x;
+    square_blob(&x);
+    char *s = doc(square_body, &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nv, 4);
+        CHECK_EQ_INT(m->nf, 2);
+        CHECK(tri_is(m, 0, 0, 1, 2) && tri_is(m, 1, 0, 2, 3));
+        CHECK_EQ_INT(m->input_faces, 2);
+        CHECK_EQ_INT(m->welded_vertices, 0);
+        CHECK(m->weld_rep != NULL && m->weld_rep[3] == 3);
+        CHECK(m->tri_line == NULL && m->normals == NULL);
+        CHECK_NEAR(m->pos[3 * 2 + 0], 1.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 2 + 1], 1.0, 0.0);
+        CHECK_EQ_INT(cm_gltf_is_binary(d), 0);
+        CHECK_EQ_INT(cm_mesh_vertex_count(m), 4);
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+static void test_strip_fan(void)
+{
+    /* Strip with a restart: indices 0 1 2 2 3 4 give (0,1,2), two
+     * degenerate triangles (dropped), and i = 3 (odd): (2, 4, 3). */
+    blob x = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 2, 3, 4};
+    for (int i = 0; i < 6; i++) put_u8(&x, idx[i]);
+    pad4(&x);
+    for (int v = 0; v < 5; v++) { put_f32(&x, (float)v); put_f32(&x, (float)(v % 2)); put_f32(&x, 0); }
+    char *s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0,'mode':5}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':6},{'buffer':0,'byteOffset':8,'byteLength':60}],"
+                  "'accessors':[{'bufferView':0,'componentType':5121,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5126,'count':5,'type':'VEC3'}]", &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nf, 2);
+        CHECK_EQ_INT(m->input_faces, 4);
+        CHECK(tri_is(m, 0, 0, 1, 2));
+        CHECK(tri_is(m, 1, 2, 4, 3));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* Strip without indices: (0,1,2), (1,3,2). */
+    x.n = 0;
+    put_square(&x);
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':0},'mode':5}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':48}],"
+            "'accessors':[{'bufferView':0,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nf, 2);
+        CHECK(tri_is(m, 0, 0, 1, 2) && tri_is(m, 1, 1, 3, 2));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* Fan without indices over 5 vertices: (0,1,2), (0,2,3), (0,3,4). */
+    x.n = 0;
+    for (int v = 0; v < 5; v++) { put_f32(&x, (float)v); put_f32(&x, (float)(v * v)); put_f32(&x, 0); }
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':0},'mode':6}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':60}],"
+            "'accessors':[{'bufferView':0,'componentType':5126,'count':5,'type':'VEC3'}]", &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nf, 3);
+        CHECK(tri_is(m, 0, 0, 1, 2) && tri_is(m, 1, 0, 2, 3) && tri_is(m, 2, 0, 3, 4));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* TRIANGLES without indices, 7 vertices: 2 triangles, 1 left over. */
+    x.n = 0;
+    for (int v = 0; v < 7; v++) { put_f32(&x, (float)v); put_f32(&x, (float)(v % 3)); put_f32(&x, 1); }
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':0}}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':84}],"
+            "'accessors':[{'bufferView':0,'componentType':5126,'count':7,'type':'VEC3'}]", &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nv, 7);
+        CHECK_EQ_INT(m->nf, 2);
+        CHECK(tri_is(m, 1, 3, 4, 5));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+static void test_uint_indices_and_stride(void)
+{
+    /* uint32 indices, positions interleaved with a 4-byte pad (stride 16). */
+    blob x = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 0, 2, 3};
+    for (int i = 0; i < 6; i++) put_u32(&x, idx[i]);
+    for (int v = 0; v < 4; v++) {
+        for (int c = 0; c < 3; c++) put_f32(&x, square[v][c] * 2);
+        put_f32(&x, -99);
+    }
+    char *s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':24},"
+                  "{'buffer':0,'byteOffset':24,'byteLength':64,'byteStride':16}],"
+                  "'accessors':[{'bufferView':0,'componentType':5125,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nf, 2);
+        CHECK_NEAR(m->pos[3 * 3 + 1], 2.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 3 + 0], 0.0, 0.0);
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* A stride smaller than the element. */
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':24},"
+            "{'buffer':0,'byteOffset':24,'byteLength':64,'byteStride':8}],"
+            "'accessors':[{'bufferView':0,'componentType':5125,'count':6,'type':'SCALAR'},"
+            "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
+    expect(s, NULL, CM_ERR_PARSE, "byteStride 8");
+    free(s);
+}
+
+static void test_sparse(void)
+{
+    /* Square plus sparse: vertex 2 becomes (2, 2, 5). */
+    blob x;
+    square_blob(&x);
+    size_t sparse_at = x.n;
+    put_u16(&x, 2);
+    pad4(&x);
+    put_f32(&x, 2); put_f32(&x, 2); put_f32(&x, 5);
+    char body[2048];
+    snprintf(body, sizeof body,
+             "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+             "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48},"
+             "{'buffer':0,'byteOffset':%zu,'byteLength':2},{'buffer':0,'byteOffset':%zu,'byteLength':12}],"
+             "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+             "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3','sparse':{'count':1,"
+             "'indices':{'bufferView':2,'componentType':5123},'values':{'bufferView':3}}}]",
+             sparse_at, sparse_at + 4);
+    char *s = doc(body, &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_NEAR(m->pos[6], 2.0, 0.0);
+        CHECK_NEAR(m->pos[7], 2.0, 0.0);
+        CHECK_NEAR(m->pos[8], 5.0, 0.0);
+        CHECK_NEAR(m->pos[3], 1.0, 0.0);
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* Sparse index 9 >= count 4. */
+    x.b[sparse_at] = 9;
+    s = doc(body, &x);
+    expect(s, NULL, CM_ERR_INDEX_RANGE, "sparse index 9");
+    free(s);
+
+    /* Sparse values past their view: count 2 with a 12-byte view. */
+    x.b[sparse_at] = 1;
+    char body2[2048];
+    snprintf(body2, sizeof body2, "%s", body);
+    char *c = strstr(body2, "'count':1,");
+    c[8] = '2';
+    s = doc(body2, &x);
+    expect(s, NULL, CM_ERR_INDEX_RANGE, "sparse");
+    free(s);
+}
+
+static void test_quantized(void)
+{
+    /* ushort normalized positions (KHR_mesh_quantization). */
+    blob x = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 0, 2, 3};
+    for (int i = 0; i < 6; i++) put_u16(&x, idx[i]);
+    for (int v = 0; v < 4; v++) {
+        for (int c = 0; c < 3; c++) put_u16(&x, square[v][c] ? 65535u : (c == 2 ? 32768u : 0u));
+        put_u16(&x, 0); /* pad each element to 8 bytes */
+    }
+    char *s = doc("'extensionsUsed':['KHR_mesh_quantization'],'extensionsRequired':['KHR_mesh_quantization'],"
+                  "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':12},"
+                  "{'buffer':0,'byteOffset':12,'byteLength':32,'byteStride':8}],"
+                  "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5123,'normalized':true,'count':4,'type':'VEC3'}]", &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_NEAR(m->pos[3 * 2 + 0], 1.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 2 + 1], 1.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 2 + 2], 32768.0 / 65535.0, 1e-15);
+        CHECK_NEAR(m->pos[3 * 3 + 0], 0.0, 0.0);
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* signed byte normalized: -128 and -127 both decode to -1, 127 to 1;
+     * not normalized: the integer itself. */
+    for (int norm = 0; norm <= 1; norm++) {
+        x.n = 0;
+        int8_t vals[3][3] = {{-128, 0, 0}, {127, 0, 0}, {0, 127, -127}};
+        for (int v = 0; v < 3; v++) {
+            for (int c = 0; c < 3; c++) put_u8(&x, (uint8_t)vals[v][c]);
+            put_u8(&x, 0);
+        }
+        s = doc(norm ? "'meshes':[{'primitives':[{'attributes':{'POSITION':0}}]}],"
+                       "'bufferViews':[{'buffer':0,'byteLength':12,'byteStride':4}],"
+                       "'accessors':[{'bufferView':0,'componentType':5120,'normalized':true,'count':3,'type':'VEC3'}]"
+                     : "'meshes':[{'primitives':[{'attributes':{'POSITION':0}}]}],"
+                       "'bufferViews':[{'buffer':0,'byteLength':12,'byteStride':4}],"
+                       "'accessors':[{'bufferView':0,'componentType':5120,'count':3,'type':'VEC3'}]", &x);
+        CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+        if (m) {
+            CHECK_NEAR(m->pos[0], norm ? -1.0 : -128.0, 0.0);
+            CHECK_NEAR(m->pos[3], norm ? 1.0 : 127.0, 0.0);
+            CHECK_NEAR(m->pos[8], norm ? -1.0 : -127.0, 0.0);
+        }
+        cm_gltf_free(d);
+        cm_mesh_free(m);
+        free(s);
+    }
+}
+
+static void test_transforms(void)
+{
+    blob x;
+    square_blob(&x);
+    const char *rest = "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+                       "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+                       "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+                       "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]";
+    char body[4096];
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+
+    /* Non-uniform scale then translation: (x, y) -> (10 + 2x, 3y). */
+    snprintf(body, sizeof body, "'scene':0,'scenes':[{'nodes':[0]}],"
+             "'nodes':[{'mesh':0,'scale':[2,3,1],'translation':[10,0,0]}],%s", rest);
+    char *s = doc(body, &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_NEAR(m->pos[0], 10.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 2 + 0], 12.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 2 + 1], 3.0, 0.0);
+        CHECK_NEAR(m->pos[3 * 3 + 1], 3.0, 0.0);
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* Parent translation (0, 0, 5) > child rotation of 90 degrees about z
+     * > grandchild with a matrix scaling x by 4; the mesh is on the
+     * grandchild. (1,0,0) -> (4,0,0) -> (0,4,0) -> (0,4,5). Scene 1 is the
+     * default; scene 0 instances the mesh without transforms (not used). */
+    snprintf(body, sizeof body, "'scene':1,'scenes':[{'nodes':[3]},{'nodes':[0]}],"
+             "'nodes':[{'children':[1],'translation':[0,0,5]},"
+             "{'children':[2],'rotation':[0,0,0.70710678118654752,0.70710678118654752]},"
+             "{'mesh':0,'matrix':[4,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]},{'mesh':0}],%s", rest);
+    s = doc(body, &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_NEAR(m->pos[3 * 1 + 0], 0.0, 1e-12);
+        CHECK_NEAR(m->pos[3 * 1 + 1], 4.0, 1e-12);
+        CHECK_NEAR(m->pos[3 * 1 + 2], 5.0, 1e-12);
+        CHECK_NEAR(m->pos[3 * 3 + 0], -1.0, 1e-12); /* (0,1,0) -> (-1,0,0) */
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* No scene: root nodes in order; node 1 (a child of 0) comes after 0's
+     * subtree. A cycle elsewhere (2 <-> 3) must not hang. */
+    snprintf(body, sizeof body, "'nodes':[{'children':[1],'translation':[7,0,0]},{'mesh':0},"
+             "{'children':[3]},{'children':[2]}],%s", rest);
+    s = doc(body, &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) CHECK_NEAR(m->pos[0], 7.0, 0.0);
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+
+    /* A child index out of range, a matrix of the wrong size. */
+    snprintf(body, sizeof body, "'scenes':[{'nodes':[0]}],'nodes':[{'children':[5]},{'mesh':0}],%s", rest);
+    s = doc(body, &x);
+    expect(s, NULL, CM_ERR_INDEX_RANGE, "node reference 5");
+    free(s);
+    snprintf(body, sizeof body, "'scenes':[{'nodes':[0]}],'nodes':[{'mesh':0,'matrix':[1,0,0]}],%s", rest);
+    s = doc(body, &x);
+    expect(s, NULL, CM_ERR_PARSE, "matrix has 3 numbers");
+    free(s);
+    /* Overflow to infinity through a huge scale. */
+    snprintf(body, sizeof body, "'scenes':[{'nodes':[0]}],'nodes':[{'mesh':0,'scale':[1e308,1e308,1]}],%s", rest);
+    s = doc(body, &x);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK); /* 1e308 * 1 is finite */
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+    snprintf(body, sizeof body, "'scenes':[{'nodes':[0]}],'nodes':[{'scale':[1e308,1,1],'children':[1]},"
+             "{'mesh':0,'scale':[10,1,1]}],%s", rest);
+    s = doc(body, &x);
+    expect(s, NULL, CM_ERR_NONFINITE, "not finite");
+    free(s);
+}
+
+static void test_weld(void)
+{
+    /* 6 vertices: 4 = 1 (bitwise), 5 = 0 up to the sign of zero. */
+    blob x = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 5, 2, 3};
+    for (int i = 0; i < 6; i++) put_u16(&x, idx[i]);
+    put_square(&x);
+    put_f32(&x, 1); put_f32(&x, 0); put_f32(&x, 0);
+    put_f32(&x, -0.0f); put_f32(&x, 0); put_f32(&x, -0.0f);
+    char *s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':72}],"
+                  "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5126,'count':6,'type':'VEC3'}]", &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nv, 6);
+        CHECK_EQ_INT(m->welded_vertices, 2);
+        CHECK_EQ_INT(m->weld_rep[4], 1);
+        CHECK_EQ_INT(m->weld_rep[5], 0);
+        CHECK(tri_is(m, 1, 0, 2, 3));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    cm_gltf_options keep = {1, 0, 0, 0};
+    CHECK_EQ_INT(rd(s, &keep, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->welded_vertices, 0);
+        CHECK(m->weld_rep == NULL);
+        CHECK(tri_is(m, 1, 5, 2, 3));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+static void test_refusals(void)
+{
+    blob x;
+    square_blob(&x);
+    char body[4096];
+    char *s;
+
+    /* Compressed geometry and unknown required extensions; harmless ones pass. */
+    const char *exts[] = {"KHR_draco_mesh_compression", "EXT_meshopt_compression", "EXT_made_up"};
+    for (int i = 0; i < 3; i++) {
+        snprintf(body, sizeof body, "'extensionsUsed':['%s'],'extensionsRequired':['%s'],%s", exts[i], exts[i],
+                 square_body);
+        s = doc(body, &x);
+        char needle[128];
+        snprintf(needle, sizeof needle, "required extension %s cannot be read", exts[i]);
+        expect(s, NULL, CM_ERR_UNSUPPORTED, needle);
+        free(s);
+    }
+    snprintf(body, sizeof body, "'extensionsUsed':['KHR_materials_unlit','KHR_texture_transform'],"
+             "'extensionsRequired':['KHR_materials_unlit','KHR_texture_transform'],%s", square_body);
+    s = doc(body, &x);
+    expect(s, NULL, CM_OK, NULL);
+    free(s);
+
+    /* External buffer URIs are never opened. */
+    const char *uris[] = {"square.bin", "/etc/passwd", "file:///etc/hostname", "http://example.com/x.bin"};
+    for (int i = 0; i < 4; i++) {
+        snprintf(body, sizeof body, "{'asset':{'version':'2.0'},%s,'buffers':[{'byteLength':60,'uri':'%s'}]}",
+                 square_body, uris[i]);
+        s = text(body);
+        expect(s, NULL, CM_ERR_UNSUPPORTED, uris[i]);
+        free(s);
+    }
+    /* A data: URI that is not base64. */
+    snprintf(body, sizeof body, "{'asset':{'version':'2.0'},%s,'buffers':[{'byteLength':3,'uri':'data:,abc'}]}",
+             square_body);
+    s = text(body);
+    expect(s, NULL, CM_ERR_UNSUPPORTED, "not base64");
+    free(s);
+
+    /* An accessor overrunning its view, a view overrunning its buffer,
+     * an offset near 2^64. */
+    const char *over[] = {
+        "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+        "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+        "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+        "{'bufferView':1,'componentType':5126,'count':5,'type':'VEC3'}]",
+        "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+        "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':60}],"
+        "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+        "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]",
+        "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+        "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+        "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+        "{'bufferView':1,'byteOffset':18446744073709551612,'componentType':5126,'count':4,'type':'VEC3'}]",
+        "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+        "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+        "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+        "{'bufferView':7,'componentType':5126,'count':4,'type':'VEC3'}]",
+        "'meshes':[{'primitives':[{'attributes':{'POSITION':3},'indices':0}]}],"
+        "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+        "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+        "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]",
+    };
+    const char *needles[] = {"overrun bufferView 1", "outside buffer 0", "overrun", "bufferView 7", "accessor 3"};
+    for (int i = 0; i < 5; i++) {
+        s = doc(over[i], &x);
+        expect(s, NULL, CM_ERR_INDEX_RANGE, needles[i]);
+        free(s);
+    }
+
+    /* An index out of range: index 7 at position 4 of the list. */
+    blob y;
+    square_blob(&y);
+    y.b[2 * 4] = 7;
+    s = doc(square_body, &y);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_ERR_INDEX_RANGE);
+    CHECK_EQ_INT(e.index, 4);
+    CHECK(strstr(e.message, "index 7 at position 4") != NULL);
+    free(s);
+
+    /* A non-finite position. */
+    square_blob(&y);
+    uint32_t nan = 0x7fc00000u;
+    memcpy(y.b + 12 + 12 * 2 + 4, &nan, 4);
+    s = doc(square_body, &y);
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_ERR_NONFINITE);
+    CHECK_EQ_INT(e.index, 2);
+    free(s);
+
+    /* Garbage, truncated GLB, syntax error with its line, deep nesting,
+     * empty input, no triangles, a wrong GLB version. */
+    const char garbage[] = "\x01\x02\xff\xfe garbage \x00 bytes";
+    CHECK_EQ_INT(cm_gltf_read(garbage, sizeof garbage, NULL, &d, &m, &e), CM_ERR_PARSE);
+    CHECK_EQ_INT(cm_gltf_read("glTF\x02\x00\x00\x00", 8, NULL, &d, &m, &e), CM_ERR_PARSE);
+    const char glb1[20] = "glTF\x01\x00\x00\x00\x14\x00\x00\x00\x00\x00\x00\x00JSON";
+    CHECK_EQ_INT(cm_gltf_read(glb1, 20, NULL, &d, &m, &e), CM_ERR_UNSUPPORTED);
+    s = text("{'asset':{'version':'2.0'},\n'meshes':[\n{'primitives': oops}]}");
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_ERR_PARSE);
+    CHECK_EQ_INT(e.line, 3);
+    free(s);
+    char *deep = malloc(20001);
+    for (int i = 0; i < 10000; i++) { deep[i] = '['; deep[10000 + i] = ']'; }
+    deep[20000] = 0;
+    {
+        size_t n = strlen(deep) + 64;
+        char *t = malloc(n);
+        snprintf(t, n, "{\"asset\":{\"version\":\"2.0\",\"extras\":%s}}", deep);
+        CHECK_EQ_INT(rd(t, NULL, &d, &m, &e), CM_ERR_PARSE);
+        CHECK(strstr(e.message, "nested deeper") != NULL);
+        free(t);
+    }
+    free(deep);
+    CHECK_EQ_INT(cm_gltf_read("", 0, NULL, &d, &m, &e), CM_ERR_EMPTY);
+    s = text("{'asset':{'version':'2.0'}}");
+    expect(s, NULL, CM_ERR_EMPTY, "no triangle primitive");
+    free(s);
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0,'mode':1}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+            "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+            "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
+    expect(s, NULL, CM_ERR_EMPTY, NULL);
+    cm_gltf_options pick = {0, 1, 0, 0};
+    expect(s, &pick, CM_ERR_BAD_OPTION, "mode 1 (LINES)");
+    free(s);
+    /* A strip of 2 vertices has no triangle. */
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':0},'mode':5}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':24}],"
+            "'accessors':[{'bufferView':0,'componentType':5126,'count':2,'type':'VEC3'}]", &x);
+    expect(s, NULL, CM_ERR_EMPTY, "no triangles");
+    free(s);
+    /* An image whose bufferView lies outside its buffer (tinygltf itself
+     * would index past the buffer). */
+    s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+            "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48},"
+            "{'buffer':0,'byteOffset':50,'byteLength':20}],"
+            "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+            "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}],"
+            "'images':[{'bufferView':2,'mimeType':'image/png'}]", &x);
+    expect(s, NULL, CM_ERR_INDEX_RANGE, "image 0");
+    free(s);
+}
+
+static void test_two_primitives(void)
+{
+    blob x;
+    square_blob(&x);
+    char *s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0},"
+                  "{'attributes':{'POSITION':1},'mode':4}]},"
+                  "{'primitives':[{'attributes':{'POSITION':1},'mode':0}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+                  "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
+    expect(s, NULL, CM_ERR_BAD_OPTION, "mesh 0 primitive 0 (2 triangles), mesh 0 primitive 1 (1 triangles)");
+    cm_gltf_options pick = {0, 1, 0, 1};
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, &pick, &d, &m, &e), CM_OK);
+    if (m) {
+        CHECK_EQ_INT(m->nf, 1);
+        CHECK(tri_is(m, 0, 0, 1, 2));
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    pick.primitive_index = 2;
+    expect(s, &pick, CM_ERR_BAD_OPTION, "no primitive 2");
+    pick.mesh_index = 3;
+    expect(s, &pick, CM_ERR_BAD_OPTION, "mesh 3 does not exist");
+    pick.mesh_index = 1;
+    pick.primitive_index = 0;
+    expect(s, &pick, CM_ERR_BAD_OPTION, "POINTS");
+    free(s);
+}
+
+/* ---- writing: an independent reader of the output ----------------------- */
+
+typedef struct out_doc {
+    json_t *root;
+    uint8_t *buf[8];
+    size_t len[8];
+    int nbuf;
+} out_doc;
+
+static int parse_out(const char *p, size_t n, int binary, out_doc *o)
+{
+    memset(o, 0, sizeof *o);
+    json_error_t je;
+    const uint8_t *bin = NULL;
+    size_t binlen = 0;
+    if (binary) {
+        uint32_t total, jlen;
+        if (n < 20 || memcmp(p, "glTF", 4)) return 0;
+        memcpy(&total, p + 8, 4);
+        memcpy(&jlen, p + 12, 4);
+        if (total != n || memcmp(p + 16, "JSON", 4) || jlen % 4) return 0;
+        o->root = json_loadb(p + 20, jlen, 0, &je);
+        if (20 + jlen + 8 <= n && !memcmp(p + 20 + jlen + 4, "BIN\0", 4)) {
+            uint32_t bl;
+            memcpy(&bl, p + 20 + jlen, 4);
+            bin = (const uint8_t *)p + 28 + jlen;
+            binlen = bl;
+        }
+    } else {
+        o->root = json_loadb(p, n, 0, &je);
+    }
+    if (!o->root) return 0;
+    json_t *bufs = json_object_get(o->root, "buffers");
+    for (size_t i = 0; i < json_array_size(bufs) && i < 8; i++) {
+        const char *uri = json_string_value(json_object_get(json_array_get(bufs, i), "uri"));
+        if (uri) {
+            const char *c = strchr(uri, ',');
+            o->buf[i] = unbase64(c ? c + 1 : "", &o->len[i]);
+        } else if (i == 0 && bin) {
+            o->buf[i] = malloc(binlen);
+            memcpy(o->buf[i], bin, binlen);
+            o->len[i] = binlen;
+        }
+        o->nbuf++;
+    }
+    return 1;
+}
+
+static void free_out(out_doc *o)
+{
+    json_decref(o->root);
+    for (int i = 0; i < 8; i++) free(o->buf[i]);
+}
+
+static json_t *path(json_t *j, const char *a, int i)
+{
+    return json_array_get(json_object_get(j, a), (size_t)i);
+}
+
+/* Float or uint32 components of accessor ai, into vals (at most cap). */
+static int accessor_values(out_doc *o, int ai, double *vals, int cap, int *count, int *ncomp)
+{
+    json_t *a = path(o->root, "accessors", ai);
+    if (!a || json_object_get(a, "sparse")) return 0;
+    const char *type = json_string_value(json_object_get(a, "type"));
+    int nc = !strcmp(type, "SCALAR") ? 1 : type[3] - '0';
+    int ct = (int)json_integer_value(json_object_get(a, "componentType"));
+    int n = (int)json_integer_value(json_object_get(a, "count"));
+    json_t *v = path(o->root, "bufferViews", (int)json_integer_value(json_object_get(a, "bufferView")));
+    int b = (int)json_integer_value(json_object_get(v, "buffer"));
+    size_t off = (size_t)json_integer_value(json_object_get(v, "byteOffset")) +
+                 (size_t)json_integer_value(json_object_get(a, "byteOffset"));
+    size_t cs = ct == 5126 || ct == 5125 ? 4 : ct == 5123 ? 2 : 1;
+    size_t stride = json_object_get(v, "byteStride") ? (size_t)json_integer_value(json_object_get(v, "byteStride"))
+                                                     : cs * (size_t)nc;
+    if (b >= o->nbuf || n * nc > cap || off + stride * (size_t)(n - 1) + cs * (size_t)nc > o->len[b]) return 0;
+    for (int i = 0; i < n; i++)
+        for (int c = 0; c < nc; c++) {
+            const uint8_t *q = o->buf[b] + off + stride * (size_t)i + cs * (size_t)c;
+            uint32_t u = 0;
+            memcpy(&u, q, cs);
+            float f;
+            memcpy(&f, &u, 4);
+            vals[i * nc + c] = ct == 5126 ? f : (double)u;
+        }
+    *count = n;
+    *ncomp = nc;
+    return 1;
+}
+
+static int attr(out_doc *o, const char *name)
+{
+    json_t *p = path(path(o->root, "meshes", 0), "primitives", 0);
+    json_t *a = json_object_get(json_object_get(p, "attributes"), name);
+    return a ? (int)json_integer_value(a) : -1;
+}
+
+/* Square with NORMAL, TEXCOORD_0, a textured material shared by a second
+ * primitive, node TRS and extras, and a data: image. */
+static char *textured_doc(void)
+{
+    blob x;
+    square_blob(&x);
+    for (int v = 0; v < 4; v++) { put_f32(&x, 0); put_f32(&x, 0); put_f32(&x, 1); }      /* normals at 60 */
+    for (int v = 0; v < 4; v++) { put_f32(&x, 0.25f * (float)v); put_f32(&x, 0.5f); } /* old uv at 108 */
+    return doc("'scene':0,'scenes':[{'nodes':[0]}],"
+               "'nodes':[{'mesh':0,'translation':[1,2,3],'scale':[2,2,2],'extras':{'keep':42},'name':'sq'}],"
+               "'meshes':[{'primitives':[{'attributes':{'POSITION':1,'NORMAL':2,'TEXCOORD_0':3},'indices':0,"
+               "'material':0},{'attributes':{'POSITION':1,'TEXCOORD_0':3},'mode':0,'material':0}]}],"
+               "'materials':[{'pbrMetallicRoughness':{'baseColorTexture':{'index':0}},"
+               "'emissiveTexture':{'index':0,'texCoord':0,'extensions':{'KHR_texture_transform':{'texCoord':0}}}}],"
+               "'extensionsUsed':['KHR_texture_transform'],"
+               "'textures':[{'source':0}],"
+               "'images':[{'uri':'data:image/png;base64,iVBORw0KGgoAAAANSUhEUg=='}],"
+               "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48},"
+               "{'buffer':0,'byteOffset':60,'byteLength':48},{'buffer':0,'byteOffset':108,'byteLength':32}],"
+               "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+               "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3','min':[0,0,0],'max':[1,1,0]},"
+               "{'bufferView':2,'componentType':5126,'count':4,'type':'VEC3'},"
+               "{'bufferView':3,'componentType':5126,'count':4,'type':'VEC2'}]", &x);
+}
+
+static void make_result(cm_result *r, const cm_mesh *m, int extra)
+{
+    memset(r, 0, sizeof *r);
+    r->nv = m->nv + extra;
+    r->nf = m->nf + extra;
+    r->uv = malloc(2 * sizeof(double) * (size_t)r->nv);
+    r->tri = malloc(3 * sizeof(int32_t) * (size_t)r->nf);
+    r->tri_src = malloc(sizeof(int32_t) * (size_t)r->nf);
+    for (int v = 0; v < r->nv; v++) { r->uv[2 * v] = 0.1 * v; r->uv[2 * v + 1] = 1.0 - 0.05 * v; }
+    memcpy(r->tri, m->tri, 3 * sizeof(int32_t) * (size_t)m->nf);
+    for (int t = 0; t < r->nf; t++) r->tri_src[t] = t < m->nf ? t : 0;
+}
+
+static void free_result(cm_result *r)
+{
+    free(r->uv);
+    free(r->tri);
+    free(r->tri_src);
+}
+
+static void test_write(void)
+{
+    char *s = textured_doc();
+    cm_gltf_options pick = {0, 1, 0, 0};
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, &pick, &d, &m, &e), CM_OK);
+    if (!m) { fprintf(stderr, "%s\n", e.message); free(s); return; }
+    cm_result r;
+    make_result(&r, m, 0);
+    for (int binary = 0; binary <= 1; binary++) {
+        char *out;
+        size_t len;
+        CHECK_EQ_INT(cm_gltf_write(d, m, &r, binary, &out, &len, &e), CM_OK);
+        out_doc o;
+        CHECK(parse_out(out, len, binary, &o));
+        double v[64];
+        int n = 0, nc = 0;
+        /* new TEXCOORD_0: our UVs, as float */
+        int tc = attr(&o, "TEXCOORD_0");
+        CHECK(tc >= 4);
+        CHECK(accessor_values(&o, tc, v, 64, &n, &nc));
+        CHECK_EQ_INT(n, 4);
+        CHECK_EQ_INT(nc, 2);
+        for (int i = 0; i < 4 && n == 4; i++) {
+            CHECK_NEAR(v[2 * i], (float)(0.1 * i), 0.0);
+            CHECK_NEAR(v[2 * i + 1], (float)(1.0 - 0.05 * i), 0.0);
+        }
+        json_t *acc = path(o.root, "accessors", tc);
+        CHECK_NEAR(json_number_value(path(acc, "max", 0)), (float)0.3, 0.0);
+        /* old set moved to TEXCOORD_1 with its values; NORMAL untouched */
+        CHECK_EQ_INT(attr(&o, "TEXCOORD_1"), 3);
+        CHECK(accessor_values(&o, 3, v, 64, &n, &nc) && n == 4 && v[2] == 0.25 && v[3] == 0.5);
+        CHECK_EQ_INT(attr(&o, "NORMAL"), 2);
+        CHECK(accessor_values(&o, 2, v, 64, &n, &nc) && v[11] == 1.0);
+        CHECK_EQ_INT(attr(&o, "POSITION"), 1);
+        /* the chosen primitive got a copy of the shared material reading set 1 */
+        json_t *p0 = path(path(o.root, "meshes", 0), "primitives", 0);
+        json_t *p1 = path(path(o.root, "meshes", 0), "primitives", 1);
+        CHECK_EQ_INT(json_integer_value(json_object_get(p0, "material")), 1);
+        CHECK_EQ_INT(json_integer_value(json_object_get(p1, "material")), 0);
+        json_t *m1 = path(o.root, "materials", 1), *m0 = path(o.root, "materials", 0);
+        CHECK_EQ_INT(json_integer_value(json_object_get(
+                         json_object_get(json_object_get(m1, "pbrMetallicRoughness"), "baseColorTexture"), "texCoord")), 1);
+        CHECK_EQ_INT(json_integer_value(json_object_get(json_object_get(
+                         json_object_get(json_object_get(m1, "emissiveTexture"), "extensions"),
+                         "KHR_texture_transform"), "texCoord")), 1);
+        CHECK(json_object_get(json_object_get(json_object_get(m0, "pbrMetallicRoughness"), "baseColorTexture"),
+                              "texCoord") == NULL);
+        /* the second primitive keeps its TEXCOORD_0 */
+        CHECK_EQ_INT(json_integer_value(json_object_get(json_object_get(p1, "attributes"), "TEXCOORD_0")), 3);
+        /* node TRS, name and extras */
+        json_t *node = path(o.root, "nodes", 0);
+        CHECK_NEAR(json_number_value(path(node, "translation", 2)), 3.0, 0.0);
+        CHECK_NEAR(json_number_value(path(node, "scale", 0)), 2.0, 0.0);
+        CHECK_EQ_INT(json_integer_value(json_object_get(json_object_get(node, "extras"), "keep")), 42);
+        CHECK(!strcmp(json_string_value(json_object_get(node, "name")), "sq"));
+        /* the image: verbatim data: URI in .gltf, a bufferView in GLB */
+        json_t *img = path(o.root, "images", 0);
+        if (binary) {
+            CHECK(json_object_get(img, "uri") == NULL);
+            CHECK(!strcmp(json_string_value(json_object_get(img, "mimeType")), "image/png"));
+            json_t *iv = path(o.root, "bufferViews", (int)json_integer_value(json_object_get(img, "bufferView")));
+            CHECK_EQ_INT(json_integer_value(json_object_get(iv, "byteLength")), 16);
+            size_t off = (size_t)json_integer_value(json_object_get(iv, "byteOffset"));
+            CHECK(o.buf[0] && off + 4 <= o.len[0] && !memcmp(o.buf[0] + off + 1, "PNG", 3));
+        } else {
+            CHECK(!strcmp(json_string_value(json_object_get(img, "uri")),
+                          "data:image/png;base64,iVBORw0KGgoAAAANSUhEUg=="));
+        }
+        free_out(&o);
+        /* read back with the reader: same world positions */
+        cm_gltf *d2;
+        cm_mesh *m2;
+        CHECK_EQ_INT(cm_gltf_read(out, len, &pick, &d2, &m2, &e), CM_OK);
+        if (m2) {
+            CHECK_EQ_INT(cm_gltf_is_binary(d2), binary);
+            CHECK_EQ_INT(m2->nv, 4);
+            int same = 1;
+            for (int i = 0; i < 12; i++) same &= m2->pos[i] == m->pos[i];
+            CHECK(same);
+            CHECK_NEAR(m2->pos[3 * 2], 3.0, 0.0); /* 1 + 2 * 1 */
+        }
+        cm_gltf_free(d2);
+        cm_mesh_free(m2);
+        free(out);
+    }
+    /* Bad arguments. */
+    char *out = (char *)1;
+    size_t len = 1;
+    r.uv[3] = 0.0 / 0.0;
+    CHECK_EQ_INT(cm_gltf_write(d, m, &r, 1, &out, &len, &e), CM_ERR_NONFINITE);
+    CHECK(out == NULL && len == 0);
+    r.uv[3] = 0;
+    r.nv = 2;
+    CHECK_EQ_INT(cm_gltf_write(d, m, &r, 1, &out, &len, &e), CM_ERR_BAD_OPTION);
+    free_result(&r);
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+/* Ear split on a square whose vertex 4 duplicates vertex 2 (a seam with
+ * another normal): the output must keep the seam, append the midpoint to
+ * every attribute and rewrite the indices. */
+static void test_write_split(void)
+{
+    blob x = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 0, 4, 3};
+    for (int i = 0; i < 6; i++) put_u16(&x, idx[i]);
+    put_square(&x);
+    put_f32(&x, 1); put_f32(&x, 1); put_f32(&x, 0);                     /* vertex 4 = vertex 2 */
+    for (int v = 0; v < 5; v++) { put_f32(&x, (float)v); put_f32(&x, 0); put_f32(&x, 1); } /* "normals" */
+    char *s = doc("'meshes':[{'primitives':[{'attributes':{'POSITION':1,'NORMAL':2},'indices':0}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':60},"
+                  "{'buffer':0,'byteOffset':72,'byteLength':60}],"
+                  "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5126,'count':5,'type':'VEC3'},"
+                  "{'bufferView':2,'componentType':5126,'count':5,'type':'VEC3'}]", &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (!m) { free(s); return; }
+    CHECK(tri_is(m, 1, 0, 2, 3)); /* welded */
+    /* Split edge (2, 3) of triangle 1 at its midpoint 5 = (0.5, 1, 0):
+     * triangle 1 becomes (0, 2, 5), the new one (0, 5, 3). */
+    cm_result r;
+    make_result(&r, m, 1);
+    int32_t parents[2] = {2, 3};
+    r.split_parents = parents;
+    r.tri[3] = 0; r.tri[4] = 2; r.tri[5] = 5;
+    r.tri[6] = 0; r.tri[7] = 5; r.tri[8] = 3;
+    r.tri_src[2] = 1;
+    for (int binary = 0; binary <= 1; binary++) {
+        char *out;
+        size_t len;
+        CHECK_EQ_INT(cm_gltf_write(d, m, &r, binary, &out, &len, &e), CM_OK);
+        out_doc o;
+        CHECK(parse_out(out, len, binary, &o));
+        double v[64];
+        int n = 0, nc = 0;
+        CHECK(accessor_values(&o, attr(&o, "POSITION"), v, 64, &n, &nc));
+        CHECK_EQ_INT(n, 6);
+        CHECK(v[15] == 0.5 && v[16] == 1.0 && v[17] == 0.0);
+        CHECK(v[12] == 1.0 && v[13] == 1.0); /* vertex 4 kept */
+        CHECK(accessor_values(&o, attr(&o, "NORMAL"), v, 64, &n, &nc));
+        CHECK_EQ_INT(n, 6);
+        CHECK_NEAR(v[15], 4.0, 0.0); /* copy of the glTF vertex at parent 2's corner of triangle 1: 4 */
+        CHECK(accessor_values(&o, attr(&o, "TEXCOORD_0"), v, 64, &n, &nc));
+        CHECK_EQ_INT(n, 6);
+        CHECK_NEAR(v[10], (float)0.5, 0.0);
+        CHECK_NEAR(v[8], (float)0.2, 0.0); /* welded vertex 4 takes vertex 2's uv */
+        json_t *p = path(path(o.root, "meshes", 0), "primitives", 0);
+        int ia = (int)json_integer_value(json_object_get(p, "indices"));
+        CHECK(accessor_values(&o, ia, v, 64, &n, &nc));
+        CHECK_EQ_INT(n, 9);
+        CHECK_EQ_INT(json_integer_value(json_object_get(path(o.root, "accessors", ia), "componentType")), 5125);
+        int expect_idx[9] = {0, 1, 2, 0, 4, 5, 0, 5, 3};
+        int same = n == 9;
+        for (int i = 0; i < 9 && same; i++) same = (int)v[i] == expect_idx[i];
+        CHECK(same);
+        free_out(&o);
+        cm_gltf *d2;
+        cm_mesh *m2;
+        CHECK_EQ_INT(cm_gltf_read(out, len, NULL, &d2, &m2, &e), CM_OK);
+        if (m2) {
+            CHECK_EQ_INT(m2->nv, 6);
+            CHECK_EQ_INT(m2->nf, 3);
+        }
+        cm_gltf_free(d2);
+        cm_mesh_free(m2);
+        free(out);
+    }
+    free_result(&r);
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+/* Objects with only default members (a scene without nodes, a default
+ * material and sampler, a primitive with empty attributes) must come out as
+ * {} (tinygltf alone writes null) and the output must read again. */
+static void test_write_empty_objects(void)
+{
+    blob x;
+    square_blob(&x);
+    char *s = doc("'scene':0,'scenes':[{}],'nodes':[{},{'mesh':0}],'samplers':[{}],'materials':[{}],"
+                  "'textures':[{'sampler':0}],"
+                  "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0,'material':0},"
+                  "{'attributes':{},'mode':0}]}],"
+                  "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':0,'byteOffset':12,'byteLength':48}],"
+                  "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+                  "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (!m) { fprintf(stderr, "%s\n", e.message); free(s); return; }
+    cm_result r;
+    make_result(&r, m, 0);
+    for (int binary = 0; binary <= 1; binary++) {
+        char *out;
+        size_t len;
+        CHECK_EQ_INT(cm_gltf_write(d, m, &r, binary, &out, &len, &e), CM_OK);
+        out_doc o;
+        CHECK(parse_out(out, len, binary, &o));
+        CHECK(json_is_object(path(o.root, "scenes", 0)));
+        CHECK(json_is_object(path(o.root, "materials", 0)));
+        CHECK(json_is_object(path(o.root, "samplers", 0)));
+        CHECK(json_is_object(path(o.root, "nodes", 0)));
+        CHECK(json_is_object(json_object_get(path(path(o.root, "meshes", 0), "primitives", 1), "attributes")));
+        free_out(&o);
+        cm_gltf *d2;
+        cm_mesh *m2;
+        CHECK_EQ_INT(cm_gltf_read(out, len, NULL, &d2, &m2, &e), CM_OK);
+        cm_gltf_free(d2);
+        cm_mesh_free(m2);
+        free(out);
+    }
+    free_result(&r);
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+/* Two buffers (indices, positions): a GLB output merges them into the BIN
+ * chunk and re-points the views; a .gltf output keeps two data: URIs. */
+static void test_write_two_buffers(void)
+{
+    blob ix = {{0}, 0}, px = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 0, 2, 3};
+    for (int i = 0; i < 6; i++) put_u16(&ix, idx[i]);
+    put_u16(&ix, 0);
+    put_square(&px);
+    char *e0 = base64(ix.b, ix.n), *e1 = base64(px.b, px.n);
+    char body[4096];
+    snprintf(body, sizeof body, "{'asset':{'version':'2.0'},"
+             "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+             "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':1,'byteOffset':12,'byteLength':36}],"
+             "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+             "{'bufferView':1,'componentType':5126,'count':3,'type':'VEC3'}],"
+             "'buffers':[{'byteLength':14,'uri':'data:application/octet-stream;base64,%s'},"
+             "{'byteLength':48,'uri':'data:application/gltf-buffer;base64,%s'}]}", e0, e1);
+    free(e0);
+    free(e1);
+    char *s = text(body);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    /* 6 indices over 3 vertices (positions 1..3 of the square): index 3 is
+     * out of range, so use the fan of the first three only. */
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_ERR_INDEX_RANGE);
+    char *q = strstr(s, "\"count\":6");
+    q[8] = '3';
+    CHECK_EQ_INT(rd(s, NULL, &d, &m, &e), CM_OK);
+    if (!m) { fprintf(stderr, "%s\n", e.message); free(s); return; }
+    CHECK_NEAR(m->pos[0], 1.0, 0.0); /* vertex 0 is the square's vertex 1 */
+    CHECK_NEAR(m->pos[7], 1.0, 0.0);
+    cm_result r;
+    make_result(&r, m, 0);
+    for (int binary = 0; binary <= 1; binary++) {
+        char *out;
+        size_t len;
+        CHECK_EQ_INT(cm_gltf_write(d, m, &r, binary, &out, &len, &e), CM_OK);
+        out_doc o;
+        CHECK(parse_out(out, len, binary, &o));
+        CHECK_EQ_INT(json_array_size(json_object_get(o.root, "buffers")), binary ? 1 : 2);
+        double v[64];
+        int n = 0, nc = 0;
+        CHECK(accessor_values(&o, 1, v, 64, &n, &nc) && n == 3 && v[0] == 1.0 && v[7] == 1.0 && v[6] == 0.0);
+        /* the input had no POSITION min/max; the output must (spec) */
+        json_t *pa = path(o.root, "accessors", 1);
+        CHECK_NEAR(json_number_value(path(pa, "min", 0)), 0.0, 0.0);
+        CHECK_NEAR(json_number_value(path(pa, "max", 1)), 1.0, 0.0);
+        CHECK_EQ_INT(json_array_size(json_object_get(pa, "max")), 3);
+        free_out(&o);
+        cm_gltf *d2;
+        cm_mesh *m2;
+        CHECK_EQ_INT(cm_gltf_read(out, len, NULL, &d2, &m2, &e), CM_OK);
+        if (m2) {
+            int same = m2->nv == 3;
+            for (int i = 0; same && i < 9; i++) same = m2->pos[i] == m->pos[i];
+            CHECK(same);
+        }
+        cm_gltf_free(d2);
+        cm_mesh_free(m2);
+        free(out);
+    }
+    free_result(&r);
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+int main(void)
+{
+    test_square();
+    test_strip_fan();
+    test_uint_indices_and_stride();
+    test_sparse();
+    test_quantized();
+    test_transforms();
+    test_weld();
+    test_refusals();
+    test_two_primitives();
+    test_write();
+    test_write_split();
+    test_write_empty_objects();
+    test_write_two_buffers();
+    return cm_test_finish("test_gltf");
+}
