@@ -172,6 +172,11 @@ typedef struct cm_options {
     void *progress_user;
     int max_newton_iterations;         /* 0: 200 */
     int max_qp_iterations;             /* 0: 200 */
+    int unweighted_angles;             /* 0: angle QP weights 1/alpha^2 (as in
+                                          angle-based flattening); nonzero: the
+                                          paper's plain sum of squares */
+    double angle_margin;               /* radians; 0: the solver's default */
+    double theta_margin;               /* radians; 0: 1e-5 (every theta >= it) */
 } cm_options;
 
 /* ---- results ----------------------------------------------------------- */

@@ -1,0 +1,419 @@
+/* pipeline.c - cm_parameterize(): the stages in order, with timing,
+ * progress and cancellation, and the assembly of the result.
+ *
+ *   topology  -> validate the input as a disk (topology.c)
+ *   boundary  -> rows of the angle QP per vertex (boundary.c)
+ *   stage 0   -> intrinsic Delaunay triangulation (intrinsic.c), ear splits
+ *   stage 1   -> angles (angles.c, paper 2.3)
+ *   stage 2   -> radii (newton.c on energy.c, paper 2.1 and 2.4)
+ *   stage 3   -> layout (layout.c, paper 2.5), then the disk map (disk.c)
+ *   repair    -> input faces that flip between the solved vertex UVs (repair.c)
+ *   statistics-> distortion on the input's own faces (distortion.c)
+ */
+#include "angles.h"
+#include "boundary.h"
+#include "disk.h"
+#include "distortion.h"
+#include "error.h"
+#include "intrinsic.h"
+#include "layout.h"
+#include "mesh.h"
+#include "newton.h"
+#include "progress.h"
+#include "repair.h"
+#include "result.h"
+#include "topology.h"
+#include "tri.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+void cm_result_free(cm_result *r)
+{
+    if (!r) return;
+    free(r->uv);
+    free(r->tri);
+    free(r->tri_src);
+    free(r->split_parents);
+    free(r->face_qc);
+    free(r->boundary_loop);
+    free(r);
+}
+
+const double *cm_result_uv(const cm_result *r) { return r->uv; }
+size_t cm_result_vertex_count(const cm_result *r) { return (size_t)r->nv; }
+const int32_t *cm_result_triangles(const cm_result *r) { return r->tri; }
+size_t cm_result_triangle_count(const cm_result *r) { return (size_t)r->nf; }
+const int32_t *cm_result_split_parents(const cm_result *r) { return r->split_parents; }
+const double *cm_result_face_qc(const cm_result *r) { return r->face_qc; }
+const cm_stats *cm_result_stats(const cm_result *r) { return &r->stats; }
+const int32_t *cm_result_boundary_loop(const cm_result *r, size_t *n)
+{
+    *n = (size_t)r->n_boundary;
+    return r->boundary_loop;
+}
+
+static double dist3(const double *a, const double *b)
+{
+    double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+/* Log circumradius of a face from its lengths: R = abc / (4 area). */
+static double log_circumradius(double a, double b, double c)
+{
+    double p = (a + b + c) * (-a + b + c) * (a - b + c) * (a + b - c);
+    return log(a) + log(b) + log(c) - 0.5 * log(p > 0 ? p : 1e-300);
+}
+
+/* Working state of one run; everything is freed in one place. */
+typedef struct run {
+    const cm_mesh *mesh;
+    cm_options opts;
+    cm_progress progress;
+    cm_topology *topo;
+    cm_boundary_plan *plan;
+    cm_tri *t;
+    int32_t *ear_split_vertex; /* per plan ear: the solver vertex inserted */
+    int32_t *ear_face;         /* per plan ear: its input face */
+    uint8_t *keep_two, *vrow_kind, *on_line, *in_layout, *fixed;
+    double *vrow_target, *alpha, *alpha_hat, *theta, *rho, *uv_t, *pos_out;
+    cm_result *res;
+} run;
+
+static void run_free(run *R)
+{
+    cm_topology_free(R->topo);
+    cm_boundary_plan_free(R->plan);
+    cm_tri_free(R->t);
+    free(R->ear_split_vertex); free(R->ear_face);
+    free(R->keep_two); free(R->vrow_kind); free(R->on_line); free(R->in_layout); free(R->fixed);
+    free(R->vrow_target); free(R->alpha); free(R->alpha_hat); free(R->theta); free(R->rho);
+    free(R->uv_t); free(R->pos_out);
+    cm_result_free(R->res);
+}
+
+#define NOMEM() cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory")
+#define CANCELED(stage) cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during %s", cm_stage_name(stage))
+
+/* Build the solver triangulation from the input, remove the disk's vertex,
+ * split ears, flip to intrinsic Delaunay. */
+static cm_status stage_intrinsic(run *R, cm_error *err)
+{
+    const cm_mesh *m = R->mesh;
+    cm_stats *st = &R->res->stats;
+    int32_t n_ears = R->plan->n_ears;
+    R->t = cm_tri_create(m->nv, m->nf, m->nv + n_ears + 1, m->nf + 2 * n_ears + 1);
+    if (!R->t) return NOMEM();
+    cm_tri *t = R->t;
+    memcpy(t->tri, m->tri, 3 * (size_t)m->nf * sizeof *t->tri);
+    memcpy(t->twin, R->topo->twin, 3 * (size_t)m->nf * sizeof *t->twin);
+    for (int32_t h = 0; h < 3 * m->nf; h++)
+        t->len[h] = dist3(m->pos + 3 * (size_t)t->tri[h], m->pos + 3 * (size_t)t->tri[cm_next(h)]);
+    st->nondelaunay_edges_input = cm_intrinsic_count_nondelaunay(t, 1e-12);
+
+    cm_status s;
+    if (R->plan->removed_vertex >= 0 &&
+        (s = cm_disk_remove_vertex(t, R->plan->removed_vertex, err)) != CM_OK)
+        return s;
+
+    /* Ears on straight sides: split the edge opposite the ear at its midpoint. */
+    R->ear_split_vertex = malloc(((size_t)n_ears + 1) * sizeof *R->ear_split_vertex);
+    R->ear_face = malloc(((size_t)n_ears + 1) * sizeof *R->ear_face);
+    if (!R->ear_split_vertex || !R->ear_face) return NOMEM();
+    for (int32_t k = 0; k < n_ears; k++) {
+        int32_t v = R->plan->ears[k], h = -1;
+        for (int32_t g = 0; g < 3 * t->nf && h < 0; g++)
+            if (t->tri[cm_prev(g)] == v) h = g;
+        R->ear_face[k] = -1;
+        for (int32_t f = 0; f < m->nf && R->ear_face[k] < 0; f++)
+            if (m->tri[3 * f] == v || m->tri[3 * f + 1] == v || m->tri[3 * f + 2] == v) R->ear_face[k] = f;
+        if (h < 0 || R->ear_face[k] < 0)
+            return cm_fail(err, CM_ERR_INTERNAL, 0, v, "ear %d has no face", (int)v);
+        if ((s = cm_intrinsic_split_edge(t, h, 0.5, &R->ear_split_vertex[k], err)) != CM_OK) return s;
+    }
+    st->intrinsic_splits = n_ears;
+
+    R->keep_two = calloc((size_t)t->nv, 1);
+    if (!R->keep_two) return NOMEM();
+    memcpy(R->keep_two, R->plan->keep_two, (size_t)m->nv);
+    if (R->opts.triangulation == CM_TRIANGULATION_INTRINSIC_DELAUNAY) {
+        cm_intrinsic_report rep;
+        memset(&rep, 0, sizeof rep);
+        if ((s = cm_intrinsic_delaunay(t, R->keep_two, &R->progress, &rep, err)) != CM_OK) return s;
+        st->intrinsic_flips = rep.flips;
+        st->intrinsic_flips_skipped = rep.skipped;
+    }
+    return CM_OK;
+}
+
+/* Rows of the QP for the solver triangulation's vertices: the plan's for
+ * input vertices; split vertices are interior (2 pi), or, on a boundary edge
+ * next to the disk's removed vertex, bounded like their neighbours. */
+static cm_status build_rows(run *R, cm_error *err)
+{
+    cm_tri *t = R->t;
+    R->vrow_kind = calloc((size_t)t->nv, 1);
+    R->vrow_target = calloc((size_t)t->nv, sizeof *R->vrow_target);
+    if (!R->vrow_kind || !R->vrow_target) return NOMEM();
+    memcpy(R->vrow_kind, R->plan->vrow_kind, (size_t)R->mesh->nv);
+    memcpy(R->vrow_target, R->plan->vrow_target, (size_t)R->mesh->nv * sizeof *R->vrow_target);
+    uint8_t *on_bdy = calloc((size_t)t->nv, 1);
+    if (!on_bdy) return NOMEM();
+    for (int32_t h = 0; h < 3 * t->nf; h++)
+        if (t->twin[h] < 0) on_bdy[t->tri[h]] = 1;
+    for (int32_t v = R->mesh->nv; v < t->nv; v++) {
+        R->vrow_kind[v] = on_bdy[v] ? CM_VROW_AT_MOST : CM_VROW_EQUAL;
+        R->vrow_target[v] = on_bdy[v] ? M_PI : 2 * M_PI;
+    }
+    free(on_bdy);
+    return CM_OK;
+}
+
+static cm_status stage_angles(run *R, cm_error *err)
+{
+    cm_tri *t = R->t;
+    cm_stats *st = &R->res->stats;
+    size_t nh = 3 * (size_t)t->nf;
+    R->alpha = malloc(nh * sizeof *R->alpha);
+    R->alpha_hat = malloc(nh * sizeof *R->alpha_hat);
+    R->theta = malloc(nh * sizeof *R->theta);
+    if (!R->alpha || !R->alpha_hat || !R->theta) return NOMEM();
+    cm_tri_corner_angles(t, R->alpha);
+    cm_angle_params ap;
+    memset(&ap, 0, sizeof ap);
+    ap.max_iterations = R->opts.max_qp_iterations;
+    ap.unweighted = R->opts.unweighted_angles;
+    ap.angle_margin = R->opts.angle_margin;
+    /* Delaunay margin: 1e-5 rad keeps theta strictly positive while a
+     * near-cocircular input edge (common in random or regular planar
+     * triangulations) is not moved visibly: with 1e-3 a planar Delaunay mesh
+     * no longer mapped to itself (error 1e-5 of its diameter). Newton copes
+     * with the sharper kinks through its merged first phase. */
+    ap.theta_margin = R->opts.theta_margin > 0 ? R->opts.theta_margin : 1e-5;
+    cm_angle_report rep;
+    memset(&rep, 0, sizeof rep);
+    cm_status s = cm_angles_solve(t, R->alpha, R->vrow_kind, R->vrow_target, &ap, &R->progress,
+                                  R->alpha_hat, R->theta, &rep, err);
+    st->qp_iterations = rep.iterations;
+    st->qp_primal_residual = rep.primal_residual;
+    st->qp_dual_residual = rep.dual_residual;
+    st->qp_gap = rep.gap;
+    st->qp_objective = rep.objective;
+    st->qp_active_positivity = rep.active_positivity;
+    st->qp_active_delaunay = rep.active_delaunay;
+    st->qp_active_boundary = rep.active_boundary;
+    st->qp_angle_margin = rep.angle_margin;
+    st->qp_theta_margin = rep.theta_margin;
+    st->theta_min = rep.theta_min;
+    st->theta_max = rep.theta_max;
+    return s;
+}
+
+static cm_status stage_energy(run *R, cm_error *err)
+{
+    cm_tri *t = R->t;
+    cm_stats *st = &R->res->stats;
+    R->rho = malloc(((size_t)t->nf + 1) * sizeof *R->rho);
+    if (!R->rho) return NOMEM();
+    for (int32_t f = 0; f < t->nf; f++)
+        R->rho[f] = log_circumradius(t->len[3 * f], t->len[3 * f + 1], t->len[3 * f + 2]);
+    cm_newton_params np;
+    memset(&np, 0, sizeof np);
+    np.max_iterations = R->opts.max_newton_iterations;
+    cm_newton_report rep;
+    memset(&rep, 0, sizeof rep);
+    cm_status s = cm_newton_solve(t, R->theta, R->rho, &np, &R->progress, &rep, err);
+    st->newton_iterations = rep.iterations;
+    st->newton_phase1_iterations = rep.phase1_iterations;
+    st->newton_merged_faces = rep.merged_faces;
+    st->newton_gradient_norm = rep.gradient_norm;
+    st->newton_floor = rep.floor;
+    return s;
+}
+
+static cm_status stage_layout(run *R, cm_error *err)
+{
+    cm_tri *t = R->t;
+    cm_stats *st = &R->res->stats;
+    R->uv_t = calloc(2 * (size_t)t->nv, sizeof *R->uv_t);
+    if (!R->uv_t) return NOMEM();
+    cm_status s = cm_layout(t, R->theta, R->rho, R->uv_t, &st->layout_residual, err);
+    if (s != CM_OK) return s;
+    if (R->plan->removed_vertex >= 0) {
+        R->on_line = calloc((size_t)t->nv, 1);
+        R->in_layout = calloc((size_t)t->nv, 1);
+        if (!R->on_line || !R->in_layout) return NOMEM();
+        for (int32_t h = 0; h < 3 * t->nf; h++) R->in_layout[t->tri[h]] = 1;
+        for (int32_t v = 0; v < R->mesh->nv; v++)
+            R->on_line[v] = R->topo->is_boundary[v] && R->vrow_kind[v] == CM_VROW_EQUAL;
+        double circle_res = 0;
+        s = cm_disk_transform(R->uv_t, t->nv, R->on_line, R->in_layout, R->plan->removed_vertex,
+                              R->plan->center_vertex, &circle_res, err);
+        if (s != CM_OK) return s;
+    }
+    return CM_OK;
+}
+
+/* Output vertices, triangles and positions; ears split in the output. */
+static cm_status assemble(run *R, cm_error *err)
+{
+    const cm_mesh *m = R->mesh;
+    cm_result *res = R->res;
+    int32_t n_split = R->plan->split_in_output ? R->plan->n_ears : 0;
+    res->nv = m->nv + n_split;
+    res->nf = m->nf + n_split;
+    res->uv = calloc(2 * (size_t)res->nv, sizeof *res->uv);
+    res->tri = malloc(3 * (size_t)res->nf * sizeof *res->tri);
+    res->tri_src = malloc((size_t)res->nf * sizeof *res->tri_src);
+    res->face_qc = malloc((size_t)res->nf * sizeof *res->face_qc);
+    res->boundary_loop = malloc(((size_t)R->topo->n_boundary + 1) * sizeof *res->boundary_loop);
+    R->pos_out = malloc(3 * (size_t)res->nv * sizeof *R->pos_out);
+    if (n_split) res->split_parents = malloc(2 * (size_t)n_split * sizeof *res->split_parents);
+    if (!res->uv || !res->tri || !res->tri_src || !res->face_qc || !res->boundary_loop ||
+        !R->pos_out || (n_split && !res->split_parents))
+        return NOMEM();
+    for (int32_t v = 0; v < m->nv; v++) {
+        int32_t rep = m->weld_rep ? m->weld_rep[v] : v;
+        res->uv[2 * v] = R->uv_t[2 * rep];
+        res->uv[2 * v + 1] = R->uv_t[2 * rep + 1];
+    }
+    memcpy(R->pos_out, m->pos, 3 * (size_t)m->nv * sizeof *R->pos_out);
+    memcpy(res->tri, m->tri, 3 * (size_t)m->nf * sizeof *res->tri);
+    for (int32_t f = 0; f < res->nf; f++) res->tri_src[f] = f < m->nf ? f : -1;
+    for (int32_t k = 0; k < n_split; k++) {
+        int32_t v = R->plan->ears[k], f = R->ear_face[k], mv = m->nv + k;
+        int32_t *tr = res->tri + 3 * (size_t)f;
+        int at = tr[0] == v ? 0 : tr[1] == v ? 1 : 2;
+        int32_t p = tr[(at + 1) % 3], q = tr[(at + 2) % 3];
+        res->split_parents[2 * k] = p;
+        res->split_parents[2 * k + 1] = q;
+        for (int c = 0; c < 3; c++)
+            R->pos_out[3 * (size_t)mv + c] = 0.5 * (m->pos[3 * (size_t)p + c] + m->pos[3 * (size_t)q + c]);
+        int32_t sv = R->ear_split_vertex[k];
+        res->uv[2 * mv] = R->uv_t[2 * sv];
+        res->uv[2 * mv + 1] = R->uv_t[2 * sv + 1];
+        /* (v, p, q) becomes (v, p, m) in place and (v, m, q) at the end */
+        tr[0] = v; tr[1] = p; tr[2] = mv;
+        int32_t g = m->nf + k;
+        res->tri[3 * g] = v; res->tri[3 * g + 1] = mv; res->tri[3 * g + 2] = q;
+        res->tri_src[g] = f;
+    }
+    memcpy(res->boundary_loop, R->topo->boundary_loop, (size_t)R->topo->n_boundary * sizeof *res->boundary_loop);
+    res->n_boundary = R->topo->n_boundary;
+    /* The layout's orientation follows the input's; the disk map conjugates.
+     * Make the majority of faces positive, deterministically. */
+    double area = 0;
+    for (int32_t f = 0; f < res->nf; f++)
+        area += cm_uv_signed_area(res->uv, res->tri[3 * f], res->tri[3 * f + 1], res->tri[3 * f + 2]);
+    if (area < 0)
+        for (int32_t v = 0; v < res->nv; v++) res->uv[2 * v] = -res->uv[2 * v];
+    return CM_OK;
+}
+
+static cm_status stage_repair(run *R, cm_error *err)
+{
+    cm_result *res = R->res;
+    cm_stats *st = &res->stats;
+    /* Prescribed shapes keep their boundary vertices; natural may move them. */
+    if (R->opts.boundary != CM_BOUNDARY_NATURAL) {
+        R->fixed = calloc((size_t)res->nv, 1);
+        if (!R->fixed) return NOMEM();
+        for (int32_t i = 0; i < res->n_boundary; i++) R->fixed[res->boundary_loop[i]] = 1;
+        if (R->plan->removed_vertex >= 0) R->fixed[R->plan->removed_vertex] = 1;
+    }
+    cm_repair_report rep;
+    memset(&rep, 0, sizeof rep);
+    cm_status s = cm_repair_flips(R->pos_out, res->nv, res->tri, res->nf, R->fixed, res->uv, &rep, err);
+    st->flipped_before_repair = rep.flipped_before;
+    st->repaired_vertices = rep.moved_vertices;
+    return s;
+}
+
+static void normalize_uv(cm_result *res)
+{
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (int32_t v = 0; v < res->nv; v++)
+        for (int k = 0; k < 2; k++) {
+            lo[k] = fmin(lo[k], res->uv[2 * v + k]);
+            hi[k] = fmax(hi[k], res->uv[2 * v + k]);
+        }
+    double ext = fmax(hi[0] - lo[0], hi[1] - lo[1]);
+    if (!(ext > 0)) return;
+    for (int32_t v = 0; v < res->nv; v++)
+        for (int k = 0; k < 2; k++) res->uv[2 * v + k] = (res->uv[2 * v + k] - lo[k]) / ext;
+}
+
+/* Run one stage with its timer and a cancellation check before it. */
+#define STAGE(id, call)                                                       \
+    do {                                                                      \
+        if (cm_progress_tick(&R.progress, (id), 0.0)) { s = CANCELED(id); goto fail; } \
+        double t0_ = cm_now();                                                \
+        s = (call);                                                           \
+        R.res->stats.time_stage[(id)] += cm_now() - t0_;                      \
+        if (s != CM_OK) goto fail;                                            \
+    } while (0)
+
+cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
+                          cm_result **out, cm_error *err)
+{
+    run R;
+    cm_status s;
+    memset(&R, 0, sizeof R);
+    *out = NULL;
+    cm_error_clear(err);
+    if (!mesh) return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "no mesh");
+    R.mesh = mesh;
+    if (opts) R.opts = *opts;
+    R.progress.fn = R.opts.progress;
+    R.progress.user = R.opts.progress_user;
+    if (R.opts.boundary < CM_BOUNDARY_NATURAL || R.opts.boundary > CM_BOUNDARY_DISK)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown boundary kind %d", (int)R.opts.boundary);
+    if (R.opts.triangulation != CM_TRIANGULATION_INTRINSIC_DELAUNAY &&
+        R.opts.triangulation != CM_TRIANGULATION_INPUT)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown triangulation %d", (int)R.opts.triangulation);
+    double t_start = cm_now();
+    R.res = calloc(1, sizeof *R.res);
+    if (!R.res) return NOMEM();
+    cm_stats *st = &R.res->stats;
+    st->disk_center_vertex = st->disk_removed_vertex = -1;
+    for (int j = 0; j < 4; j++) st->corner_vertices[j] = -1;
+
+    STAGE(CM_STAGE_TOPOLOGY, cm_topology_build(mesh, 1, &R.topo, err));
+    STAGE(CM_STAGE_TOPOLOGY, cm_boundary_plan_create(mesh, R.topo, &R.opts, &R.plan, err));
+    st->vertices = mesh->nv;
+    st->triangles = mesh->nf;
+    st->input_faces = mesh->input_faces ? mesh->input_faces : mesh->nf;
+    st->polygons_triangulated = mesh->polygons_triangulated;
+    st->welded_vertices = mesh->welded_vertices;
+    st->unreferenced_vertices = R.topo->unreferenced - mesh->welded_vertices > 0
+                                    ? R.topo->unreferenced - mesh->welded_vertices : 0;
+    st->boundary_vertices = R.topo->n_boundary;
+    for (int32_t i = 0; i < R.topo->n_boundary; i++)
+        if (R.topo->face_count[R.topo->boundary_loop[i]] == 1) st->ears++;
+    st->ears_split = R.plan->split_in_output ? R.plan->n_ears : 0;
+    st->disk_center_vertex = R.plan->center_vertex;
+    st->disk_removed_vertex = R.plan->removed_vertex;
+    for (int j = 0; j < 4; j++) st->corner_vertices[j] = R.plan->corners[j];
+
+    STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
+    STAGE(CM_STAGE_ANGLES, build_rows(&R, err));
+    STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));
+    STAGE(CM_STAGE_ENERGY, stage_energy(&R, err));
+    STAGE(CM_STAGE_LAYOUT, stage_layout(&R, err));
+    STAGE(CM_STAGE_LAYOUT, assemble(&R, err));
+    STAGE(CM_STAGE_REPAIR, stage_repair(&R, err));
+    STAGE(CM_STAGE_STATISTICS, cm_distortion_compute(R.pos_out, R.res->tri, R.res->nf, R.res->uv,
+                                                     R.res->face_qc, st, err));
+    st->boundary_self_intersections =
+        cm_boundary_self_intersections(R.res->uv, R.res->boundary_loop, R.res->n_boundary);
+    if (R.opts.normalize) normalize_uv(R.res);
+    st->time_total = cm_now() - t_start;
+    *out = R.res;
+    R.res = NULL;
+    run_free(&R);
+    return CM_OK;
+fail:
+    run_free(&R);
+    return s;
+}

@@ -1,0 +1,89 @@
+/* test_pipeline_shared.c - every disk mesh of ../shared/data/meshes with
+ * natural, disk and rectangle boundaries: zero flipped input faces, no
+ * collapsed face, every theta in (0, pi), converged residuals, boundary on
+ * the circle for the disk, and the same output bytes on a second run.
+ * Skipped (77) without the shared data. */
+#include "circlemap.h"
+#include "testlib.h"
+#include <string.h>
+
+static const char *disk_meshes[] = {
+    "2triangles.obj", "grid.obj", "snail.obj", "inspired_mesh.obj", "alligator.obj",
+    "spot-ballcut.obj", "lilium.obj", "bunny-bottomcut.obj", "bump-domain.obj", "camelhead.obj",
+};
+
+static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
+{
+    static const char *kinds[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
+    char path[1024];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    cm_mesh *m = NULL;
+    cm_error err;
+    cm_status s = cm_obj_read_file(path, NULL, &m, &err);
+    CHECK_EQ_INT(s, CM_OK);
+    if (s != CM_OK) { fprintf(stderr, "%s: %s\n", name, err.message); return; }
+    cm_options o;
+    memset(&o, 0, sizeof o);
+    o.boundary = kind;
+    char *bytes[2] = {NULL, NULL};
+    size_t len[2] = {0, 0};
+    for (int run = 0; run < 2; run++) {
+        cm_result *r = NULL;
+        s = cm_parameterize(m, &o, &r, &err);
+        if (s != CM_OK) {
+            fprintf(stderr, "%s %s: %s: %s\n", name, kinds[kind], cm_status_name(s), err.message);
+            CHECK_EQ_INT(s, CM_OK);
+            break;
+        }
+        const cm_stats *st = cm_result_stats(r);
+        if (run == 0) {
+            printf("%-20s %-9s F=%-6lld QC mean %.4f p99 %.4f max %.4g | flips %lld (before repair %lld, "
+                   "moved %lld) crossings %lld | minangle %.3g deg | QP %d it res %.1e active %lld/%lld | "
+                   "Newton %d(+%d) it grad %.1e | layout %.1e | %.2f s\n",
+                   name, kinds[kind], (long long)st->triangles, st->qc_mean, st->qc_p99, st->qc_max,
+                   (long long)st->flipped_faces, (long long)st->flipped_before_repair,
+                   (long long)st->repaired_vertices, (long long)st->boundary_self_intersections,
+                   st->min_uv_angle * 180 / M_PI, st->qp_iterations, st->qp_primal_residual,
+                   (long long)st->qp_active_positivity, (long long)st->qp_active_delaunay,
+                   st->newton_iterations, st->newton_phase1_iterations, st->newton_gradient_norm,
+                   st->layout_residual, st->time_total);
+            CHECK_EQ_INT(st->flipped_faces, 0);
+            CHECK_EQ_INT(st->collapsed_faces, 0);
+            CHECK(st->min_uv_angle > 0);
+            CHECK(st->theta_min > 0 && st->theta_max < M_PI);
+            CHECK_LE(st->qp_primal_residual, 1e-9);
+            CHECK_LE(st->newton_gradient_norm, fmax(1e-10, st->newton_floor));
+            CHECK_LE(st->layout_residual, 1e-9);
+            if (kind == CM_BOUNDARY_DISK) {
+                const double *uv = cm_result_uv(r);
+                size_t nb = 0;
+                const int32_t *loop = cm_result_boundary_loop(r, &nb);
+                double e = 0;
+                for (size_t i = 0; i < nb; i++)
+                    e = fmax(e, fabs(hypot(uv[2 * loop[i]], uv[2 * loop[i] + 1]) - 1));
+                CHECK(nb >= 3);
+                CHECK_LE(e, 1e-9);
+            }
+        }
+        s = cm_obj_write(m, r, &bytes[run], &len[run], &err);
+        CHECK_EQ_INT(s, CM_OK);
+        cm_result_free(r);
+    }
+    if (bytes[0] && bytes[1]) CHECK(len[0] == len[1] && memcmp(bytes[0], bytes[1], len[0]) == 0);
+    free(bytes[0]);
+    free(bytes[1]);
+    cm_mesh_free(m);
+}
+
+int main(void)
+{
+    const char *dir = cm_test_shared_meshes();
+    if (!dir) {
+        printf("pipeline_shared: ../shared/data/meshes not found: skipped\n");
+        return CM_TEST_SKIP;
+    }
+    const cm_boundary_kind kinds[] = {CM_BOUNDARY_NATURAL, CM_BOUNDARY_DISK, CM_BOUNDARY_RECTANGLE};
+    for (size_t i = 0; i < sizeof disk_meshes / sizeof *disk_meshes; i++)
+        for (int k = 0; k < 3; k++) run_one(dir, disk_meshes[i], kinds[k]);
+    return cm_test_finish("pipeline_shared");
+}
