@@ -1,0 +1,593 @@
+/* newton.c - stage 2: minimize the circle-pattern energy S(rho) of paper
+ * section 2.1 (Eq. 8) by Newton's method with a backtracking line search,
+ * using the gradient of Eq. 9 and the Hessian of Eq. 10 (energy.h). The
+ * paper used a black-box solver (Mosek); this is our own.
+ *
+ * Scale: S is linear along rho + c (1, ..., 1) (Eq. 10 has that null
+ * space), so the variable holding face 0 keeps its starting value and is
+ * removed from the system; the rest of the Hessian is a weighted graph
+ * Laplacian of the dual graph with a Dirichlet row removed, positive
+ * definite for a connected triangulation with every theta in (0, pi).
+ *
+ * Phase 1. Across an edge with tiny theta, f(x) of Eq. 6 drops from
+ * pi - theta to 0 within |x| ~ theta, so S has a kink of width theta there
+ * and Newton from circumradii crawls (a prototype took > 200 iterations on
+ * a real mesh; a grid of near-cocircular quads, theta ~ 1e-7, does not
+ * converge in 200, see tests/unit/test_newton.c). If any interior edge has
+ * theta < merge_theta, we first minimize S restricted to rho_k = rho_l
+ * across all such edges (faces merged by union-find into one variable: its
+ * gradient is the sum of its faces' gradients, its Hessian the sum of
+ * theirs, edges inside a group contribute nothing), to max |grad| <= 1e-2
+ * only, since phase 1 just provides a starting point (and is skipped if
+ * the start is already that close). Then three sweeps of
+ * a nonlinear Gauss-Seidel on the merged edges (relax_merged) set each
+ * stiff edge's x to what its two faces want, and Newton solves the full
+ * problem from there.
+ *
+ * Defaults chosen by experiment (phase 1 + phase 2 iterations through
+ * the pipeline, theta from the angle QP, rho from circumradii):
+ *                     no phase 1  1e-2  1e-2+relax  3e-2+relax  5e-2+relax
+ *   camelhead (22.7k)     26       17       13          14          10
+ *   bunny-bottomcut       68       14       12           9           9
+ *   spot-ballcut          22       10        8           9           6
+ *   alligator, lilium, bump-domain, snail, inspired_mesh: 2-5 for all.
+ * Hence merge_theta = 5e-2 with relaxation; 1e-1 was worse again
+ * (camelhead 19: the edges freed in phase 2 are no longer stiff enough for
+ * the local solve to be right).
+ *
+ * Stopping. max |grad| over the free variables <= tolerance (1e-10), or
+ * stalled below a round-off floor computed at every iterate (max |grad| <=
+ * floor and the last step gained less than a factor 2, or no acceptable
+ * step exists there). The floor bounds the error of the computed gradient
+ * itself: the gradient of a variable is a sum of terms 2 pi, 2 f,
+ * 2 (pi - theta), each with an error of a few ulp, and 2 f(rho_k - rho_l)
+ * inherits the rounding of rho itself amplified by |d(2f)/dx| = w_e (up to
+ * 2 / theta for tiny theta):
+ *   floor_v = 16 eps sum_{terms} |term| + 4 eps sum_e w_e (|rho_k| + |rho_l|),
+ *   floor = max_v floor_v  (eps = DBL_EPSILON).
+ * Line search: Armijo (c1 = 1e-4) on S. Near the optimum the decrease
+ * -g.d sinks below the round-off of S itself (about eps times the sum of
+ * the magnitudes of its terms); when the predicted decrease is below
+ * 1e-14 times that sum, a step is also accepted if it reduces max |grad|.
+ *
+ * Cost per iteration: O(nf) loops over faces and interior edges, one
+ * CHOLMOD numeric factorization (the symbolic analysis is done once per
+ * phase) and one solve; no allocation inside the loop. On a 980k-face grid
+ * the O(nf) part (energy, gradient, Hessian values) took ~0.45 s of a
+ * ~4-6 s iteration, the rest being CHOLMOD.
+ *
+ * Report: iterations counts phase 2 only, phase1_iterations phase 1;
+ * merged_faces is the number of faces in phase-1 groups of two or more;
+ * gradient_norm and floor are those of the free variables at the end (the
+ * derivative of the fixed face 0 is not reduced by Newton: it equals minus
+ * the others' sum plus 2 pi nf - 2 sum_e (pi - theta_e), the defect of the
+ * angle sums of Eqs. 3 and 5, which is zero for consistent theta). On
+ * CM_OK and CM_ERR_NOT_CONVERGED rho receives the last iterate; on other
+ * errors it is untouched.
+ */
+#include "newton.h"
+#include "energy.h"
+#include "error.h"
+#include "sparse.h"
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI_HI 3.141592653589793116
+#define PI_LO 1.2246467991473532e-16
+#define DEFAULT_MAX_ITERATIONS 200
+#define DEFAULT_TOLERANCE 1e-10
+#define DEFAULT_MERGE_THETA 5e-2
+#define ARMIJO_C1 1e-4
+#define MAX_BACKTRACKS 60
+#define NOISE_FACTOR 1e-14
+#define PHASE1_TOLERANCE 1e-2 /* phase 1 only gives a starting point */
+#define RELAX_SWEEPS 3
+
+/* pi - theta without the 1.2e-16 error of M_PI (matters for theta near pi). */
+static double pi_minus(double theta) { return (PI_HI - theta) + PI_LO; }
+
+/* Everything Newton needs, allocated once by work_alloc. Face arrays have nf
+ * entries, edge arrays ne (interior edges, each once), variable arrays up to
+ * nf. */
+typedef struct work {
+    int32_t nf, ne;
+    int32_t *ek, *el;        /* faces of interior edge e (halfedge h < twin) */
+    cm_edge_consts *ec;      /* theta of e and its constants (energy.h) */
+    double *clin;            /* per face: 2 pi - sum_bdy 2 (pi - theta), the
+                                linear part of S and constant part of Eq. 9 */
+    double *cmag;            /* per face: 2 pi + sum_bdy 2 (pi - theta), for the floor */
+    double *rho, *rtrial;    /* current and trial rho per face */
+    double *gface;           /* gradient per face */
+    int32_t *var;            /* face -> variable, -1 for the fixed one */
+    int32_t n;               /* number of variables of the current phase */
+    int32_t *slot;           /* edge -> off-diagonal value index, or -1 */
+    int32_t *colptr, *rowidx, *diag; /* Hessian pattern (upper), diag[v] */
+    double *g, *gtrial, *d, *fl; /* per variable: gradient, trial gradient,
+                                    step, floor accumulator */
+    cm_sparse *sp;
+} work;
+
+static void work_free(work *w)
+{
+    free(w->ek); free(w->el); free(w->ec); free(w->clin); free(w->cmag);
+    free(w->rho); free(w->rtrial); free(w->gface); free(w->var); free(w->slot);
+    free(w->colptr); free(w->rowidx); free(w->diag);
+    free(w->g); free(w->gtrial); free(w->d); free(w->fl);
+    cm_sparse_free(w->sp);
+    memset(w, 0, sizeof *w);
+}
+
+static cm_status work_alloc(work *w, const cm_tri *t, const double *theta, cm_error *err)
+{
+    memset(w, 0, sizeof *w);
+    int32_t nf = t->nf, ne = 0;
+    for (int32_t h = 0; h < 3 * nf; h++)
+        if (t->twin[h] > h) ne++;
+    w->nf = nf;
+    w->ne = ne;
+    size_t F = (size_t)nf, E = (size_t)(ne ? ne : 1);
+    w->ek = malloc(E * sizeof *w->ek);
+    w->el = malloc(E * sizeof *w->el);
+    w->ec = malloc(E * sizeof *w->ec);
+    w->slot = malloc(E * sizeof *w->slot);
+    w->clin = malloc(F * sizeof *w->clin);
+    w->cmag = malloc(F * sizeof *w->cmag);
+    w->rho = malloc(F * sizeof *w->rho);
+    w->rtrial = malloc(F * sizeof *w->rtrial);
+    w->gface = malloc(F * sizeof *w->gface);
+    w->var = malloc(F * sizeof *w->var);
+    w->colptr = malloc((F + 1) * sizeof *w->colptr);
+    w->rowidx = malloc((F + E) * sizeof *w->rowidx);
+    w->diag = malloc(F * sizeof *w->diag);
+    w->g = malloc(F * sizeof *w->g);
+    w->gtrial = malloc(F * sizeof *w->gtrial);
+    w->d = malloc(F * sizeof *w->d);
+    w->fl = malloc(F * sizeof *w->fl);
+    if (!w->ek || !w->el || !w->ec || !w->slot || !w->clin || !w->cmag || !w->rho ||
+        !w->rtrial || !w->gface || !w->var || !w->colptr || !w->rowidx || !w->diag ||
+        !w->g || !w->gtrial || !w->d || !w->fl) {
+        work_free(w);
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton workspace, %d faces)",
+                       (int)nf);
+    }
+    int32_t e = 0;
+    for (int32_t f = 0; f < nf; f++) { w->clin[f] = 2.0 * M_PI; w->cmag[f] = 2.0 * M_PI; }
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t tw = t->twin[h];
+        if (tw < 0) {
+            w->clin[h / 3] -= 2.0 * pi_minus(theta[h]);
+            w->cmag[h / 3] += 2.0 * fabs(pi_minus(theta[h]));
+        } else if (tw > h) {
+            w->ek[e] = h / 3;
+            w->el[e] = tw / 3;
+            cm_edge_consts_init(&w->ec[e], theta[h]);
+            e++;
+        }
+    }
+    return CM_OK;
+}
+
+/* ---- the energy and its derivatives at a face vector ----------------- */
+
+typedef struct { double s, c; } ksum; /* Neumaier summation */
+static void ksum_add(ksum *k, double v)
+{
+    double t = k->s + v;
+    if (fabs(k->s) >= fabs(v)) k->c += (k->s - t) + v;
+    else k->c += (v - t) + k->s;
+    k->s = t;
+}
+
+/* S(rho) (Eq. 8) and, in *mag, the sum of the magnitudes of its terms
+ * (the scale of its round-off). */
+static double energy(const work *w, const double *rho, double *mag)
+{
+    ksum S = {0, 0};
+    double m = 0;
+    for (int32_t f = 0; f < w->nf; f++) {
+        double v = w->clin[f] * rho[f];
+        ksum_add(&S, v);
+        m += fabs(v);
+    }
+    for (int32_t e = 0; e < w->ne; e++) {
+        double rk = rho[w->ek[e]], rl = rho[w->el[e]];
+        double a = cm_edge_energy(rk - rl, &w->ec[e]), b = -w->ec[e].eps * (rk + rl);
+        ksum_add(&S, a);
+        ksum_add(&S, b);
+        m += fabs(a) + fabs(b);
+    }
+    *mag = m;
+    return S.s + S.c;
+}
+
+/* Gradient per variable into g (Eq. 9 per face, summed over each
+ * variable's faces); returns max |g|. With hess != 0 also fills the
+ * Hessian values (Eq. 10) and the round-off floor; returns the floor in
+ * *floor. */
+static double gradient(work *w, const double *rho, double *g, int hess, double *floor)
+{
+    double *gf = w->gface, *vals = hess ? cm_sparse_values(w->sp) : NULL;
+    const int32_t *var = w->var;
+    int32_t n = w->n;
+    for (int32_t f = 0; f < w->nf; f++) gf[f] = w->clin[f];
+    if (hess) {
+        memset(vals, 0, (size_t)w->colptr[n] * sizeof *vals);
+        for (int32_t v = 0; v < n; v++) w->fl[v] = 0;
+        for (int32_t f = 0; f < w->nf; f++)
+            if (var[f] >= 0) w->fl[var[f]] += 16.0 * DBL_EPSILON * w->cmag[f];
+    }
+    for (int32_t e = 0; e < w->ne; e++) {
+        int32_t k = w->ek[e], l = w->el[e];
+        double pk, pl, we;
+        cm_edge_eval(rho[k] - rho[l], &w->ec[e], &pk, &pl, &we);
+        gf[k] -= 2.0 * pk;
+        gf[l] -= 2.0 * pl;
+        if (!hess) continue;
+        int32_t a = var[k], b = var[l];
+        if (a >= 0) w->fl[a] += 32.0 * DBL_EPSILON * fabs(pk);
+        if (b >= 0) w->fl[b] += 32.0 * DBL_EPSILON * fabs(pl);
+        if (a == b) continue; /* inside a merged group (or both fixed) */
+        double sens = 4.0 * DBL_EPSILON * we * (fabs(rho[k]) + fabs(rho[l]));
+        if (a >= 0) { vals[w->diag[a]] += we; w->fl[a] += sens; }
+        if (b >= 0) { vals[w->diag[b]] += we; w->fl[b] += sens; }
+        if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
+    }
+    for (int32_t v = 0; v < n; v++) g[v] = 0;
+    for (int32_t f = 0; f < w->nf; f++)
+        if (var[f] >= 0) g[var[f]] += gf[f];
+    double gmax = 0;
+    for (int32_t v = 0; v < n; v++) gmax = fmax(gmax, fabs(g[v]));
+    if (hess) {
+        double fm = 0;
+        for (int32_t v = 0; v < n; v++) fm = fmax(fm, w->fl[v]);
+        *floor = fm;
+    }
+    return gmax;
+}
+
+/* ---- the Hessian pattern of a phase ------------------------------------ */
+
+/* Build the upper-triangle pattern for the variable map w->var (n
+ * variables): the diagonal plus one entry per pair of different free
+ * variables joined by an edge (several edges between two merged groups
+ * share it). Two counting sorts (by row, then stably by column) give
+ * sorted, duplicate-free columns in O(ne + n). Creates w->sp. */
+static cm_status build_pattern(work *w, cm_error *err)
+{
+    int32_t n = w->n, ne = w->ne;
+    int32_t *cnt = calloc((size_t)n + 2, sizeof *cnt);
+    int32_t *byrow = malloc((size_t)(ne ? ne : 1) * sizeof *byrow);
+    int32_t *bycol = malloc((size_t)(ne ? ne : 1) * sizeof *bycol);
+    cm_status s = CM_OK;
+    if (!cnt || !byrow || !bycol) {
+        s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Hessian pattern, %d variables)", (int)n);
+        goto done;
+    }
+    int32_t m = 0; /* edges between two different free variables */
+    for (int32_t e = 0; e < ne; e++) {
+        int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
+        w->slot[e] = -1;
+        if (a < 0 || b < 0 || a == b) continue;
+        cnt[(a < b ? a : b) + 1]++;
+        m++;
+    }
+    for (int32_t v = 0; v < n; v++) cnt[v + 1] += cnt[v];
+    for (int32_t e = 0; e < ne; e++) {
+        int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
+        if (a < 0 || b < 0 || a == b) continue;
+        byrow[cnt[a < b ? a : b]++] = e;
+    }
+    memset(cnt, 0, ((size_t)n + 2) * sizeof *cnt);
+    for (int32_t i = 0; i < m; i++) {
+        int32_t a = w->var[w->ek[byrow[i]]], b = w->var[w->el[byrow[i]]];
+        cnt[(a > b ? a : b) + 1]++;
+    }
+    for (int32_t v = 0; v < n; v++) cnt[v + 1] += cnt[v];
+    for (int32_t i = 0; i < m; i++) {
+        int32_t e = byrow[i], a = w->var[w->ek[e]], b = w->var[w->el[e]];
+        bycol[cnt[a > b ? a : b]++] = e;
+    }
+    /* cnt[c] is now the end of column c's edges in bycol */
+    int32_t nnz = 0, i = 0;
+    for (int32_t c = 0; c < n; c++) {
+        w->colptr[c] = nnz;
+        int32_t last = -1;
+        for (; i < cnt[c]; i++) {
+            int32_t e = bycol[i], a = w->var[w->ek[e]], b = w->var[w->el[e]];
+            int32_t r = a < b ? a : b;
+            if (r != last) { w->rowidx[nnz++] = r; last = r; }
+            w->slot[e] = nnz - 1;
+        }
+        w->diag[c] = nnz;
+        w->rowidx[nnz++] = c;
+    }
+    w->colptr[n] = nnz;
+    s = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, n, n, w->colptr, w->rowidx, &w->sp, err);
+done:
+    free(cnt);
+    free(byrow);
+    free(bycol);
+    return s;
+}
+
+/* ---- one phase of Newton's method --------------------------------------- */
+
+typedef struct phase_out {
+    int iterations;
+    double gmax, floor, energy;
+} phase_out;
+
+/* Minimize over the variables of w->var starting from w->rho (faces of one
+ * variable must hold equal values; fixed faces are not moved). On return
+ * w->rho holds the last accepted iterate. frac0, frac1: the progress range. */
+static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_progress *progress,
+                              double frac0, double frac1, phase_out *out, cm_error *err)
+{
+    cm_status s;
+    int32_t n = w->n;
+    memset(out, 0, sizeof *out);
+    double mag, S = energy(w, w->rho, &mag), fl = 0;
+    out->energy = S;
+    if (n == 0) return CM_OK; /* every face is in the fixed variable */
+    double gmax = gradient(w, w->rho, w->g, 1, &fl), g0 = gmax, gprev = INFINITY, pmax = 0;
+    for (int it = 0;; it++) {
+        out->iterations = it;
+        out->gmax = gmax;
+        out->floor = fl;
+        out->energy = S;
+        if (gmax <= tol) return CM_OK;
+        /* at the floor and the last step gained less than a factor 2: stalled */
+        if (gmax <= fl && gmax > 0.5 * gprev) return CM_OK;
+        if (it >= max_iterations)
+            return cm_fail(err, CM_ERR_NOT_CONVERGED, 0, -1,
+                           "Newton: %d iterations, max |grad| %.3g > tolerance %.3g (floor %.3g)",
+                           it, gmax, tol, fl);
+        /* progress: share of the way from g0 to the tolerance in log scale,
+         * never decreasing */
+        double goal = fmax(tol, fl), p = 1.0;
+        if (g0 > goal) p = fmin(1.0, fmax(0.0, log(g0 / gmax) / log(g0 / goal)));
+        pmax = p = fmax(p, pmax);
+        if (cm_progress_tick(progress, CM_STAGE_ENERGY, frac0 + (frac1 - frac0) * p))
+            return cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during Newton iteration %d", it);
+
+        s = cm_sparse_factor(w->sp, 0.0, err);
+        if (s != CM_OK) return s;
+        for (int32_t v = 0; v < n; v++) w->gtrial[v] = -w->g[v];
+        s = cm_sparse_solve(w->sp, w->gtrial, w->d, err);
+        if (s != CM_OK) return s;
+        double slope = 0; /* g . d < 0 for a positive definite H */
+        for (int32_t v = 0; v < n; v++) slope += w->g[v] * w->d[v];
+        if (!(slope < 0)) {
+            if (gmax <= fl) return CM_OK;
+            return cm_fail(err, CM_ERR_NOT_CONVERGED, 0, it,
+                           "Newton: no descent direction at iteration %d (g.d = %.3g, max |grad| %.3g, floor %.3g)",
+                           it, slope, gmax, fl);
+        }
+        double alpha = 1.0, St = S, magt = mag;
+        int accepted = 0;
+        for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++, alpha *= 0.5) {
+            for (int32_t f = 0; f < w->nf; f++)
+                w->rtrial[f] = w->var[f] >= 0 ? w->rho[f] + alpha * w->d[w->var[f]] : w->rho[f];
+            St = energy(w, w->rtrial, &magt);
+            if (St <= S + ARMIJO_C1 * alpha * slope) {
+                accepted = 1;
+            } else if (-alpha * slope <= NOISE_FACTOR * mag) {
+                /* S cannot resolve this step: judge it by the gradient */
+                if (gradient(w, w->rtrial, w->gtrial, 0, NULL) < gmax) accepted = 1;
+            }
+        }
+        if (!accepted) {
+            if (gmax <= fl) return CM_OK;
+            return cm_fail(err, CM_ERR_NOT_CONVERGED, 0, it,
+                           "Newton: line search failed at iteration %d (max |grad| %.3g, floor %.3g)",
+                           it, gmax, fl);
+        }
+        double *tmp = w->rho;
+        w->rho = w->rtrial;
+        w->rtrial = tmp;
+        S = St;
+        mag = magt;
+        gprev = gmax;
+        gmax = gradient(w, w->rho, w->g, 1, &fl);
+    }
+}
+
+/* ---- phase 1: merging across tiny theta -------------------------------- */
+
+static int32_t uf_find(int32_t *parent, int32_t x)
+{
+    while (parent[x] != x) {
+        parent[x] = parent[parent[x]]; /* path halving */
+        x = parent[x];
+    }
+    return x;
+}
+
+/* Set w->var to the merged variables (the group of face 0 fixed) and
+ * average w->rho within each group (the fixed group takes face 0's value).
+ * Uses w->var as the union-find forest and w->gface, w->fl, w->rowidx as
+ * scratch (build_pattern fills rowidx afterwards). Returns the number of
+ * faces in groups of two or more. */
+static int64_t merge_groups(work *w, double merge_theta)
+{
+    int32_t nf = w->nf, *parent = w->var;
+    for (int32_t f = 0; f < nf; f++) parent[f] = f;
+    for (int32_t e = 0; e < w->ne; e++) {
+        if (!(w->ec[e].theta < merge_theta)) continue;
+        int32_t a = uf_find(parent, w->ek[e]), b = uf_find(parent, w->el[e]);
+        if (a != b) parent[a < b ? b : a] = a < b ? a : b; /* root = smallest face */
+    }
+    for (int32_t f = 0; f < nf; f++) parent[f] = uf_find(parent, f);
+    /* now parent[f] is the smallest face of f's group; face 0's group has
+     * root 0. Sizes and sums per root in w->gface, w->fl (face-indexed). */
+    double *sum = w->gface, *size = w->fl;
+    for (int32_t f = 0; f < nf; f++) { sum[f] = 0; size[f] = 0; }
+    for (int32_t f = 0; f < nf; f++) { sum[parent[f]] += w->rho[f]; size[parent[f]] += 1; }
+    int64_t merged = 0;
+    for (int32_t f = 0; f < nf; f++) {
+        int32_t r = parent[f];
+        if (size[r] > 1) merged++;
+        w->rho[f] = r == 0 ? w->rho[0] : sum[r] / size[r];
+    }
+    /* number the roots other than 0 (root == f exactly for roots) */
+    int32_t n = 0;
+    int32_t *id = (int32_t *)w->rowidx; /* nf + ne >= nf entries of scratch */
+    for (int32_t f = 0; f < nf; f++) id[f] = parent[f] == f && f != 0 ? n++ : -1;
+    for (int32_t f = 0; f < nf; f++) w->var[f] = id[parent[f]];
+    w->n = n;
+    return merged;
+}
+
+/* Nonlinear Gauss-Seidel on the merged edges, run between the phases.
+ * Phase 1 leaves x = 0 across each merged edge, so f(x) = (pi - theta)/2
+ * there, while the full problem wants some other angle phi: with theta
+ * tiny the edge is stiff (w ~ 2 / theta) and Newton from x = 0 converges
+ * only linearly for several iterations (f is like atan(theta / x)). For
+ * each merged edge (faces k, l) we solve the stiff part exactly, holding
+ * the other edges' angles: the angle phi_k that equalizes the two face
+ * gradients, g_k = A_k - 2 phi_k = g_l = A_l - 2 (pi - theta - phi_k), is
+ * phi_k = (A_k - A_l + 2 (pi - theta)) / 4, and f(x) = phi inverts to
+ *   x = log(sin(theta + phi) / sin(phi)) = log1p(sin th cot phi - 2 sin^2(th/2)).
+ * rho_k and rho_l move by +-dx/2 (only the free one if the other is fixed),
+ * so g_k + g_l changes only through the neighbouring soft edges. */
+static double face_gradient(const cm_tri *t, const double *theta, const double *rho,
+                            const work *w, int32_t k)
+{
+    double g = w->clin[k];
+    for (int32_t h = 3 * k; h < 3 * k + 3; h++) {
+        int32_t tw = t->twin[h];
+        if (tw >= 0) g -= 2.0 * cm_edge_phi(rho[k] - rho[tw / 3], theta[h]);
+    }
+    return g;
+}
+
+static void relax_merged(work *w, const cm_tri *t, const double *theta, const int32_t *mh,
+                         int32_t nm, int sweeps)
+{
+    double *rho = w->rho;
+    for (int sw = 0; sw < sweeps; sw++) {
+        for (int32_t i = 0; i < nm; i++) {
+            int32_t h = mh[i], k = h / 3, l = t->twin[h] / 3;
+            if (k == l) continue;
+            double th = theta[h], eps = pi_minus(th), x = rho[k] - rho[l];
+            double pk = cm_edge_phi(x, th), pl = cm_edge_phi(-x, th);
+            double ak = face_gradient(t, theta, rho, w, k) + 2.0 * pk;
+            double al = face_gradient(t, theta, rho, w, l) + 2.0 * pl;
+            double phi = 0.25 * (ak - al + 2.0 * eps);
+            /* keep phi inside (0, pi - theta), where f is invertible */
+            phi = fmin(fmax(phi, 1e-3 * eps), (1.0 - 1e-3) * eps);
+            double s = sin(0.5 * th);
+            double xn = log1p(sin(th) / tan(phi) - 2.0 * s * s), dx = xn - x;
+            if (w->var[k] < 0) rho[l] -= dx;
+            else if (w->var[l] < 0) rho[k] += dx;
+            else { rho[k] += 0.5 * dx; rho[l] -= 0.5 * dx; }
+        }
+    }
+}
+
+static void identity_vars(work *w)
+{
+    for (int32_t f = 0; f < w->nf; f++) w->var[f] = f - 1; /* face 0 -> -1 */
+    w->n = w->nf - 1;
+}
+
+/* ---- the entry point --------------------------------------------------- */
+
+cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
+                          const cm_newton_params *params, const cm_progress *progress,
+                          cm_newton_report *rep, cm_error *err)
+{
+    cm_newton_params p;
+    memset(&p, 0, sizeof p);
+    if (params) p = *params;
+    if (rep) memset(rep, 0, sizeof *rep);
+    if (p.max_iterations < 0 || !(p.tolerance >= 0) || isnan(p.merge_theta))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "Newton: max_iterations %d, tolerance %g, merge_theta %g (need >= 0, >= 0, a number)",
+                       p.max_iterations, p.tolerance, p.merge_theta);
+    int maxit = p.max_iterations ? p.max_iterations : DEFAULT_MAX_ITERATIONS;
+    double tol = p.tolerance > 0 ? p.tolerance : DEFAULT_TOLERANCE;
+    double merge_theta = p.merge_theta == 0 ? DEFAULT_MERGE_THETA : p.merge_theta;
+    if (t->nf <= 0) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "Newton: no faces");
+
+    /* Contract checks: theta in (0, pi) on every halfedge, rho finite. */
+    int64_t bad = 0, first = -1;
+    for (int32_t h = 0; h < 3 * t->nf; h++)
+        if (!(theta[h] > 0 && theta[h] < M_PI)) { if (!bad++) first = h; }
+    if (bad)
+        return cm_fail(err, CM_ERR_INTERNAL, 0, first,
+                       "Newton: %lld halfedges have theta outside (0, pi), first %lld (theta %g)",
+                       (long long)bad, (long long)first, theta[first]);
+    for (int32_t f = 0; f < t->nf; f++)
+        if (!isfinite(rho[f])) { if (!bad++) first = f; }
+    if (bad)
+        return cm_fail(err, CM_ERR_INTERNAL, 0, first,
+                       "Newton: %lld faces have a non-finite starting rho, first %lld",
+                       (long long)bad, (long long)first);
+
+    work w;
+    cm_status s = work_alloc(&w, t, theta, err);
+    if (s != CM_OK) return s;
+    memcpy(w.rho, rho, (size_t)t->nf * sizeof *rho);
+    phase_out o1 = {0, 0, 0, 0}, o2 = {0, 0, 0, 0};
+    int64_t merged = 0;
+    int has_tiny = 0;
+    for (int32_t e = 0; e < w.ne && merge_theta > 0; e++)
+        if (w.ec[e].theta < merge_theta) { has_tiny = 1; break; }
+    if (has_tiny) {
+        /* A start already within phase 1's tolerance gains nothing from
+         * merging (which moves it to x = 0 across the merged edges). */
+        identity_vars(&w);
+        if (gradient(&w, w.rho, w.g, 0, NULL) <= PHASE1_TOLERANCE) has_tiny = 0;
+    }
+
+    double split = 0.0; /* progress share of phase 1 */
+    int32_t *mh = NULL, nm = 0; /* merged edges, by halfedge */
+    if (has_tiny) {
+        mh = malloc((size_t)w.ne * sizeof *mh);
+        if (!mh) {
+            s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton phase 1)");
+            goto done;
+        }
+        for (int32_t h = 0; h < 3 * t->nf; h++)
+            if (t->twin[h] > h && theta[h] < merge_theta) mh[nm++] = h;
+        merged = merge_groups(&w, merge_theta);
+        split = 0.3;
+        s = build_pattern(&w, err);
+        if (s != CM_OK) goto done;
+        /* The restricted problem only provides a starting point: not
+         * converging it to the full tolerance is no failure. */
+        cm_error e1;
+        s = newton_phase(&w, maxit, PHASE1_TOLERANCE > tol ? PHASE1_TOLERANCE : tol, progress,
+                         0.0, split, &o1, &e1);
+        if (s == CM_ERR_NOT_CONVERGED) s = CM_OK;
+        if (s != CM_OK) {
+            if (err) *err = e1;
+            goto done;
+        }
+        cm_sparse_free(w.sp);
+        w.sp = NULL;
+    }
+    identity_vars(&w);
+    if (nm) relax_merged(&w, t, theta, mh, nm, RELAX_SWEEPS);
+    s = build_pattern(&w, err);
+    if (s != CM_OK) goto done;
+    s = newton_phase(&w, maxit, tol, progress, split, 1.0, &o2, err);
+    if (s == CM_OK || s == CM_ERR_NOT_CONVERGED)
+        memcpy(rho, w.rho, (size_t)t->nf * sizeof *rho); /* the last iterate either way */
+
+done:
+    if (rep) {
+        rep->iterations = o2.iterations;
+        rep->phase1_iterations = o1.iterations;
+        rep->merged_faces = merged;
+        rep->gradient_norm = o2.gmax;
+        rep->floor = o2.floor;
+        rep->energy = o2.energy;
+    }
+    free(mh);
+    work_free(&w);
+    return s;
+}
