@@ -17,6 +17,7 @@
 #   libtinygltf-dev nlohmann-json3-dev  glTF input (core/gltf.cc; tinygltf needs nlohmann json)
 #   python3                            shared/tools scripts (mesh checks, subdivision)
 #   curl                               the daemon's integration tests
+#   openssl                            a self-signed certificate for the TLS integration test
 set -euo pipefail
 
 PACKAGES=(
@@ -24,7 +25,7 @@ PACKAGES=(
     clang libclang-rt-14-dev
     libsuitesparse-dev libopenblas0-pthread
     libjansson-dev libmicrohttpd-dev libtinygltf-dev nlohmann-json3-dev
-    python3 curl
+    python3 curl openssl
 )
 
 log() { printf 'install-deps: %s\n' "$*"; }

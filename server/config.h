@@ -1,0 +1,47 @@
+/* config.h - circlemapd's settings: command-line flags, each also an
+ * environment variable (CIRCLEMAPD_<NAME>, upper case, '-' as '_'); a flag
+ * wins over its variable, a variable over the default. `--help` prints the
+ * table (srv_config_usage).
+ *
+ * Sizes accept a suffix K, M, G (powers of 1024; KiB, MiB, GiB too),
+ * durations a suffix s, m, h, d (seconds when none; fractions allowed).
+ */
+#ifndef SRV_CONFIG_H
+#define SRV_CONFIG_H
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+typedef struct srv_config {
+    char listen[256];            /* HOST:PORT, [IPv6]:PORT; port 0 = any free port */
+    char data_dir[1024];
+    int64_t max_upload;          /* bytes of a request body */
+    int64_t max_faces;           /* triangles of a mesh */
+    double job_timeout;          /* seconds a job may run; 0 = no limit */
+    int workers;                 /* jobs run at once */
+    int queue_length;            /* jobs that may wait */
+    double result_ttl;           /* seconds a finished job is kept; 0 = forever */
+    double drain_seconds;        /* grace period for running jobs at SIGTERM */
+    double max_wait;             /* cap of Prefer: wait=N, seconds */
+    int max_attempts;            /* runs of a job interrupted by restarts before it fails */
+    double connection_timeout;   /* idle connection closed after this, seconds */
+    int max_connections;         /* connections at once */
+    int per_ip_connections;      /* connections at once from one address; 0 = no limit */
+    char token_file[1024];       /* "" = no authentication */
+    char tls_cert[1024];         /* "" = plain HTTP */
+    char tls_key[1024];
+} srv_config;
+
+/* Defaults, then the environment (getenv), then argv. Returns 0 ok, 1 when
+ * --help or --version was handled (text written to out: exit 0), -1 on a
+ * bad value or unknown flag (message in msg: exit 1). */
+int srv_config_load(srv_config *c, int argc, char **argv, FILE *out, char *msg, size_t msg_len);
+
+/* The usage text with every flag, its variable and its default. */
+void srv_config_usage(FILE *out);
+
+/* "1.5M" -> 1572864; 0 ok, -1 malformed. */
+int srv_parse_size(const char *s, int64_t *out);
+/* "90s", "1.5h", "2" -> seconds; 0 ok, -1 malformed or negative. */
+int srv_parse_duration(const char *s, double *out);
+#endif

@@ -1,0 +1,535 @@
+/* routes_jobs.c - the job endpoints: POST and GET /v1/jobs, GET and DELETE
+ * /v1/jobs/{id}, and the job's result, statistics and preview.
+ *
+ * Submission (srv_jobs_create), in the order that gives each refusal as
+ * cheaply as possible and never loses an accepted job:
+ *   1. shutting down -> 503; the upload's media type -> 415 (both also
+ *      checked from the headers alone, before the body is read:
+ *      srv_jobs_precheck, together with the queue -> 429)
+ *   2. split the body (multipart parts "mesh" and "spec", or the raw mesh
+ *      with ?spec=) -> 400 for a malformed request
+ *   3. the spec (api/spec.h) -> 400 with the JSON path; turning angles or
+ *      curvatures that do not sum to 360 degrees / 2 pi -> 422 (valid JSON
+ *      and a valid spec, but a boundary no circle pattern can have)
+ *   4. Idempotency-Key: payload hash = SHA-256 of the format, canonical
+ *      spec and mesh bytes; the same key and hash -> the first job again,
+ *      a different hash -> 409
+ *   5. a place in the queue -> 429 (Retry-After) when full
+ *   6. parse the mesh and the quick topology check (upload.h) -> 422,
+ *      more triangles than --max-faces -> 422
+ *   7. store the upload, then the record (both durable: fsync) -> only
+ *      then the job is listed, queued, and answered 202 with Location.
+ * Prefer: wait=N then holds the answer until the job ends (condition
+ * variable, no polling) or N seconds (capped by --max-wait) pass.
+ *
+ * Ownership: with bearer tokens a job belongs to the token that made it;
+ * any other token gets 404 for it, as if it did not exist.
+ */
+#include "server.h"
+#include "multipart.h"
+#include "problem.h"
+#include "sha256.h"
+#include "spec.h"
+#include "upload.h"
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_KEY_LEN 255
+
+/* Seconds a client should wait before asking again about a job. */
+static int retry_after_for(srv_ctx *ctx, srv_state st)
+{
+    if (st == SRV_RUNNING) return 1;
+    double mean = srv_metrics_mean_run_seconds(ctx->metrics);
+    int s = mean > 0 ? (int)(mean + 0.999) : 1;
+    return s < 1 ? 1 : s > 30 ? 30 : s;
+}
+
+/* For a full queue: roughly when a place frees up. */
+static int retry_after_full(srv_ctx *ctx)
+{
+    srv_queue_stats qs;
+    srv_queue_stats_get(ctx->queue, &qs);
+    double mean = srv_metrics_mean_run_seconds(ctx->metrics);
+    if (mean <= 0) return 5;
+    double s = mean / (double)(qs.workers > 0 ? qs.workers : 1);
+    int r = (int)(s + 0.999);
+    return r < 1 ? 1 : r > 120 ? 120 : r;
+}
+
+/* The status document as the response, with its ETag; 304 when the
+ * client's If-None-Match already names it. */
+static void respond_status(srv_req *q, srv_resp *r, srv_job *job, int status, int check_etag)
+{
+    srv_ctx *ctx = q->ctx;
+    json_t *doc = srv_job_status_doc(ctx->jobs, job, 1);
+    json_t *st = doc ? json_object_get(doc, "state") : NULL;
+    const char *state = json_is_string(st) ? json_string_value(st) : "";
+    int final = strcmp(state, "queued") && strcmp(state, "running");
+    srv_state sv = !strcmp(state, "queued") ? SRV_QUEUED : SRV_RUNNING;
+    srv_resp_json(r, status, doc);
+    if (r->status != status) return; /* out of memory */
+    char etag[24];
+    snprintf(etag, sizeof etag, "\"%016llx\"", (unsigned long long)srv_fnv1a64(r->body, r->len));
+    srv_resp_header(r, "ETag", "%s", etag);
+    srv_resp_header(r, "Cache-Control", "no-cache");
+    if (!final) srv_resp_header(r, "Retry-After", "%d", retry_after_for(ctx, sv));
+    if (status == 200 || status == 202) {
+        if (q->route == SRV_ROUTE_JOBS) srv_resp_header(r, "Location", "/v1/jobs/%s", job->id);
+    }
+    const char *inm = check_etag ? q->header(q, "If-None-Match") : NULL;
+    if (inm) {
+        /* a list of entity tags or "*"; weak comparison (RFC 9110 13.1.2) */
+        int match = 0;
+        const char *p = inm;
+        while (*p && !match) {
+            while (*p == ' ' || *p == ',') p++;
+            if (*p == '*') match = 1;
+            if (!strncmp(p, "W/", 2)) p += 2;
+            if (!strncmp(p, etag, strlen(etag))) match = 1;
+            while (*p && *p != ',') p++;
+        }
+        if (match) {
+            srv_resp_clear(r);
+            r->status = 304;
+            r->content_type = NULL;
+        }
+    }
+}
+
+/* A job of this owner, or a 404 in r. */
+static srv_job *find_job(srv_req *q, srv_resp *r)
+{
+    srv_job *job = srv_valid_job_id(q->job_id) ? srv_jobs_find(q->ctx->jobs, q->job_id, q->owner) : NULL;
+    if (!job) srv_resp_problem(r, q, 404, "not_found", "no job %s", q->job_id);
+    else snprintf(q->log_job_id, sizeof q->log_job_id, "%s", job->id);
+    return job;
+}
+
+/* The wait=N of a Prefer header (RFC 7240), or -1. */
+static double prefer_wait(const char *prefer)
+{
+    for (const char *p = prefer; p && *p; p++) {
+        if ((p == prefer || p[-1] == ' ' || p[-1] == ',' || p[-1] == ';') && !strncmp(p, "wait=", 5)) {
+            char *end;
+            double v = strtod(p + 5, &end);
+            if (end != p + 5 && v >= 0) return v;
+        }
+    }
+    return -1;
+}
+
+/* Answer a submission: 202 now, or with Prefer: wait=N the final document
+ * (200) if the job ends in time. */
+static void respond_created(srv_req *q, srv_resp *r, srv_job *job)
+{
+    srv_ctx *ctx = q->ctx;
+    double wait = prefer_wait(q->header(q, "Prefer"));
+    double applied = wait;
+    if (wait > ctx->cfg.max_wait) applied = ctx->cfg.max_wait;
+    int final = 0;
+    if (applied > 0) final = srv_jobs_wait_final(ctx->jobs, job, srv_mono_us() + (int64_t)(applied * 1e6));
+    respond_status(q, r, job, final ? 200 : 202, 0);
+    if (wait >= 0) srv_resp_header(r, "Preference-Applied", "wait=%.0f", applied);
+}
+
+int srv_h_jobs_precheck(srv_req *q, srv_resp *r)
+{
+    srv_ctx *ctx = q->ctx;
+    if (atomic_load(&ctx->draining)) {
+        srv_resp_problem(r, q, 503, "shutting_down", "the server is shutting down and takes no new jobs");
+        srv_resp_header(r, "Retry-After", "%d", 10);
+        return -1;
+    }
+    const char *ct = q->header(q, "Content-Type");
+    char boundary[80];
+    if (!ct || (srv_multipart_boundary(ct, boundary, sizeof boundary) != 0 &&
+                srv_format_from_media_type(ct) == SRV_FMT_UNKNOWN)) {
+        if (ct && srv_strncaseeq(ct, "multipart/form-data", 19))
+            srv_resp_problem(r, q, 400, "bad_request", "multipart/form-data without a valid boundary parameter");
+        else
+            srv_resp_problem(r, q, 415, "unsupported_media_type",
+                             "Content-Type %s is none of multipart/form-data, model/gltf-binary, "
+                             "model/gltf+json, model/obj", ct ? ct : "(none)");
+        return -1;
+    }
+    srv_queue_stats qs;
+    srv_queue_stats_get(ctx->queue, &qs);
+    if (qs.depth >= qs.capacity && !q->header(q, "Idempotency-Key")) {
+        /* a keyed request may be a replay, which needs no place: decided later */
+        srv_resp_problem(r, q, 429, "queue_full", "the job queue is full (%lld waiting); try again later",
+                         (long long)qs.depth);
+        srv_resp_header(r, "Retry-After", "%d", retry_after_full(ctx));
+        return -1;
+    }
+    return 0;
+}
+
+/* The status for a spec error: 400, except for sums that cannot be met.
+ * cm_spec_parse reports those as CM_ERR_BAD_OPTION too; they are told
+ * apart by what they say, since the JSON was well-formed and valid. */
+static int spec_error_status(const cm_error *e)
+{
+    if (e->status == CM_ERR_BAD_OPTION && strstr(e->message, "must sum to")) return 422;
+    return cm_http_status_for_spec(e->status);
+}
+
+/* The parts of a submission. */
+typedef struct upload {
+    srv_format format;
+    const char *mesh;
+    size_t mesh_len;
+    const char *spec;
+    size_t spec_len;
+} upload;
+
+static int split_upload(srv_req *q, srv_resp *r, upload *u)
+{
+    const char *ct = q->header(q, "Content-Type");
+    const char *qspec = q->query(q, "spec");
+    char boundary[80];
+    memset(u, 0, sizeof *u);
+    if (ct && srv_multipart_boundary(ct, boundary, sizeof boundary) == 0) {
+        srv_part parts[8];
+        size_t n = 0;
+        char msg[256];
+        if (srv_multipart_parse(boundary, q->body, q->body_len, parts, 8, &n, msg, sizeof msg) != 0) {
+            srv_resp_problem(r, q, 400, "bad_request", "%s", msg);
+            return -1;
+        }
+        for (size_t i = 0; i < n; i++)
+            if (strcmp(parts[i].name, "mesh") && strcmp(parts[i].name, "spec")) {
+                srv_resp_problem(r, q, 400, "bad_request", "unexpected multipart part \"%s\" (expected \"mesh\" and \"spec\")",
+                                 parts[i].name);
+                return -1;
+            }
+        const srv_part *m = srv_multipart_find(parts, n, "mesh"), *s = srv_multipart_find(parts, n, "spec");
+        if (!m) {
+            srv_resp_problem(r, q, 400, "bad_request", "the multipart body has no \"mesh\" part");
+            return -1;
+        }
+        if (s && qspec) {
+            srv_resp_problem(r, q, 400, "bad_request", "the spec is given twice: as the \"spec\" part and as ?spec=");
+            return -1;
+        }
+        u->mesh = m->data;
+        u->mesh_len = m->len;
+        u->format = srv_format_from_media_type(m->content_type);
+        if (!u->format) u->format = srv_format_from_filename(m->filename);
+        if (!u->format) u->format = srv_format_sniff(m->data, m->len);
+        if (s) {
+            u->spec = s->data;
+            u->spec_len = s->len;
+        } else if (qspec) {
+            u->spec = qspec;
+            u->spec_len = strlen(qspec);
+        }
+    } else {
+        u->format = srv_format_from_media_type(ct);
+        if (!u->format) {
+            srv_resp_problem(r, q, 415, "unsupported_media_type", "Content-Type %s is not accepted", ct ? ct : "(none)");
+            return -1;
+        }
+        u->mesh = q->body;
+        u->mesh_len = q->body_len;
+        if (qspec) {
+            u->spec = qspec;
+            u->spec_len = strlen(qspec);
+        }
+    }
+    if (u->mesh_len == 0) {
+        srv_resp_problem(r, q, 400, "bad_request", "the request holds no mesh");
+        return -1;
+    }
+    return 0;
+}
+
+static void payload_hash(const upload *u, const char *canon, char hex[65])
+{
+    srv_sha256_ctx c;
+    uint8_t d[32];
+    static const char TAG[] = "circlemap-job-v1\n";
+    srv_sha256_init(&c);
+    srv_sha256_update(&c, TAG, sizeof TAG - 1);
+    srv_sha256_update(&c, srv_format_name(u->format), strlen(srv_format_name(u->format)));
+    srv_sha256_update(&c, "\n", 1);
+    srv_sha256_update(&c, canon, strlen(canon) + 1); /* with its NUL: an unambiguous end */
+    srv_sha256_update(&c, u->mesh, u->mesh_len);
+    srv_sha256_final(&c, d);
+    srv_sha256_hex(d, hex);
+}
+
+/* Steps 6 and 7 of the submission for a job that holds a queue place. */
+static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *spec, srv_job *job)
+{
+    srv_ctx *ctx = q->ctx;
+    cm_mesh *mesh = NULL;
+    cm_gltf *doc = NULL;
+    cm_error err;
+    cm_status s = srv_mesh_read(u->format, u->mesh, u->mesh_len, spec, &mesh, &doc, &err);
+    if (!s && (int64_t)cm_mesh_triangle_count(mesh) > ctx->cfg.max_faces) {
+        srv_resp_problem(r, q, 422, "unsupported",
+                         "the mesh has %zu triangles, more than this server's limit of %lld (--max-faces)",
+                         cm_mesh_triangle_count(mesh), (long long)ctx->cfg.max_faces);
+        cm_mesh_free(mesh);
+        cm_gltf_free(doc);
+        return -1;
+    }
+    if (!s) s = srv_mesh_check(mesh, spec, &err);
+    if (mesh) job->triangles = (int64_t)cm_mesh_triangle_count(mesh);
+    cm_mesh_free(mesh);
+    cm_gltf_free(doc);
+    if (s) {
+        srv_resp_problem_doc(r, q, cm_problem_from_error(&err, 0));
+        return -1;
+    }
+    s = srv_store_put_blob(ctx->store, job->id, SRV_BLOB_MESH, u->mesh, u->mesh_len, &err);
+    if (!s) s = srv_job_persist(ctx, job, &err);
+    if (s) {
+        cm_error derr;
+        srv_store_delete_job(ctx->store, job->id, &derr);
+        srv_log_emit(ctx->log, "error", "store.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", err.message));
+        srv_resp_problem(r, q, s == CM_ERR_NOMEM ? 503 : 500, s == CM_ERR_NOMEM ? "out_of_memory" : "io",
+                         "the upload could not be stored: %s", err.message);
+        return -1;
+    }
+    return 0;
+}
+
+void srv_h_jobs_create(srv_req *q, srv_resp *r)
+{
+    srv_ctx *ctx = q->ctx;
+    if (srv_h_jobs_precheck(q, r) != 0) return;
+    upload u;
+    if (split_upload(q, r, &u) != 0) return;
+
+    cm_spec *spec = NULL;
+    cm_error err;
+    if (cm_spec_parse(u.spec ? u.spec : "", u.spec_len, &spec, &err) != CM_OK) {
+        srv_resp_problem_doc(r, q, cm_problem_from_error(&err, spec_error_status(&err)));
+        return;
+    }
+    srv_format out = srv_format_from_name(spec->output);
+    if (!out) out = u.format;
+    if (u.format == SRV_FMT_OBJ && out != SRV_FMT_OBJ) {
+        srv_resp_problem(r, q, 422, "unsupported", "an OBJ upload can only be returned as OBJ, not as \"%s\"",
+                         spec->output);
+        cm_spec_free(spec);
+        return;
+    }
+    char *canon = cm_spec_canonical_text(spec);
+    if (!canon) {
+        cm_spec_free(spec);
+        srv_resp_problem(r, q, 503, "out_of_memory", NULL);
+        return;
+    }
+    const char *key = q->header(q, "Idempotency-Key");
+    if (key && (strlen(key) < 1 || strlen(key) > MAX_KEY_LEN)) {
+        free(canon);
+        cm_spec_free(spec);
+        srv_resp_problem(r, q, 400, "bad_request", "Idempotency-Key must have 1 to %d characters", MAX_KEY_LEN);
+        return;
+    }
+    char hash[65], id[SRV_ID_LEN + 1];
+    payload_hash(&u, canon, hash);
+    srv_job *job = NULL;
+    if (srv_new_job_id(id) == 0)
+        job = srv_job_new(id, q->owner, srv_format_name(u.format), srv_format_name(out), canon, key, hash,
+                          (int64_t)u.mesh_len, 0, srv_now_us());
+    free(canon);
+    if (!job) {
+        cm_spec_free(spec);
+        srv_resp_problem(r, q, 503, "out_of_memory", "no job could be made (memory or randomness)");
+        return;
+    }
+    if (key) {
+        srv_job *existing = NULL;
+        srv_key_match m = srv_jobs_claim_key(ctx->jobs, job, &existing);
+        if (m != SRV_KEY_NONE) {
+            srv_jobs_release(ctx->jobs, job);
+            cm_spec_free(spec);
+            if (m == SRV_KEY_CONFLICT) {
+                srv_resp_problem(r, q, 409, "idempotency_conflict",
+                                 "Idempotency-Key \"%s\" was used before with a different mesh or spec", key);
+                return;
+            }
+            snprintf(q->log_job_id, sizeof q->log_job_id, "%s", existing->id);
+            respond_created(q, r, existing);
+            srv_resp_header(r, "Idempotent-Replayed", "true");
+            srv_jobs_release(ctx->jobs, existing);
+            return;
+        }
+    }
+    int rc = srv_queue_reserve(ctx->queue);
+    if (rc != 0) {
+        if (key) srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_NONE);
+        srv_jobs_release(ctx->jobs, job);
+        cm_spec_free(spec);
+        if (rc == -2) {
+            srv_resp_problem(r, q, 503, "shutting_down", "the server is shutting down and takes no new jobs");
+            srv_resp_header(r, "Retry-After", "%d", 10);
+        } else {
+            srv_resp_problem(r, q, 429, "queue_full", "the job queue is full; try again later");
+            srv_resp_header(r, "Retry-After", "%d", retry_after_full(ctx));
+        }
+        return;
+    }
+    if (accept_job(q, r, &u, spec, job) != 0) {
+        srv_queue_unreserve(ctx->queue);
+        if (key) srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_NONE);
+        srv_jobs_release(ctx->jobs, job);
+        cm_spec_free(spec);
+        return;
+    }
+    cm_spec_free(spec);
+    if (key) srv_jobs_publish(ctx->jobs, job);
+    else srv_jobs_insert(ctx->jobs, job, 0);
+    srv_jobs_retain(ctx->jobs, job); /* the queue's reference */
+    srv_queue_push_reserved(ctx->queue, job);
+    srv_metrics_job_submitted(ctx->metrics);
+    snprintf(q->log_job_id, sizeof q->log_job_id, "%s", job->id);
+    srv_job_event(ctx, "job.created", job,
+                  json_pack("{s:s,s:I,s:I,s:s}", "format", job->format, "bytes", (json_int_t)job->mesh_bytes,
+                            "triangles", (json_int_t)job->triangles, "spec", job->spec_text));
+    respond_created(q, r, job);
+    srv_jobs_release(ctx->jobs, job);
+}
+
+void srv_h_jobs_list(srv_req *q, srv_resp *r)
+{
+    const char *ls = q->query(q, "limit"), *cursor = q->query(q, "cursor");
+    int limit = 20;
+    if (ls) {
+        char *end;
+        long v = strtol(ls, &end, 10);
+        if (end == ls || *end || v < 1 || v > 100) {
+            srv_resp_problem(r, q, 400, "bad_request", "limit must be a whole number from 1 to 100, got \"%s\"", ls);
+            return;
+        }
+        limit = (int)v;
+    }
+    int bad = 0;
+    json_t *page = srv_jobs_page(q->ctx->jobs, q->owner, cursor, limit, &bad);
+    if (bad) {
+        srv_resp_problem(r, q, 400, "bad_request", "cursor \"%s\" is not one this server gave out", cursor);
+        return;
+    }
+    srv_resp_json(r, 200, page);
+    srv_resp_header(r, "Cache-Control", "no-cache");
+}
+
+void srv_h_job_get(srv_req *q, srv_resp *r)
+{
+    srv_job *job = find_job(q, r);
+    if (!job) return;
+    respond_status(q, r, job, 200, 1);
+    srv_jobs_release(q->ctx->jobs, job);
+}
+
+void srv_h_job_delete(srv_req *q, srv_resp *r)
+{
+    srv_ctx *ctx = q->ctx;
+    srv_job *job = find_job(q, r);
+    if (!job) return;
+    srv_state was = srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_DELETE);
+    if (was == SRV_QUEUED && srv_queue_remove(ctx->queue, job)) srv_jobs_release(ctx->jobs, job);
+    /* a running job stops at its next progress report; wait (bounded) so
+     * that its files are gone when the client gets its 204 */
+    int idle = srv_jobs_wait_idle(ctx->jobs, job, srv_mono_us() + 10 * 1000000);
+    cm_error err;
+    if (idle && srv_store_delete_job(ctx->store, job->id, &err) != CM_OK)
+        srv_log_emit(ctx->log, "error", "store.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", err.message));
+    if (!srv_state_final(was)) {
+        double run = job->started_us ? (double)(srv_now_us() - job->started_us) / 1e6 : 0;
+        srv_metrics_job_finished(ctx->metrics, "canceled", run, 0, NULL);
+        srv_job_event(ctx, "job.canceled", job, json_pack("{s:s,s:s}", "state", "canceled", "was", srv_state_name(was)));
+    }
+    srv_job_event(ctx, "job.deleted", job, json_pack("{s:s,s:b}", "was", srv_state_name(was), "files_removed", idle));
+    srv_jobs_release(ctx->jobs, job);
+    r->status = 204;
+}
+
+/* A succeeded job, or the 404/409 in r. */
+static srv_job *finished_job(srv_req *q, srv_resp *r)
+{
+    srv_job *job = find_job(q, r);
+    if (!job) return NULL;
+    json_t *doc = srv_job_status_doc(q->ctx->jobs, job, 0);
+    const char *state = doc ? json_string_value(json_object_get(doc, "state")) : NULL;
+    if (state && !strcmp(state, "succeeded")) {
+        json_decref(doc);
+        return job;
+    }
+    if (state && (!strcmp(state, "queued") || !strcmp(state, "running"))) {
+        srv_resp_problem(r, q, 409, "job_not_finished", "job %s is %s", job->id, state);
+        srv_resp_header(r, "Retry-After", "%d", retry_after_for(q->ctx, !strcmp(state, "queued") ? SRV_QUEUED : SRV_RUNNING));
+    } else {
+        json_t *e = doc ? json_object_get(doc, "error") : NULL;
+        const char *why = e ? json_string_value(json_object_get(e, "detail")) : NULL;
+        srv_resp_problem(r, q, 409, "job_failed", "job %s %s%s%s", job->id, state ? state : "did not succeed",
+                         why ? ": " : "", why ? why : "");
+    }
+    json_decref(doc);
+    srv_jobs_release(q->ctx->jobs, job);
+    return NULL;
+}
+
+/* Send a stored blob of a succeeded job. */
+static void send_blob(srv_req *q, srv_resp *r, srv_job *job, const char *name, const char *media)
+{
+    char *data = NULL;
+    size_t len = 0;
+    cm_error err;
+    cm_status s = srv_store_get_blob(q->ctx->store, job->id, name, &data, &len, &err);
+    if (s) {
+        srv_resp_problem(r, q, s == CM_ERR_NOMEM ? 503 : 500, s == CM_ERR_NOMEM ? "out_of_memory" : "io", "%s",
+                         err.message);
+        return;
+    }
+    if (!data) { /* deleted or expired between the lookup and now */
+        srv_resp_problem(r, q, 404, "not_found", "job %s has no %s (any more)", job->id, name);
+        return;
+    }
+    srv_resp_take(r, 200, media, data, len);
+}
+
+void srv_h_job_result(srv_req *q, srv_resp *r)
+{
+    const char *fs = q->query(q, "format");
+    srv_format want = SRV_FMT_UNKNOWN;
+    if (fs && !(want = srv_format_from_name(fs))) {
+        srv_resp_problem(r, q, 400, "bad_request", "format must be glb, gltf or obj, got \"%s\"", fs);
+        return;
+    }
+    srv_job *job = finished_job(q, r);
+    if (!job) return;
+    if (!want) want = srv_format_from_name(job->output);
+    if (srv_format_from_name(job->format) == SRV_FMT_OBJ && want != SRV_FMT_OBJ) {
+        srv_resp_problem(r, q, 422, "unsupported", "job %s had an OBJ upload: its result is available as obj only",
+                         job->id);
+    } else {
+        char name[32];
+        snprintf(name, sizeof name, SRV_BLOB_RESULT_PREFIX "%s", srv_format_name(want));
+        send_blob(q, r, job, name, srv_format_media_type(want));
+        if (r->status == 200)
+            srv_resp_header(r, "Content-Disposition", "attachment; filename=\"%s.%s\"", job->id, srv_format_name(want));
+    }
+    srv_jobs_release(q->ctx->jobs, job);
+}
+
+void srv_h_job_stats(srv_req *q, srv_resp *r)
+{
+    srv_job *job = finished_job(q, r);
+    if (!job) return;
+    send_blob(q, r, job, SRV_BLOB_STATS, "application/json");
+    srv_jobs_release(q->ctx->jobs, job);
+}
+
+void srv_h_job_preview(srv_req *q, srv_resp *r)
+{
+    srv_job *job = finished_job(q, r);
+    if (!job) return;
+    send_blob(q, r, job, SRV_BLOB_PREVIEW, "image/svg+xml");
+    srv_jobs_release(q->ctx->jobs, job);
+}

@@ -1,0 +1,83 @@
+/* store.h - the job store: the NARROW interface between the daemon and
+ * where jobs live, so that a backend shared by several daemons (an object
+ * store, a database) can replace the local data directory without touching
+ * the HTTP or pipeline code. A job is a record (its JSON document, opaque
+ * bytes here) and named blobs (the upload, the results, the statistics).
+ *
+ * Contract every backend keeps:
+ *  - put_record and put_blob replace their target atomically and durably:
+ *    when they return CM_OK the new bytes survive a crash (kill -9, power
+ *    loss), and a reader sees either the old bytes or the new, never a mix;
+ *  - a job exists (list_records names it, get_record finds it) exactly when
+ *    its record exists; blobs put before the job's first record and never
+ *    followed by one (a crash during submission) are removed by the backend
+ *    on open;
+ *  - delete_job removes the record and every blob atomically as far as
+ *    readers are concerned (after it returns nothing of the job is found);
+ *    deleting a job that does not exist is not an error;
+ *  - get_record/get_blob of something absent return CM_OK with *data NULL;
+ *  - calls on different jobs may run concurrently from any thread; the
+ *    daemon never writes one job from two threads at once.
+ * Errors are CM_ERR_IO (or CM_ERR_NOMEM, CM_ERR_BAD_OPTION for a bad id or
+ * name) with a message naming the operation, the job and the system error.
+ *
+ * Ids are what util.h makes (32 hex digits); blob names are 1-64 bytes of
+ * [a-z0-9._-], not starting with '.'.
+ */
+#ifndef SRV_STORE_H
+#define SRV_STORE_H
+#include "circlemap.h"
+#include <stddef.h>
+
+typedef struct srv_store_ops {
+    const char *name; /* "fs", ... for logs */
+    cm_status (*put_record)(void *impl, const char *id, const char *data, size_t len, cm_error *err);
+    /* *data malloc'd (NUL-terminated, caller frees) or NULL when absent. */
+    cm_status (*get_record)(void *impl, const char *id, char **data, size_t *len, cm_error *err);
+    /* *ids: malloc'd array of malloc'd ids (free each, then the array). */
+    cm_status (*list_records)(void *impl, char ***ids, size_t *n, cm_error *err);
+    cm_status (*put_blob)(void *impl, const char *id, const char *name, const void *data,
+                          size_t len, cm_error *err);
+    cm_status (*get_blob)(void *impl, const char *id, const char *name, char **data,
+                          size_t *len, cm_error *err);
+    cm_status (*delete_job)(void *impl, const char *id, cm_error *err);
+    /* CM_OK when a write would succeed now (the readiness probe). */
+    cm_status (*check_writable)(void *impl, cm_error *err);
+    void (*close)(void *impl);
+} srv_store_ops;
+
+typedef struct srv_store {
+    const srv_store_ops *ops;
+    void *impl;
+} srv_store;
+
+static inline cm_status srv_store_put_record(srv_store *s, const char *id, const char *data,
+                                             size_t len, cm_error *err)
+{ return s->ops->put_record(s->impl, id, data, len, err); }
+static inline cm_status srv_store_get_record(srv_store *s, const char *id, char **data,
+                                             size_t *len, cm_error *err)
+{ return s->ops->get_record(s->impl, id, data, len, err); }
+static inline cm_status srv_store_list_records(srv_store *s, char ***ids, size_t *n, cm_error *err)
+{ return s->ops->list_records(s->impl, ids, n, err); }
+static inline cm_status srv_store_put_blob(srv_store *s, const char *id, const char *name,
+                                           const void *data, size_t len, cm_error *err)
+{ return s->ops->put_blob(s->impl, id, name, data, len, err); }
+static inline cm_status srv_store_get_blob(srv_store *s, const char *id, const char *name,
+                                           char **data, size_t *len, cm_error *err)
+{ return s->ops->get_blob(s->impl, id, name, data, len, err); }
+static inline cm_status srv_store_delete_job(srv_store *s, const char *id, cm_error *err)
+{ return s->ops->delete_job(s->impl, id, err); }
+static inline cm_status srv_store_check_writable(srv_store *s, cm_error *err)
+{ return s->ops->check_writable(s->impl, err); }
+
+/* Close and free (accepts NULL). */
+void srv_store_close(srv_store *s);
+
+/* The local data-directory backend (store_fs.c): dir/jobs/<id>/record.json
+ * and dir/jobs/<id>/<blob>, written as a temporary file, fsync, rename,
+ * fsync of the directory. Creates dir if missing, takes an exclusive lock
+ * on dir/lock (a second daemon on the same directory is refused with
+ * CM_ERR_IO), removes half-written files and jobs without a record.
+ * Caller closes with srv_store_close. */
+cm_status srv_store_fs_open(const char *dir, srv_store **out, cm_error *err);
+#endif

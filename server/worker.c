@@ -1,0 +1,196 @@
+/* worker.c - one job run on a worker thread: read the stored upload, run
+ * the pipeline with progress and cancellation, store the results, commit
+ * the record.
+ *
+ * Order of writes for a succeeded job: every result blob first (each one
+ * atomic), the record with state "succeeded" last. The record is the commit
+ * point: after a crash before it, the job is still "running" on disk and
+ * runs again at start-up; after it, every blob it names exists.
+ *
+ * Cancellation comes through the progress callback, which the pipeline
+ * calls between iterations: DELETE (the job is forgotten and its files
+ * removed), the time limit (the job fails with an error saying so) and the
+ * drain deadline of a shutdown (the job goes back to "queued" on disk and
+ * runs at the next start; that run does not count as an attempt).
+ */
+#include "server.h"
+#include "error.h"
+#include "problem.h"
+#include "stats_json.h"
+#include "upload.h"
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct run_state {
+    srv_ctx *ctx;
+    srv_job *job;
+} run_state;
+
+static int on_progress(void *user, cm_stage stage, double fraction)
+{
+    run_state *r = user;
+    return srv_jobs_progress(r->ctx->jobs, r->job, (int)stage, fraction, srv_mono_us()) != SRV_CANCEL_NONE;
+}
+
+void srv_job_event(srv_ctx *ctx, const char *event, srv_job *job, json_t *extra)
+{
+    json_t *f = json_pack("{s:s}", "job_id", job->id);
+    if (f && json_is_object(extra)) json_object_update(f, extra);
+    json_decref(extra);
+    srv_log_emit(ctx->log, strcmp(event, "job.failed") ? "info" : "warn", event, f);
+}
+
+cm_status srv_job_persist(srv_ctx *ctx, srv_job *job, cm_error *err)
+{
+    if (srv_jobs_is_deleted(ctx->jobs, job)) return CM_OK; /* never bring a deleted job back */
+    char *text = srv_job_record_text(ctx->jobs, job);
+    if (!text) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing the record of job %s", job->id);
+    cm_status s = srv_store_put_record(ctx->store, job->id, text, strlen(text), err);
+    free(text);
+    if (s) srv_log_emit(ctx->log, "error", "store.error",
+                        json_pack("{s:s,s:s}", "job_id", job->id, "message", err ? err->message : ""));
+    return s;
+}
+
+static cm_status put_blob(srv_ctx *ctx, srv_job *job, const char *name, const char *data, size_t len,
+                          cm_error *err)
+{
+    return srv_store_put_blob(ctx->store, job->id, name, data, len, err);
+}
+
+/* Every output of a succeeded run into the store; *stats_doc gets the
+ * statistics document. */
+static cm_status write_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, const cm_gltf *doc,
+                               const cm_result *res, json_t **stats_doc, cm_error *err)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    cm_status s = cm_obj_write(mesh, res, &buf, &len, err);
+    if (!s) s = put_blob(ctx, job, SRV_BLOB_RESULT_PREFIX "obj", buf, len, err);
+    free(buf);
+    for (int binary = 1; !s && doc && binary >= 0; binary--) {
+        buf = NULL;
+        s = cm_gltf_write(doc, mesh, res, binary, &buf, &len, err);
+        if (!s) s = put_blob(ctx, job, binary ? SRV_BLOB_RESULT_PREFIX "glb" : SRV_BLOB_RESULT_PREFIX "gltf",
+                             buf, len, err);
+        free(buf);
+    }
+    if (!s) {
+        buf = NULL;
+        s = cm_svg_write(mesh, res, &buf, &len, err);
+        if (!s) s = put_blob(ctx, job, SRV_BLOB_PREVIEW, buf, len, err);
+        free(buf);
+    }
+    if (!s) {
+        *stats_doc = cm_stats_to_json(cm_result_stats(res));
+        char *text = cm_stats_to_json_text(cm_result_stats(res));
+        if (!*stats_doc || !text) s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing statistics");
+        else s = put_blob(ctx, job, SRV_BLOB_STATS, text, strlen(text), err);
+        free(text);
+    }
+    return s;
+}
+
+/* Read, parse and run; fills *res (or err). */
+static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_gltf **doc,
+                              cm_result **res, cm_error *err)
+{
+    char *bytes = NULL;
+    size_t len = 0;
+    cm_spec *spec = NULL;
+    cm_status s = srv_store_get_blob(ctx->store, job->id, SRV_BLOB_MESH, &bytes, &len, err);
+    if (!s && !bytes) s = cm_fail(err, CM_ERR_IO, 0, -1, "the stored upload of job %s is missing", job->id);
+    if (!s) s = cm_spec_parse(job->spec_text, strlen(job->spec_text), &spec, err);
+    if (!s) s = srv_mesh_read(srv_format_from_name(job->format), bytes, len, spec, mesh, doc, err);
+    free(bytes); /* the parsed mesh is all the run needs */
+    if (!s) {
+        run_state rs = {ctx, job};
+        cm_options o = spec->options;
+        o.progress = on_progress;
+        o.progress_user = &rs;
+        s = cm_parameterize(*mesh, &o, res, err);
+    }
+    cm_spec_free(spec);
+    return s;
+}
+
+static json_t *job_problem(const srv_job *job, const cm_error *err)
+{
+    json_t *p = cm_problem_from_error(err, 0);
+    char inst[64];
+    snprintf(inst, sizeof inst, "/v1/jobs/%s", job->id);
+    if (p) cm_problem_set_instance(p, inst);
+    return p;
+}
+
+void srv_worker_run(void *user, srv_job *job)
+{
+    srv_ctx *ctx = user;
+    srv_jobs *jobs = ctx->jobs;
+    int64_t t0 = srv_mono_us(), now = srv_now_us();
+    int64_t deadline = ctx->cfg.job_timeout > 0 ? t0 + (int64_t)(ctx->cfg.job_timeout * 1e6) : 0;
+    if (srv_jobs_start_run(jobs, job, now, deadline) != 0) { /* deleted while it waited */
+        srv_jobs_release(jobs, job);
+        return;
+    }
+    double waited = (double)(now - job->created_us) / 1e6;
+    cm_error perr;
+    srv_job_persist(ctx, job, &perr);
+    srv_job_event(ctx, "job.started", job, json_pack("{s:i,s:f}", "attempt", job->attempts, "queued_s", waited));
+
+    cm_mesh *mesh = NULL;
+    cm_gltf *doc = NULL;
+    cm_result *res = NULL;
+    cm_error err;
+    cm_error_clear(&err);
+    cm_status s = run_pipeline(ctx, job, &mesh, &doc, &res, &err);
+    json_t *stats = NULL;
+    if (!s) s = write_outputs(ctx, job, mesh, doc, res, &stats, &err);
+    double run_s = (double)(srv_mono_us() - t0) / 1e6;
+    srv_cancel why = srv_jobs_cancel_reason(jobs, job);
+
+    if (s == CM_OK) {
+        const cm_stats *st = cm_result_stats(res);
+        srv_jobs_finish(jobs, job, SRV_SUCCEEDED, stats, NULL, srv_now_us());
+        stats = NULL;
+        srv_job_persist(ctx, job, &perr);
+        srv_metrics_job_finished(ctx->metrics, "succeeded", run_s, waited, st);
+        srv_job_event(ctx, "job.succeeded", job,
+                      json_pack("{s:f,s:I,s:I,s:f}", "run_s", run_s, "triangles", (json_int_t)st->triangles,
+                                "flipped_faces", (json_int_t)st->flipped_faces, "qc_max", st->qc_max));
+    } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_SHUTDOWN) {
+        srv_jobs_requeue(jobs, job);
+        srv_job_persist(ctx, job, &perr);
+        srv_metrics_job_requeued(ctx->metrics);
+        srv_job_event(ctx, "job.requeued", job, json_pack("{s:f,s:s}", "run_s", run_s, "reason", "shutdown"));
+    } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_DELETE) {
+        /* the DELETE handler counted and logged the cancellation */
+        srv_job_event(ctx, "job.run_stopped", job, json_pack("{s:f}", "run_s", run_s));
+    } else {
+        if (s == CM_ERR_CANCELED && why == SRV_CANCEL_TIMEOUT) {
+            int stage = job->stage;
+            cm_fail(&err, CM_ERR_CANCELED, 0, -1,
+                    "the job ran longer than the server's time limit of %g s (--job-timeout) and was "
+                    "stopped in stage %s", ctx->cfg.job_timeout,
+                    stage >= 0 ? cm_stage_name((cm_stage)stage) : "topology");
+        }
+        json_t *problem = job_problem(job, &err);
+        srv_jobs_finish(jobs, job, SRV_FAILED, NULL, problem, srv_now_us());
+        srv_job_persist(ctx, job, &perr);
+        srv_metrics_job_finished(ctx->metrics, "failed", run_s, waited, NULL);
+        srv_job_event(ctx, "job.failed", job,
+                      json_pack("{s:f,s:s,s:s}", "run_s", run_s, "code", cm_status_name(err.status),
+                                "message", err.message));
+    }
+    json_decref(stats);
+    cm_result_free(res);
+    cm_gltf_free(doc);
+    cm_mesh_free(mesh);
+    if (srv_jobs_end_run(jobs, job)) { /* deleted while it ran: its files go too */
+        cm_error derr;
+        if (srv_store_delete_job(ctx->store, job->id, &derr) != CM_OK)
+            srv_log_emit(ctx->log, "error", "store.error",
+                         json_pack("{s:s,s:s}", "job_id", job->id, "message", derr.message));
+    }
+    srv_jobs_release(jobs, job);
+}

@@ -1,0 +1,328 @@
+# lib.sh - helpers for the daemon's integration tests (sourced, not run).
+#
+# Each test starts the real circlemapd ($CM_DAEMON) on 127.0.0.1 with port
+# 0 (the kernel picks a free port; the daemon logs it in its "listening"
+# line, which start_daemon reads), with a data directory under a fresh
+# temporary directory, and drives it with curl. Every daemon started is
+# killed by the EXIT trap, whatever happens. JSON is read with python3
+# (jget), so jq is not needed.
+#
+# Environment (set by ctest): CM_DAEMON, CM_CLI, CM_MAKE_SAMPLE,
+# CM_SHARED_MESHES, CM_SOURCE_DIR.
+
+set -uo pipefail
+
+CM_TEST_NAME="$(basename "${BASH_SOURCE[1]:-$0}" .sh)"
+CM_PIDS=()
+CM_T="$(mktemp -d "${TMPDIR:-/tmp}/cm-$CM_TEST_NAME.XXXXXX")"
+CM_STARTS=0
+CM_CHECKS=0
+
+cm_cleanup() {
+    local pid
+    for pid in "${CM_PIDS[@]}"; do
+        kill -9 "$pid" 2>/dev/null || true
+        wait "$pid" 2>/dev/null || true
+    done
+    if [[ "${CM_KEEP:-0}" == "1" ]]; then
+        echo "$CM_TEST_NAME: kept $CM_T"
+    else
+        rm -rf "$CM_T"
+    fi
+}
+trap cm_cleanup EXIT
+
+fail() {
+    echo "FAIL ($CM_TEST_NAME): $*" >&2
+    if [[ -n "${DAEMON_LOG:-}" && -f "$DAEMON_LOG" ]]; then
+        echo "---- last lines of the daemon log $DAEMON_LOG ----" >&2
+        tail -n 30 "$DAEMON_LOG" >&2
+    fi
+    exit 1
+}
+
+note() { echo "$CM_TEST_NAME: $*"; }
+
+# check DESCRIPTION COMMAND...: run the command, fail with the description if it fails.
+check() {
+    local what="$1"
+    shift
+    CM_CHECKS=$((CM_CHECKS + 1))
+    "$@" || fail "$what"
+}
+
+# expect_eq DESCRIPTION ACTUAL EXPECTED
+expect_eq() {
+    CM_CHECKS=$((CM_CHECKS + 1))
+    [[ "$2" == "$3" ]] || fail "$1: got '$2', expected '$3'"
+}
+
+finish() {
+    echo "$CM_TEST_NAME: $CM_CHECKS checks passed"
+    exit 0
+}
+
+need_tools() {
+    [[ -x "${CM_DAEMON:-}" ]] || fail "CM_DAEMON (${CM_DAEMON:-unset}) is not an executable: build the circlemapd target"
+    command -v curl >/dev/null || fail "curl is needed (scripts/install-deps.sh installs it)"
+    command -v python3 >/dev/null || fail "python3 is needed (scripts/install-deps.sh installs it)"
+}
+
+# start_daemon DATADIR [FLAGS...]: start circlemapd, wait for it to listen.
+# Sets DAEMON_PID, DAEMON_LOG, PORT, BASE.
+start_daemon() {
+    local dir="$1"
+    shift
+    CM_STARTS=$((CM_STARTS + 1))
+    DAEMON_LOG="$CM_T/daemon.$CM_STARTS.log"
+    "$CM_DAEMON" --listen 127.0.0.1:0 --data-dir "$dir" "$@" 2>"$DAEMON_LOG" &
+    DAEMON_PID=$!
+    CM_PIDS+=("$DAEMON_PID")
+    PORT=""
+    local i
+    for i in $(seq 1 300); do
+        PORT=$(sed -n 's/.*"event":"listening".*"port":\([0-9]*\).*/\1/p' "$DAEMON_LOG" | head -n 1)
+        [[ -n "$PORT" ]] && break
+        kill -0 "$DAEMON_PID" 2>/dev/null || fail "circlemapd exited at start-up (flags: $*)"
+        sleep 0.1
+    done
+    [[ -n "$PORT" ]] || fail "circlemapd did not log its listening port within 30 s"
+    BASE="http://127.0.0.1:$PORT"
+}
+
+# stop_daemon [SIGNAL]: signal the daemon (default TERM) and wait; sets DAEMON_RC.
+stop_daemon() {
+    local sig="${1:-TERM}"
+    kill "-$sig" "$DAEMON_PID" 2>/dev/null || true
+    DAEMON_RC=0
+    wait "$DAEMON_PID" || DAEMON_RC=$?
+}
+
+# req METHOD PATH [CURL ARGS...]: one request; CODE = status, body in
+# $CM_T/body, headers in $CM_T/headers.
+req() {
+    local m="$1" p="$2"
+    shift 2
+    local -a how=(-X "$m")
+    [[ "$m" == "HEAD" ]] && how=(-I)
+    CODE=$(curl -sS "${how[@]}" -o "$CM_T/body" -D "$CM_T/headers" -w '%{http_code}' "${CURL_EXTRA[@]}" "$@" "$BASE$p" 2>"$CM_T/curl.err") || CODE="000"
+}
+CURL_EXTRA=()
+
+# header NAME: the value of a header of the last response.
+header() { grep -i "^$1:" "$CM_T/headers" | tail -n 1 | cut -d: -f2- | tr -d '\r' | sed 's/^ *//'; }
+
+# jget FILE PATH: a member of a JSON file ("a.b.0.c"); null when absent;
+# objects, arrays and booleans as JSON.
+jget() {
+    python3 - "$1" "$2" <<'EOF'
+import json, sys
+d = json.load(open(sys.argv[1]))
+for k in sys.argv[2].split("."):
+    if k == "":
+        continue
+    if isinstance(d, list):
+        d = d[int(k)] if int(k) < len(d) else None
+    elif isinstance(d, dict):
+        d = d.get(k)
+    else:
+        d = None
+    if d is None:
+        break
+if d is None:
+    print("null")
+elif isinstance(d, (dict, list, bool)):
+    print(json.dumps(d))
+else:
+    print(d)
+EOF
+}
+
+# body_get PATH: jget on the last response body.
+body_get() { jget "$CM_T/body" "$1"; }
+
+# submit_obj FILE [SPEC-JSON] [CURL ARGS...]: raw OBJ upload; JOB = its id.
+submit_obj() {
+    local file="$1" spec="${2:-}"
+    shift 2 2>/dev/null || shift $#
+    local -a q=()
+    [[ -n "$spec" ]] && q=(--url-query "spec=$spec")
+    req POST /v1/jobs -H 'Content-Type: model/obj' --data-binary "@$file" "${q[@]}" "$@"
+    JOB=$(body_get id)
+}
+
+# wait_final ID [SECONDS]: poll until the job is final; prints the state.
+wait_final() {
+    local id="$1" limit="${2:-120}" i state
+    for i in $(seq 1 $((limit * 10))); do
+        req GET "/v1/jobs/$id"
+        if [[ "$CODE" == "200" ]]; then
+            state=$(fast_get state)
+            case "$state" in succeeded|failed|canceled) echo "$state"; return 0 ;; esac
+        elif [[ "$CODE" != "000" ]]; then
+            echo "http-$CODE"
+            return 0
+        fi
+        sleep 0.1
+    done
+    echo "timeout"
+}
+
+# fast_get NAME: a top-level string member of the last (two-space indented)
+# JSON response, without starting python; "null" for null.
+fast_get() {
+    sed -n -e "s/^  \"$1\": \"\(.*\)\",\{0,1\}\$/\1/p" -e "s/^  \"$1\": null,\{0,1\}\$/null/p" "$CM_T/body" | head -n 1
+}
+
+# wait_state ID STATE [SECONDS]: poll until the job is in STATE; fails
+# early (return 1) when the job ends in another state first.
+wait_state() {
+    local id="$1" want="$2" limit="${3:-60}" i st
+    for i in $(seq 1 $((limit * 20))); do
+        req GET "/v1/jobs/$id"
+        st=$(fast_get state)
+        [[ "$CODE" == "200" && "$st" == "$want" ]] && return 0
+        case "$st" in succeeded|failed|canceled) return 1 ;; esac
+        sleep 0.05
+    done
+    return 1
+}
+
+# wait_busy ID [SECONDS]: poll until the job runs past its topology stage
+# (it has started solving); 1 if it ended or never got there.
+wait_busy() {
+    local id="$1" limit="${2:-120}" i st
+    for i in $(seq 1 $((limit * 20))); do
+        req GET "/v1/jobs/$id"
+        st=$(fast_get state)
+        if [[ "$st" == running ]]; then
+            case "$(fast_get stage)" in topology|null|"") ;; *) return 0 ;; esac
+        fi
+        case "$st" in succeeded|failed|canceled) return 1 ;; esac
+        sleep 0.05
+    done
+    return 1
+}
+
+# slow_sample OUT SECONDS: a sample mesh whose run takes at least SECONDS
+# with the CLI on this machine (the solver's speed changes with the build
+# type, the machine and the code, so a fixed ring count would make a job
+# either too quick to catch in the middle or needlessly slow). Rings grow
+# by about 1.4 (twice the triangles) per try; SLOW_RINGS gets the count.
+slow_sample() {
+    local out="$1" want="$2" rings=24 t0 t1 ms
+    [[ -x "${CM_CLI:-}" ]] || fail "CM_CLI (${CM_CLI:-unset}) is needed to size a slow mesh"
+    while :; do
+        sample "$out" "$rings"
+        t0=$(date +%s%N)
+        OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "$CM_CLI" "$out" "$CM_T/slow_probe.obj" -q >/dev/null 2>&1 ||
+            fail "the CLI failed on the $rings-ring sample"
+        t1=$(date +%s%N)
+        ms=$(( (t1 - t0) / 1000000 ))
+        if (( ms >= want * 1000 || rings >= 400 )); then break; fi
+        # jump straight to about the right size once a run is measurable
+        if (( ms > 200 )); then
+            rings=$(python3 -c "import math,sys; r,ms,w=map(float,sys.argv[1:]); print(min(400, max(int(r*1.2)+1, int(r*math.sqrt(1.3*w*1000/ms)+1))))" "$rings" "$ms" "$want")
+        else
+            rings=$(( rings * 14 / 10 + 1 ))
+        fi
+    done
+    SLOW_RINGS=$rings
+    note "slow mesh: $rings rings, $ms ms with the CLI"
+}
+
+# sample OUT [RINGS]: the project's sample disk (tools/make_sample.c).
+sample() {
+    local out="$1" rings="${2:-12}"
+    "$CM_MAKE_SAMPLE" "$out" --rings "$rings" >/dev/null 2>&1 || fail "make_sample $out --rings $rings failed"
+}
+
+# vertex_count OBJ / vt_count OBJ
+vertex_count() { grep -c '^v ' "$1"; }
+vt_count() { grep -c '^vt ' "$1"; }
+
+# tetrahedron OUT: a closed surface (no boundary), which must be refused.
+tetrahedron() {
+    cat >"$1" <<'EOF'
+v 0 0 0
+v 1 0 0
+v 0 1 0
+v 0 0 1
+f 1 3 2
+f 1 2 4
+f 2 3 4
+f 3 1 4
+EOF
+}
+
+# obj_to_gltf IN.obj OUT (.glb or .gltf): a minimal glTF 2.0 document with
+# the OBJ's positions and triangles (float32 POSITION, uint32 indices, one
+# node), binary or with an embedded data: URI buffer.
+obj_to_gltf() {
+    python3 - "$1" "$2" <<'EOF'
+import base64, json, struct, sys
+src, out = sys.argv[1], sys.argv[2]
+pos, tri = [], []
+for line in open(src):
+    p = line.split()
+    if not p:
+        continue
+    if p[0] == "v":
+        pos.append(tuple(float(x) for x in p[1:4]))
+    elif p[0] == "f":
+        idx = [int(t.split("/")[0]) - 1 for t in p[1:]]
+        for k in range(1, len(idx) - 1):
+            tri.append((idx[0], idx[k], idx[k + 1]))
+pbytes = b"".join(struct.pack("<3f", *v) for v in pos)
+ibytes = b"".join(struct.pack("<3I", *t) for t in tri)
+buf = pbytes + ibytes
+mins = [min(v[i] for v in pos) for i in range(3)]
+maxs = [max(v[i] for v in pos) for i in range(3)]
+doc = {
+    "asset": {"version": "2.0", "generator": "circlemap integration test"},
+    "scene": 0, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0, "name": "sample"}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "mode": 4}]}],
+    "accessors": [
+        {"bufferView": 0, "componentType": 5126, "count": len(pos), "type": "VEC3", "min": mins, "max": maxs},
+        {"bufferView": 1, "componentType": 5125, "count": 3 * len(tri), "type": "SCALAR"},
+    ],
+    "bufferViews": [
+        {"buffer": 0, "byteOffset": 0, "byteLength": len(pbytes), "target": 34962},
+        {"buffer": 0, "byteOffset": len(pbytes), "byteLength": len(ibytes), "target": 34963},
+    ],
+    "buffers": [{"byteLength": len(buf)}],
+}
+if out.endswith(".glb"):
+    js = json.dumps(doc).encode()
+    js += b" " * ((4 - len(js) % 4) % 4)
+    bb = buf + b"\0" * ((4 - len(buf) % 4) % 4)
+    total = 12 + 8 + len(js) + 8 + len(bb)
+    with open(out, "wb") as f:
+        f.write(struct.pack("<4sII", b"glTF", 2, total))
+        f.write(struct.pack("<I4s", len(js), b"JSON") + js)
+        f.write(struct.pack("<I4s", len(bb), b"BIN\0") + bb)
+else:
+    doc["buffers"][0]["uri"] = "data:application/octet-stream;base64," + base64.b64encode(buf).decode()
+    json.dump(doc, open(out, "w"))
+EOF
+}
+
+# gltf_info FILE: "<vertices> <has TEXCOORD_0 0|1> <binary 0|1>" of a glTF result.
+gltf_info() {
+    python3 - "$1" <<'EOF'
+import json, struct, sys
+b = open(sys.argv[1], "rb").read()
+binary = b[:4] == b"glTF"
+if binary:
+    n = struct.unpack("<I", b[12:16])[0]
+    doc = json.loads(b[20:20 + n])
+else:
+    doc = json.loads(b)
+prim = doc["meshes"][0]["primitives"][0]
+count = doc["accessors"][prim["attributes"]["POSITION"]]["count"]
+print(count, int("TEXCOORD_0" in prim["attributes"]), int(binary))
+EOF
+}
+
+# metric NAME_WITH_LABELS: its value in the last /metrics response body.
+metric() { awk -v n="$1" '$1 == n { print $2; exit }' "$CM_T/body"; }
