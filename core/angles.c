@@ -1,6 +1,10 @@
 /* angles.c - stage 1: the angle QP of paper section 2.3 (the objective Q and
  * the positivity, local Delaunay, triangle sum, vertex sum and boundary
- * constraints listed there), solved by a primal-dual interior-point method.
+ * constraints listed there): the entry point cm_angles_solve, the checks
+ * both solvers share, and the primal-dual interior-point method, which is
+ * the fallback of the active-set method of angles_active.c (the default:
+ * about 5-10x fewer and ~nf/nv times smaller factorizations) and can be
+ * forced with cm_angle_params.force_method.
  *
  * Variables x = (a_h for the 3nf corners, t_k one slack per AT_MOST row).
  *   minimize   sum_h w_h (a_h - alpha_h)^2
@@ -157,18 +161,15 @@ static double ineq_resid(const qp *q, int32_t i)
     return -x[q->nh + (i - q->nh - q->ne)] + q->s[i];
 }
 
-/* The rows: faces first, then the vertex rows in vertex order. Refuses rows
- * impossible on their own and, when all rows are EQUAL, Gauss-Bonnet
- * violations; drops the dependent row. */
-static cm_status build_rows(qp *q, const uint8_t *kind, const double *target, cm_error *err)
+cm_status cm_angles_check_rows(const cm_tri *t, const uint8_t *kind, const double *target,
+                               double am, double tm, int32_t *drop_out, cm_error *err)
 {
-    const cm_tri *t = q->t;
-    int32_t nv = t->nv;
+    int32_t nv = t->nv, nh = 3 * t->nf;
     int32_t *k = calloc(nv ? (size_t)nv : 1, sizeof *k);
-    int32_t *vrow = xalloc((size_t)nv, sizeof *vrow);
     cm_status st = CM_OK;
-    if (!k || !vrow) { st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (angle QP rows)"); goto done; }
-    for (int32_t h = 0; h < q->nh; h++) k[t->tri[cm_prev(h)]]++;
+    *drop_out = -1;
+    if (!k) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (angle QP rows)");
+    for (int32_t h = 0; h < nh; h++) k[t->tri[cm_prev(h)]]++;
 
     int any_at_most = 0, all_equal = 1;
     int32_t last_equal = -1;
@@ -183,44 +184,59 @@ static cm_status build_rows(qp *q, const uint8_t *kind, const double *target, cm
             st = cm_fail(err, CM_ERR_NONFINITE, 0, v, "angle QP: vertex %d has a non-finite angle sum target", (int)v);
             goto done;
         }
-        double lo = k[v] * q->am, hi = k[v] * (M_PI - 2.0 * q->am);
+        double lo = k[v] * am, hi = k[v] * (M_PI - 2.0 * am);
         if (kind[v] == CM_VROW_EQUAL) {
             if (target[v] <= lo || target[v] >= hi) {
                 st = cm_fail(err, CM_ERR_INFEASIBLE, 0, v,
                              "infeasible angle sum at vertex %d: target %.9g rad is outside (%.9g, %.9g), "
                              "what its %d corners can reach with angle margin %g",
-                             (int)v, target[v], lo, hi, (int)k[v], q->am);
+                             (int)v, target[v], lo, hi, (int)k[v], am);
                 goto done;
             }
             last_equal = v;
             target_sum += target[v];
         } else if (kind[v] == CM_VROW_AT_MOST) {
             any_at_most = 1;
-            if (target[v] - q->tm <= lo) {
+            if (target[v] - tm <= lo) {
                 st = cm_fail(err, CM_ERR_INFEASIBLE, 0, v,
                              "infeasible angle sum at vertex %d: bound %.9g rad minus theta margin %g is "
                              "not above %.9g, the least its %d corners can reach",
-                             (int)v, target[v], q->tm, lo, (int)k[v]);
+                             (int)v, target[v], tm, lo, (int)k[v]);
                 goto done;
             }
         } else {
             all_equal = 0;
         }
     }
-    int32_t drop = -1;
     if (!any_at_most && all_equal) {
         /* Sum of face rows = sum of vertex rows (every corner is in one face
          * and at one vertex): the system has rank nr - 1, so its data must
          * agree (discrete Gauss-Bonnet) and one row goes. */
-        double face_sum = q->nf * M_PI;
-        if (fabs(target_sum - face_sum) > 1e-9 * fmax(1.0, (double)q->nf)) {
+        double face_sum = t->nf * M_PI;
+        if (fabs(target_sum - face_sum) > 1e-9 * fmax(1.0, (double)t->nf)) {
             st = cm_fail(err, CM_ERR_INFEASIBLE, 0, -1,
                          "infeasible angle sums: the vertex targets add up to %.12g rad but the %d faces "
-                         "to %.12g rad (Gauss-Bonnet)", target_sum, (int)q->nf, face_sum);
+                         "to %.12g rad (Gauss-Bonnet)", target_sum, (int)t->nf, face_sum);
             goto done;
         }
-        drop = last_equal;
+        *drop_out = last_equal;
     }
+done:
+    free(k);
+    return st;
+}
+
+/* The rows: faces first, then the vertex rows in vertex order, without the
+ * dependent row drop (from cm_angles_check_rows). */
+static cm_status build_rows(qp *q, const uint8_t *kind, const double *target, int32_t drop, cm_error *err)
+{
+    const cm_tri *t = q->t;
+    int32_t nv = t->nv;
+    int32_t *k = calloc(nv ? (size_t)nv : 1, sizeof *k);
+    int32_t *vrow = xalloc((size_t)nv, sizeof *vrow);
+    cm_status st = CM_OK;
+    if (!k || !vrow) { st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (angle QP rows)"); goto done; }
+    for (int32_t h = 0; h < q->nh; h++) k[t->tri[cm_prev(h)]]++;
 
     int32_t nvr = 0;
     q->nk = 0;
@@ -673,32 +689,16 @@ static void finish(const qp *q, double *alpha_hat, double *theta, cm_angle_repor
     rep->active_boundary = abd;
 }
 
-cm_status cm_angles_solve(const cm_tri *t, const double *alpha,
-                          const uint8_t *vrow_kind, const double *vrow_target,
-                          const cm_angle_params *params, const cm_progress *progress,
-                          double *alpha_hat, double *theta,
-                          cm_angle_report *rep, cm_error *err)
+/* The interior-point method on validated input with resolved parameters;
+ * drop is the dependent row from cm_angles_check_rows. Fills rep's
+ * interior-point fields (the caller has cleared it). */
+static cm_status angles_solve_ipm(const cm_tri *t, const double *alpha,
+                                  const uint8_t *vrow_kind, const double *vrow_target, int32_t drop,
+                                  const cm_angle_params *pp, const cm_progress *progress,
+                                  double *alpha_hat, double *theta,
+                                  cm_angle_report *rep, cm_error *err)
 {
-    cm_angle_params p = params ? *params : (cm_angle_params){0};
-    cm_angle_report rdummy;
-    if (!rep) rep = &rdummy;
-    memset(rep, 0, sizeof *rep);
-    cm_error_clear(err);
-    if (p.angle_margin == 0) p.angle_margin = DEFAULT_ANGLE_MARGIN;
-    if (p.theta_margin == 0) p.theta_margin = DEFAULT_THETA_MARGIN;
-    if (p.max_iterations == 0) p.max_iterations = DEFAULT_MAX_ITERATIONS;
-    if (p.tolerance == 0) p.tolerance = DEFAULT_TOLERANCE;
-    if (!(p.angle_margin > 0 && p.angle_margin < M_PI / 6))
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "angle_margin %g must be in (0, pi/6)", p.angle_margin);
-    if (!(p.theta_margin > 0 && p.theta_margin < M_PI / 2))
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "theta_margin %g must be in (0, pi/2)", p.theta_margin);
-    if (!(p.tolerance > 0 && p.tolerance < 1e-2) || p.max_iterations < 0)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "angle QP: bad tolerance %g or max_iterations %d",
-                       p.tolerance, p.max_iterations);
-    rep->angle_margin = p.angle_margin;
-    rep->theta_margin = p.theta_margin;
-    if (t->nf <= 0) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "angle QP: no faces");
-
+    const cm_angle_params p = *pp;
     qp q;
     memset(&q, 0, sizeof q);
     q.t = t;
@@ -712,27 +712,16 @@ cm_status cm_angles_solve(const cm_tri *t, const double *alpha,
     memset(&ms, 0, sizeof ms);
     int it = 0;
 
-    /* weights and the interior edges; twin[] must be an involution */
+    /* weights and the interior edges (input validated by check_input) */
     q.w = xalloc((size_t)q.nh, sizeof *q.w);
     q.edge_h = xalloc((size_t)q.nh / 2 + 1, sizeof *q.edge_h);
     if (!q.w || !q.edge_h) { st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (angle QP)"); goto out; }
     for (int32_t h = 0; h < q.nh; h++) {
-        if (!isfinite(alpha[h]) || alpha[h] < 0 || alpha[h] > M_PI) {
-            st = cm_fail(err, isfinite(alpha[h]) ? CM_ERR_INTERNAL : CM_ERR_NONFINITE, 0, h / 3,
-                         "angle QP: corner %d of face %d has target angle %g, outside [0, pi]",
-                         (int)(h % 3), (int)(h / 3), alpha[h]);
-            goto out;
-        }
         double a = fmax(alpha[h], WEIGHT_ALPHA_FLOOR);
         q.w[h] = p.unweighted ? 1.0 : 1.0 / (a * a);
-        int32_t g = t->twin[h];
-        if (g >= q.nh || g == h || (g >= 0 && (t->twin[g] != h || g / 3 == h / 3))) {
-            st = cm_fail(err, CM_ERR_INTERNAL, 0, h, "angle QP: bad twin %d of halfedge %d", (int)g, (int)h);
-            goto out;
-        }
-        if (g > h) q.edge_h[q.ne++] = h;
+        if (t->twin[h] > h) q.edge_h[q.ne++] = h;
     }
-    if ((st = build_rows(&q, vrow_kind, vrow_target, err)) != CM_OK) goto out;
+    if ((st = build_rows(&q, vrow_kind, vrow_target, drop, err)) != CM_OK) goto out;
     q.n = q.nh + q.nk;
     q.m = q.nh + q.ne + q.nk;
     if ((st = alloc_iterates(&q, err)) != CM_OK) goto out;
@@ -773,6 +762,7 @@ cm_status cm_angles_solve(const cm_tri *t, const double *alpha,
         }
         double beta = assemble(&q);
         for (int tries = 0;; tries++) {
+            rep->factorizations++;
             st = cm_sparse_factor(q.sp, beta, err);
             if (st != CM_ERR_NOT_CONVERGED || tries == 3) break;
             beta *= 1e3;    /* numerically singular: regularize harder */
@@ -807,6 +797,10 @@ cm_status cm_angles_solve(const cm_tri *t, const double *alpha,
     rep->objective = ms.obj;
     finish(&q, alpha_hat, theta, rep);
 out:
+    if (q.sp && cm_sparse_factor_nnz(q.sp) > 0) {
+        rep->analyses++;
+        rep->factor_nnz = cm_sparse_factor_nnz(q.sp);
+    }
     if (st != CM_OK && it > 0) {
         rep->iterations = it;
         rep->primal_residual = ms.pres;
@@ -816,4 +810,98 @@ out:
     }
     qp_free(&q);
     return st;
+}
+
+/* Target angles in [0, pi] and twin[] an involution between distinct faces. */
+static cm_status check_input(const cm_tri *t, const double *alpha, cm_error *err)
+{
+    int32_t nh = 3 * t->nf;
+    for (int32_t h = 0; h < nh; h++) {
+        if (!isfinite(alpha[h]) || alpha[h] < 0 || alpha[h] > M_PI)
+            return cm_fail(err, isfinite(alpha[h]) ? CM_ERR_INTERNAL : CM_ERR_NONFINITE, 0, h / 3,
+                           "angle QP: corner %d of face %d has target angle %g, outside [0, pi]",
+                           (int)(h % 3), (int)(h / 3), alpha[h]);
+        int32_t g = t->twin[h];
+        if (g >= nh || g == h || (g >= 0 && (t->twin[g] != h || g / 3 == h / 3)))
+            return cm_fail(err, CM_ERR_INTERNAL, 0, h, "angle QP: bad twin %d of halfedge %d", (int)g, (int)h);
+    }
+    return CM_OK;
+}
+
+/* Progress of the fallback, mapped after what the active set reported so
+ * that the fraction never goes back. */
+typedef struct progress_tail { const cm_progress *inner; double base; } progress_tail;
+
+static int tail_tick(void *user, cm_stage stage, double fraction)
+{
+    const progress_tail *pt = user;
+    return cm_progress_tick(pt->inner, stage, pt->base + (1.0 - pt->base) * fraction);
+}
+
+static int note_tick(void *user, cm_stage stage, double fraction)
+{
+    progress_tail *pt = user;
+    pt->base = fraction;
+    return cm_progress_tick(pt->inner, stage, fraction);
+}
+
+/* The dispatcher: defaults, checks shared by both methods, the active set,
+ * and the interior point when the active set gives up (cycling, its
+ * iteration cap, dependent working rows or residuals above tolerance).
+ * Infeasible data usually shows in the active set as one of those; the
+ * interior point then reports it (see the infeasibility rules above). */
+cm_status cm_angles_solve(const cm_tri *t, const double *alpha,
+                          const uint8_t *vrow_kind, const double *vrow_target,
+                          const cm_angle_params *params, const cm_progress *progress,
+                          double *alpha_hat, double *theta,
+                          cm_angle_report *rep, cm_error *err)
+{
+    cm_angle_params p = params ? *params : (cm_angle_params){0};
+    cm_angle_report rdummy;
+    if (!rep) rep = &rdummy;
+    memset(rep, 0, sizeof *rep);
+    cm_error_clear(err);
+    if (p.angle_margin == 0) p.angle_margin = DEFAULT_ANGLE_MARGIN;
+    if (p.theta_margin == 0) p.theta_margin = DEFAULT_THETA_MARGIN;
+    if (p.max_iterations == 0) p.max_iterations = DEFAULT_MAX_ITERATIONS;
+    if (p.tolerance == 0) p.tolerance = DEFAULT_TOLERANCE;
+    if (!(p.angle_margin > 0 && p.angle_margin < M_PI / 6))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "angle_margin %g must be in (0, pi/6)", p.angle_margin);
+    if (!(p.theta_margin > 0 && p.theta_margin < M_PI / 2))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "theta_margin %g must be in (0, pi/2)", p.theta_margin);
+    if (!(p.tolerance > 0 && p.tolerance < 1e-2) || p.max_iterations < 0)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "angle QP: bad tolerance %g or max_iterations %d",
+                       p.tolerance, p.max_iterations);
+    if (p.force_method < CM_ANGLE_AUTO || p.force_method > CM_ANGLE_FORCE_INTERIOR_POINT)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "angle QP: unknown force_method %d", p.force_method);
+    rep->angle_margin = p.angle_margin;
+    rep->theta_margin = p.theta_margin;
+    if (t->nf <= 0) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "angle QP: no faces");
+    cm_status st = check_input(t, alpha, err);
+    if (st != CM_OK) return st;
+    int32_t drop = -1;
+    st = cm_angles_check_rows(t, vrow_kind, vrow_target, p.angle_margin, p.theta_margin, &drop, err);
+    if (st != CM_OK) return st;
+
+    progress_tail pt = {progress, 0.0};
+    cm_progress noted = {note_tick, &pt}, tail = {tail_tick, &pt};
+    if (p.force_method != CM_ANGLE_FORCE_INTERIOR_POINT) {
+        rep->method = CM_ANGLE_METHOD_ACTIVE_SET;
+        st = cm_angles_active_set(t, alpha, vrow_kind, vrow_target, drop, &p, &noted, alpha_hat, theta,
+                                  rep, err);
+        if (st != CM_ERR_NOT_CONVERGED || p.force_method == CM_ANGLE_FORCE_ACTIVE_SET) return st;
+    }
+    /* the interior point from scratch; the active set's counters stay */
+    cm_angle_report as = *rep;
+    memset(rep, 0, sizeof *rep);
+    rep->angle_margin = p.angle_margin;
+    rep->theta_margin = p.theta_margin;
+    rep->method = CM_ANGLE_METHOD_INTERIOR_POINT;
+    rep->active_set_iterations = as.active_set_iterations;
+    rep->factorizations = as.factorizations;
+    rep->reused_factorizations = as.reused_factorizations;
+    rep->analyses = as.analyses;
+    rep->fallback = as.fallback;
+    cm_error_clear(err);
+    return angles_solve_ipm(t, alpha, vrow_kind, vrow_target, drop, &p, &tail, alpha_hat, theta, rep, err);
 }

@@ -7,7 +7,9 @@
  * directions of the nullspace of A and random feasible competitors), the
  * unweighted objective, infeasible data (an ear with target pi,
  * Gauss-Bonnet, boundary bounds that are too tight together), cancellation
- * and bad options.
+ * and bad options. Everything goes through the dispatcher (active set, the
+ * interior point as fallback); compare_methods also forces each method and
+ * requires the same solution from both (sphere, saddle, square).
  */
 #include "angles.h"
 #include "error.h"
@@ -158,6 +160,19 @@ static double objective(int n, const double *a, const double *alpha, int unweigh
     return f;
 }
 
+/* Progress fractions must not go back, also across the fallback. */
+typedef struct progress_log { int calls, backwards; double last; } progress_log;
+
+static int log_progress(void *user, cm_stage stage, double fraction)
+{
+    progress_log *l = user;
+    CHECK_EQ_INT(stage, CM_STAGE_ANGLES);
+    if (fraction < l->last) l->backwards++;
+    l->last = fraction;
+    l->calls++;
+    return 0;
+}
+
 static void test_planar(void)
 {
     double p[3 * 100];
@@ -224,9 +239,17 @@ static void test_planar(void)
      * of boundary corners is forced to (nb - 2) pi by Gauss-Bonnet */
     for (int32_t v = 0; v < t->nv; v++)
         if (bd[v]) { kind[v] = CM_VROW_AT_MOST; target[v] = sum[v] - 0.05; }
-    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, NULL, ah, th, &rep, &err), CM_ERR_INFEASIBLE);
+    progress_log plog = {0, 0, 0.0};
+    cm_progress prog = {log_progress, &plog};
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, NULL, &prog, ah, th, &rep, &err), CM_ERR_INFEASIBLE);
     CHECK(strstr(err.message, "infeasible") != NULL);
-    printf("  expected error (%d iterations): %s\n", rep.iterations, err.message);
+    CHECK(plog.calls > rep.active_set_iterations);
+    CHECK_EQ_INT(plog.backwards, 0);
+    /* the active set cannot meet these rows: it gives up, the interior point reports */
+    CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_INTERIOR_POINT);
+    CHECK(rep.fallback != CM_ANGLE_FALLBACK_NONE);
+    printf("  expected error (%d active-set iterations, fallback reason %d, then %d interior-point "
+           "iterations): %s\n", rep.active_set_iterations, rep.fallback, rep.iterations, err.message);
 
     free(alpha); free(ah); free(th);
     cm_tri_free(t);
@@ -271,6 +294,54 @@ static int feasible_point(const cm_tri *t, const double *a, const uint8_t *kind,
         if (kind[v] == CM_VROW_AT_MOST && sum[v] > target[v] - tm + 1e-12) ok = 0;
     free(sum);
     return ok;
+}
+
+/* The same QP by the active set alone and by the interior point alone:
+ * both must succeed with max |a_active - a_ipm| <= 1e-9 rad and objectives
+ * equal to 1e-10 relative; the dispatcher must pick the active set. */
+static void compare_methods(const char *name, const cm_tri *t, const double *alpha, const uint8_t *kind,
+                            const double *target, const cm_angle_params *base)
+{
+    int32_t nh = 3 * t->nf;
+    double *a1 = malloc(nh * sizeof *a1), *a2 = malloc(nh * sizeof *a2), *a0 = malloc(nh * sizeof *a0);
+    double *th = malloc(nh * sizeof *th);
+    cm_angle_params prm = base ? *base : (cm_angle_params){0};
+    cm_angle_report r1, r2, r0;
+    cm_error err;
+    prm.force_method = CM_ANGLE_FORCE_ACTIVE_SET;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, a1, th, &r1, &err), CM_OK);
+    CHECK_EQ_INT(r1.method, CM_ANGLE_METHOD_ACTIVE_SET);
+    check_feasible(t, a1, th, kind, target, &r1);
+    /* the interior point to 1e-13 (its default 1e-12 can leave 1e-9 rad) */
+    prm.force_method = CM_ANGLE_FORCE_INTERIOR_POINT;
+    prm.tolerance = 1e-13;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, a2, th, &r2, &err), CM_OK);
+    prm.tolerance = base ? base->tolerance : 0;
+    CHECK_EQ_INT(r2.method, CM_ANGLE_METHOD_INTERIOR_POINT);
+    CHECK_EQ_INT(r2.active_set_iterations, 0);
+    prm.force_method = CM_ANGLE_AUTO;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, a0, th, &r0, &err), CM_OK);
+    CHECK_EQ_INT(r0.method, CM_ANGLE_METHOD_ACTIVE_SET);
+    CHECK_EQ_INT(r0.fallback, CM_ANGLE_FALLBACK_NONE);
+    /* each iteration is one factorization or one PCG solve with an old one */
+    CHECK_EQ_INT(r0.factorizations + r0.reused_factorizations, r0.active_set_iterations);
+    double dmax = 0;
+    for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(a1[h] - a2[h]));
+    CHECK_LE(dmax, 1e-9);
+    /* relative 1e-10; a tiny objective (the square's, 6e-7) to 1e-13 absolute, the
+     * interior point's own accuracy there (its gap measure is in rad^2). The
+     * active set's is never higher. */
+    CHECK_NEAR(r1.objective, r2.objective, r2.objective >= 1e-3 ? 1e-10 * r2.objective : 1e-13);
+    CHECK_LE(r1.objective, r2.objective * (1 + 1e-13) + 1e-16);
+    CHECK_EQ_INT(r1.active_delaunay, r2.active_delaunay);
+    CHECK_EQ_INT(r1.active_positivity, r2.active_positivity);
+    CHECK_EQ_INT(r1.active_boundary, r2.active_boundary);
+    for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(a0[h] - a1[h]));
+    CHECK_LE(dmax, 1e-9);
+    printf("  %s: active set %d iterations (%d factorizations, %d by PCG, %d analyses), interior point %d; "
+           "max |a_as - a_ipm| %.2e, objectives %.15g vs %.15g\n", name, r1.iterations, r1.factorizations,
+           r1.reused_factorizations, r1.analyses, r2.iterations, dmax, r1.objective, r2.objective);
+    free(a1); free(a2); free(a0); free(th);
 }
 
 static void test_sphere(int unweighted)
@@ -378,17 +449,20 @@ static void test_sphere(int unweighted)
     CHECK_EQ_INT(lower1, 0);
     printf("  %d random feasible competitors and %d one-sided steps at active constraints, %d lower\n",
            tried, one_sided, lower + lower1);
+    compare_methods(unweighted ? "sphere unweighted" : "sphere weighted", t, alpha, kind, target, &prm);
 
     free(alpha); free(ah); free(th); free(grad); free(cand);
     cm_tri_free(t);
 }
 
-static int cancel_at_three(void *user, cm_stage stage, double fraction)
+typedef struct cancel_state { int calls, at; } cancel_state;
+
+static int cancel_at(void *user, cm_stage stage, double fraction)
 {
-    int *calls = user;
-    (void)fraction;
+    cancel_state *c = user;
     CHECK_EQ_INT(stage, CM_STAGE_ANGLES);
-    return ++*calls >= 3;
+    CHECK(fraction >= 0 && fraction < 1);
+    return ++c->calls >= c->at;
 }
 
 static void test_errors(void)
@@ -432,20 +506,72 @@ static void test_errors(void)
     double gtar[64];
     cm_tri_corner_angles(g, ga);
     natural_rows(g, gk, gtar);
-    int calls = 0;
-    cm_progress prog = {cancel_at_three, &calls};
-    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, NULL, &prog, gh, gt, &rep, &err), CM_ERR_CANCELED);
-    CHECK_EQ_INT(calls, 3);
-    /* a saddle: runs to completion */
+    /* a saddle: runs to completion; the active set needs > 1 iteration */
     CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, NULL, NULL, gh, gt, &rep, &err), CM_OK);
     check_feasible(g, gh, gt, gk, gtar, &rep);
-    printf("saddle: %d iterations, objective %.4g\n", rep.iterations, rep.objective);
+    CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_ACTIVE_SET);
+    CHECK(rep.iterations >= 2);
+    int as_iterations = rep.iterations;
+    printf("saddle: %d iterations, objective %.4g, active pos/del/bd %lld/%lld/%lld\n", rep.iterations,
+           rep.objective, (long long)rep.active_positivity, (long long)rep.active_delaunay,
+           (long long)rep.active_boundary);
+    compare_methods("saddle", g, ga, gk, gtar, NULL);
+    compare_methods("square", t, alpha, kind, target, NULL);
 
-    /* hitting max_iterations before the tolerance */
+    /* one triangle without vertex rows: S is empty (no rows at all), the
+     * face row alone; a corner below the margin is lifted to it */
+    {
+        cm_tri *one = cm_tri_create(3, 1, 3, 1);
+        int32_t tri1[3] = {0, 1, 2};
+        memcpy(one->tri, tri1, sizeof tri1);
+        cm_tri_build_twins(one, NULL);
+        double a1[3] = {M_PI - 0.0015, 0.001, 0.0005}, h1[3], t1[3];
+        uint8_t k1[3] = {CM_VROW_NONE, CM_VROW_NONE, CM_VROW_NONE};
+        double g1[3] = {0, 0, 0};
+        CHECK_EQ_INT(cm_angles_solve(one, a1, k1, g1, NULL, NULL, h1, t1, &rep, &err), CM_OK);
+        CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_ACTIVE_SET);
+        CHECK_NEAR(h1[2], rep.angle_margin, 1e-15);
+        CHECK_NEAR(h1[0] + h1[1] + h1[2], M_PI, 1e-15);
+        CHECK(h1[1] >= rep.angle_margin - 1e-15);
+        /* weighted: the deficit goes mostly to the large angle */
+        CHECK(M_PI - 0.0015 - h1[0] > 10 * fabs(h1[1] - 0.001));
+        printf("one triangle: %d iterations, angles %.6g %.6g %.6g\n", rep.iterations, h1[0], h1[1], h1[2]);
+        cm_tri_free(one);
+    }
+
+    /* cancellation on the last progress call of the active set, and on the
+     * third of the interior point */
+    cancel_state cs = {0, as_iterations};
+    cm_progress prog = {cancel_at, &cs};
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, NULL, &prog, gh, gt, &rep, &err), CM_ERR_CANCELED);
+    CHECK_EQ_INT(cs.calls, as_iterations);
     cm_angle_params prm = {0};
-    prm.max_iterations = 2;
+    prm.force_method = CM_ANGLE_FORCE_INTERIOR_POINT;
+    cs.calls = 0;
+    cs.at = 3;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, &prog, gh, gt, &rep, &err), CM_ERR_CANCELED);
+    CHECK_EQ_INT(cs.calls, 3);
+    prm.force_method = 0;
+
+    /* hitting max_iterations before the tolerance: the active set stops at
+     * the cap and falls back to the interior point, which has the same cap */
+    prm.max_iterations = as_iterations - 1;
     CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_NOT_CONVERGED);
+    CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_INTERIOR_POINT);
+    CHECK_EQ_INT(rep.fallback, CM_ANGLE_FALLBACK_ITERATIONS);
+    CHECK_EQ_INT(rep.active_set_iterations, as_iterations - 1);
     printf("  expected error: %s\n", err.message);
+    prm.force_method = CM_ANGLE_FORCE_ACTIVE_SET;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_NOT_CONVERGED);
+    CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_ACTIVE_SET);
+    CHECK_EQ_INT(rep.fallback, CM_ANGLE_FALLBACK_ITERATIONS);
+    printf("  expected error: %s\n", err.message);
+    /* with its own count the active set converges */
+    prm.max_iterations = as_iterations;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_OK);
+    prm.force_method = 3;
+    CHECK_EQ_INT(cm_angles_solve(g, ga, gk, gtar, &prm, NULL, gh, gt, &rep, &err), CM_ERR_BAD_OPTION);
+    prm.force_method = 0;
 
     /* bad options */
     prm.max_iterations = 0;

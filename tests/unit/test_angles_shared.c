@@ -1,12 +1,18 @@
-/* test_angles_shared.c - stage 1 (core/angles.c) on a real mesh: the angle
- * QP of camelhead.obj (22704 faces, a disk) from the shared mesh set, with
- * natural boundary, weighted and unweighted. Checks every constraint and
- * prints iterations, residuals, active counts and time. The OBJ is read by
- * a minimal parser here ("v x y z", "f a b c") so that this test depends
- * on angles.c alone. Exits 77 (skipped) without the shared data.
+/* test_angles_shared.c - stage 1 (core/angles.c, angles_active.c) on a real
+ * mesh: the angle QP of camelhead.obj (22704 faces, a disk) from the shared
+ * mesh set, with natural boundary, weighted and unweighted, on the input
+ * triangulation and on its intrinsic Delaunay triangulation (the
+ * pipeline's default, core/intrinsic.c). Checks every constraint, prints
+ * the method, iterations, factorizations, residuals, active counts and
+ * time, and compares the active set's solution with the interior point's
+ * where the active set converges (max |a_as - a_ipm| <= 1e-9 rad,
+ * objectives to 1e-10 relative). On the intrinsic Delaunay triangulation
+ * the active set must not fall back. The OBJ is read by a minimal parser
+ * here ("v x y z", "f a b c"). Exits 77 (skipped) without the shared data.
  */
 #include "angles.h"
 #include "error.h"
+#include "intrinsic.h"
 #include "tri.h"
 #include "testlib.h"
 #include <string.h>
@@ -49,7 +55,9 @@ static cm_tri *read_obj(const char *path, double **pos_out)
     return t;
 }
 
-static void solve_and_check(const cm_tri *t, int unweighted)
+/* must_active: the active set has to solve it; compare: and agree with
+ * the interior point. */
+static void solve_and_check(const char *name, const cm_tri *t, int unweighted, int must_active, int compare)
 {
     int32_t nh = 3 * t->nf, nv = t->nv;
     double *alpha = malloc(nh * sizeof *alpha), *ah = malloc(nh * sizeof *ah);
@@ -72,11 +80,15 @@ static void solve_and_check(const cm_tri *t, int unweighted)
     double el = cm_now() - t0;
     CHECK_EQ_INT(st, CM_OK);
     if (st != CM_OK) fprintf(stderr, "  %s\n", err.message);
-    printf("%s: %d iterations, %.3f s (%.1f ms/iteration), objective %.6g\n"
+    if (must_active) CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_ACTIVE_SET);
+    printf("%s %s: %s, %d iterations (active set %d, fallback reason %d), %d factorizations + %d by PCG, "
+           "%d analyses, factor nnz %.3g; %.3f s, objective %.10g\n"
            "  primal %.2e rad, dual %.2e rad, gap %.2e rad^2; active positivity %lld, Delaunay %lld, "
            "boundary %lld; min angle %.4g, theta [%.4g, %.4g]\n",
-           unweighted ? "unweighted" : "weighted", rep.iterations, el,
-           1e3 * el / (rep.iterations ? rep.iterations : 1), rep.objective, rep.primal_residual,
+           name, unweighted ? "unweighted" : "weighted",
+           rep.method == CM_ANGLE_METHOD_ACTIVE_SET ? "active set" : "interior point", rep.iterations,
+           rep.active_set_iterations, rep.fallback, rep.factorizations, rep.reused_factorizations, rep.analyses,
+           rep.factor_nnz, el, rep.objective, rep.primal_residual,
            rep.dual_residual, rep.gap, (long long)rep.active_positivity, (long long)rep.active_delaunay,
            (long long)rep.active_boundary, rep.min_angle, rep.theta_min, rep.theta_max);
     CHECK_LE(rep.iterations, 40);
@@ -100,6 +112,28 @@ static void solve_and_check(const cm_tri *t, int unweighted)
     CHECK_LE(rep.primal_residual, 1e-12);
     CHECK_LE(rep.dual_residual, 1e-12);
     CHECK_LE(rep.gap, 1e-12);
+    if (compare && st == CM_OK) {
+        double *a2 = malloc(nh * sizeof *a2);
+        cm_angle_report r2;
+        /* the interior point to 1e-13: at its default 1e-12 it can stop
+         * 1.6e-9 rad away from the optimum (input unweighted), while the
+         * active set's vertex is exact to rounding */
+        prm.force_method = CM_ANGLE_FORCE_INTERIOR_POINT;
+        prm.tolerance = 1e-13;
+        t0 = cm_now();
+        CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, a2, th, &r2, &err), CM_OK);
+        double el2 = cm_now() - t0;
+        double dmax = 0;
+        for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(ah[h] - a2[h]));
+        CHECK_LE(dmax, 1e-9);
+        CHECK_NEAR(rep.objective, r2.objective, 1e-10 * r2.objective);
+        CHECK_EQ_INT(rep.active_delaunay, r2.active_delaunay);
+        CHECK_EQ_INT(rep.active_positivity, r2.active_positivity);
+        printf("  interior point: %d iterations, %.3f s (%.1fx the time); max |a - a_ipm| %.2e rad, "
+               "objective %.10g (relative difference %.1e)\n", r2.iterations, el2, el2 / el, dmax,
+               r2.objective, fabs(rep.objective - r2.objective) / r2.objective);
+        free(a2);
+    }
     free(alpha); free(ah); free(th); free(target); free(sum); free(kind); free(bd);
 }
 
@@ -120,8 +154,18 @@ int main(int argc, char **argv)
         return CM_TEST_SKIP;
     }
     printf("%s: %d vertices, %d faces\n", path, (int)t->nv, (int)t->nf);
-    solve_and_check(t, 0);
-    solve_and_check(t, 1);
+    /* the input triangulation, weighted: long strips of slivers on which
+     * the working set oscillates; the interior point then solves it */
+    solve_and_check("input", t, 0, 0, 0);
+    solve_and_check("input", t, 1, 0, 1);
+    cm_tri *d = cm_tri_clone(t);
+    cm_intrinsic_report irep;
+    cm_error err;
+    CHECK_EQ_INT(cm_intrinsic_delaunay(d, NULL, NULL, &irep, &err), CM_OK);
+    printf("intrinsic Delaunay: %lld flips\n", (long long)irep.flips);
+    solve_and_check("intrinsic Delaunay", d, 0, 1, 1);
+    solve_and_check("intrinsic Delaunay", d, 1, 1, 1);
+    cm_tri_free(d);
     cm_tri_free(t);
     free(pos);
     return cm_test_finish("angles_shared");
