@@ -28,8 +28,9 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "flips", (json_int_t)s->intrinsic_flips,
         "flips_skipped", (json_int_t)s->intrinsic_flips_skipped,
         "splits", (json_int_t)s->intrinsic_splits);
-    json_t *ang = json_pack("{s:i,s:o,s:o,s:o,s:o,s:I,s:I,s:I,s:o,s:o,s:o,s:o}",
-        "iterations", s->qp_iterations,
+    json_t *ang = json_pack("{s:s,s:i,s:i,s:o,s:o,s:o,s:o,s:I,s:I,s:I,s:o,s:o,s:o,s:o}",
+        "method", s->qp_method ? "interior_point" : "active_set",
+        "iterations", s->qp_iterations, "factorizations", s->qp_factorizations,
         "primal_residual", num(s->qp_primal_residual),
         "dual_residual", num(s->qp_dual_residual),
         "gap", num(s->qp_gap), "objective", num(s->qp_objective),

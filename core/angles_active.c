@@ -69,8 +69,9 @@
  * Reuse: after a small change of W (at most half the PCG budget) the new S
  * is solved by conjugate gradients preconditioned with the factor of the
  * old one: a low-rank change, so a few iterations, each one solve. The
- * budget is PCG_COST_SHARE of the measured time of a factorization over
- * that of a solve (about 8-25 on these meshes); when PCG does not reach
+ * budget is PCG_FIXED_BUDGET iterations (a factorization costs about 8-25
+ * solves on these meshes; a measured ratio would make the output depend on
+ * the machine's load, and outputs must be reproducible); when PCG does not reach
  * its tolerance within it, S is factored after all.
  *
  * Tolerances: an inequality outside W is violated when beyond its bound by
@@ -110,7 +111,8 @@
 #define STALL_ITERATIONS 5       /* without a new least infeasible count: oscillation */
 #define PCG_TOL 5e-15            /* radians, max residual of S y = b */
 #define PCG_MAX_ITERATIONS 40
-#define PCG_COST_SHARE 0.6       /* PCG may spend this share of a factorization's time */
+#define PCG_FIXED_BUDGET 10      /* PCG iterations allowed before refactoring (about the
+                                    factor/solve cost ratio measured on the shared meshes) */
 
 typedef struct as {
     const cm_tri *t;
@@ -779,7 +781,9 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
         }
         /* a small change of W with the pattern kept: try the old factor
          * as a preconditioner before paying for a new one */
-        q.pcg_cap = q.t_solve > 0.0 ? (int)fmin(PCG_MAX_ITERATIONS, PCG_COST_SHARE * q.t_factor / q.t_solve) : 0;
+        /* A fixed budget, not one measured from timings: the result must not
+         * depend on how busy the machine is (outputs are bit-reproducible). */
+        q.pcg_cap = PCG_FIXED_BUDGET;
         q.reuse = !grow_pattern && it > 0 && q.n > 0 && q.pcg_cap >= 4 && changes <= q.pcg_cap / 2;
         if (grow_pattern) {
             if ((st = build_pattern(&q, err)) != CM_OK) goto out;

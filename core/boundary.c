@@ -241,8 +241,8 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
         }
     }
     p->center_vertex = c;
-    /* removed vertex: removable, farthest from the centre (or from vertex 0
-     * of the loop when there is no interior vertex) */
+    /* removed vertex: removable, most faces, then farthest from the centre
+     * (or from vertex 0 of the loop when there is no interior vertex) */
     const double *ref = mesh->pos + 3 * (size_t)(c >= 0 ? c : topo->boundary_loop[0]);
     int32_t r = -1;
     double rd = -1;
@@ -251,10 +251,16 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
         free(vf.start); free(vf.face);
         return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
     }
+    /* The chain of r's neighbours must turn by 2 pi in total (Gauss-Bonnet:
+     * the rest of the boundary is straight), so the more faces r has, the
+     * more vertices share that turning and the milder the polygon: prefer
+     * the removable vertex with the most faces, then the farthest. */
+    int32_t rk = 0;
     for (int32_t i = 0; i < topo->n_boundary; i++) {
         int32_t v = topo->boundary_loop[i];
+        int32_t k = topo->face_count[v];
         double d = dist3(mesh->pos + 3 * (size_t)v, ref);
-        if (d > rd && removable(mesh, topo, &vf, v)) { rd = d; r = v; }
+        if ((k > rk || (k == rk && d > rd)) && removable(mesh, topo, &vf, v)) { rk = k; rd = d; r = v; }
     }
     free(vf.start);
     free(vf.face);

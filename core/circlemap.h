@@ -201,6 +201,8 @@ typedef struct cm_stats {
     int64_t intrinsic_splits;           /* intrinsic ear splits (straight sides) */
     /* stage 1 */
     int qp_iterations;
+    int qp_method;                      /* 0 active set, 1 interior point */
+    int qp_factorizations;              /* sparse Cholesky factorizations */
     double qp_primal_residual;          /* max |A x - b| (radians) */
     double qp_dual_residual;            /* max |grad L| (scaled) */
     double qp_gap;                      /* complementarity s'z / m */

@@ -78,6 +78,7 @@ typedef struct run {
     int32_t *ear_face;         /* per plan ear: its input face */
     uint8_t *keep_two, *vrow_kind, *on_line, *in_layout, *fixed;
     double *vrow_target, *alpha, *alpha_hat, *theta, *rho, *uv_t, *pos_out;
+    double *uv_nat;            /* disk: the natural map's UVs per input vertex */
     cm_result *res;
 } run;
 
@@ -89,7 +90,7 @@ static void run_free(run *R)
     free(R->ear_split_vertex); free(R->ear_face);
     free(R->keep_two); free(R->vrow_kind); free(R->on_line); free(R->in_layout); free(R->fixed);
     free(R->vrow_target); free(R->alpha); free(R->alpha_hat); free(R->theta); free(R->rho);
-    free(R->uv_t); free(R->pos_out);
+    free(R->uv_t); free(R->pos_out); free(R->uv_nat);
     cm_result_free(R->res);
 }
 
@@ -170,6 +171,59 @@ static cm_status build_rows(run *R, cm_error *err)
     return CM_OK;
 }
 
+/* Disk targets (paper 2.3.1 with a better objective): the QP for the
+ * straight-line polygon asks for angles close to the mesh's, but next to the
+ * removed vertex r the polygon's coherent angles differ a lot from the
+ * surface's (the polygon is the disk inverted about r), and the 3D angles
+ * there made the QP fold or become infeasible. So the targets are the corner
+ * angles of the natural map inverted about r: the natural map is conformal,
+ * inversion is conformal, and the two pictures differ by a conformal map that
+ * is smooth up to r, so these angles are what the polygon should have, to
+ * first order. A face that comes out flipped or degenerate in the inverted
+ * picture keeps its own angles. */
+static void disk_target_angles(run *R)
+{
+    cm_tri *t = R->t;
+    const double *c = R->uv_nat + 2 * (size_t)R->plan->removed_vertex;
+    double *w = malloc(2 * (size_t)t->nv * sizeof *w);
+    if (!w) return; /* keep the surface's angles */
+    for (int32_t v = 0; v < t->nv; v++) {
+        double x, y;
+        if (v < R->mesh->nv) {
+            x = R->uv_nat[2 * v]; y = R->uv_nat[2 * v + 1];
+        } else { /* a split vertex: along its input edge */
+            int32_t a = t->split_a[v], b = t->split_b[v];
+            double s = t->split_t[v];
+            x = (1 - s) * R->uv_nat[2 * a] + s * R->uv_nat[2 * b];
+            y = (1 - s) * R->uv_nat[2 * a + 1] + s * R->uv_nat[2 * b + 1];
+        }
+        double dx = x - c[0], dy = y - c[1], d2 = dx * dx + dy * dy;
+        w[2 * v] = d2 > 0 ? dx / d2 : 0;
+        w[2 * v + 1] = d2 > 0 ? -dy / d2 : 0; /* conjugate: keep the orientation */
+    }
+    for (int32_t f = 0; f < t->nf; f++) {
+        const int32_t *q = t->tri + 3 * (size_t)f;
+        const double *a = w + 2 * q[0], *b = w + 2 * q[1], *d = w + 2 * q[2];
+        double area = (b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]);
+        double l[3];
+        for (int i = 0; i < 3; i++) {
+            const double *p0 = w + 2 * q[i], *p1 = w + 2 * q[(i + 1) % 3];
+            l[i] = hypot(p1[0] - p0[0], p1[1] - p0[1]);
+        }
+        double lmax = fmax(l[0], fmax(l[1], l[2]));
+        if (!(area > 1e-12 * lmax * lmax)) continue;
+        double ang[3];
+        int ok = 1;
+        for (int i = 0; i < 3; i++) {
+            ang[i] = cm_angle_from_lengths(l[i], l[(i + 1) % 3], l[(i + 2) % 3]);
+            if (!(ang[i] > 1e-6)) ok = 0;
+        }
+        if (ok)
+            for (int i = 0; i < 3; i++) R->alpha[3 * f + i] = ang[i];
+    }
+    free(w);
+}
+
 static cm_status stage_angles(run *R, cm_error *err)
 {
     cm_tri *t = R->t;
@@ -180,6 +234,7 @@ static cm_status stage_angles(run *R, cm_error *err)
     R->theta = malloc(nh * sizeof *R->theta);
     if (!R->alpha || !R->alpha_hat || !R->theta) return NOMEM();
     cm_tri_corner_angles(t, R->alpha);
+    if (R->uv_nat) disk_target_angles(R);
     cm_angle_params ap;
     memset(&ap, 0, sizeof ap);
     ap.max_iterations = R->opts.max_qp_iterations;
@@ -196,6 +251,8 @@ static cm_status stage_angles(run *R, cm_error *err)
     cm_status s = cm_angles_solve(t, R->alpha, R->vrow_kind, R->vrow_target, &ap, &R->progress,
                                   R->alpha_hat, R->theta, &rep, err);
     st->qp_iterations = rep.iterations;
+    st->qp_method = rep.method;
+    st->qp_factorizations = rep.factorizations;
     st->qp_primal_residual = rep.primal_residual;
     st->qp_dual_residual = rep.dual_residual;
     st->qp_gap = rep.gap;
@@ -396,6 +453,21 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     st->disk_removed_vertex = R.plan->removed_vertex;
     for (int j = 0; j < 4; j++) st->corner_vertices[j] = R.plan->corners[j];
 
+    if (R.plan->removed_vertex >= 0) {
+        /* The disk's targets come from the natural map (disk_target_angles). */
+        cm_options nat = R.opts;
+        nat.boundary = CM_BOUNDARY_NATURAL;
+        nat.corners = NULL;
+        nat.corner_count = 0;
+        nat.has_center = 0;
+        nat.normalize = 0;
+        cm_result *rn = NULL;
+        if ((s = cm_parameterize(mesh, &nat, &rn, err)) != CM_OK) goto fail;
+        R.uv_nat = rn->uv;
+        rn->uv = NULL;
+        for (int k = 0; k < CM_STAGE_COUNT; k++) st->time_stage[k] += rn->stats.time_stage[k];
+        cm_result_free(rn);
+    }
     STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
     STAGE(CM_STAGE_ANGLES, build_rows(&R, err));
     STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));
