@@ -45,7 +45,7 @@ static json_t *ref(const char *section, const char *name)
 
 /* One member of a statistics group: 'i' integer, 'n' number or null (the
  * stats writer sends null for a non-finite value, e.g. QC max over a
- * flipped face), 'c' count that must be >= 0. */
+ * flipped face), 'c' count that must be >= 0, 'm' the angle QP's method. */
 typedef struct member {
     const char *name;
     char kind;
@@ -58,6 +58,9 @@ static json_t *member_schema(const member *m)
         return json_pack("{s:[s,s],s:s}", "type", "number", "null", "description", m->description);
     if (m->kind == 'c')
         return json_pack("{s:s,s:i,s:s}", "type", "integer", "minimum", 0, "description", m->description);
+    if (m->kind == 'm')
+        return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "active_set", "interior_point",
+                         "description", m->description);
     return json_pack("{s:s,s:s}", "type", "integer", "description", m->description);
 }
 
@@ -92,7 +95,9 @@ static const member ST_INTRINSIC[] = {
     {"splits", 'c', "intrinsic ear splits on straight sides"},
 };
 static const member ST_ANGLES[] = {
-    {"iterations", 'c', "interior-point iterations of the angle QP (stage 1)"},
+    {"method", 'm', "the solver whose result this is: the active set, or its interior-point fallback"},
+    {"iterations", 'c', "iterations of the angle QP (stage 1) by that method"},
+    {"factorizations", 'c', "sparse Cholesky factorizations, both methods"},
     {"primal_residual", 'n', "max |A x - b| at the end, radians"},
     {"dual_residual", 'n', "max |grad L| at the end (scaled)"},
     {"gap", 'n', "complementarity s'z / m at the end"},
