@@ -46,7 +46,7 @@ static const char usage_text[] =
     "  --unweighted       angle QP with the paper's plain sum of squares (default:\n"
     "                     weights 1/alpha^2, which protect small angles)\n"
     "  --angle-margin R   positivity margin of the angle QP, radians (default 1e-3)\n"
-    "  --theta-margin R   Delaunay margin: every theta >= R, radians (default 1e-5)\n"
+    "  --theta-margin R   Delaunay margin: every theta >= R, radians (default 1e-4)\n"
     "  --stats FILE       write the statistics document (JSON); '-' for stdout\n"
     "  --preview FILE     write an SVG of the UV layout coloured by distortion\n"
     "  --normalize        scale UVs into the unit square, keeping the aspect ratio\n"

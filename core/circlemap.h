@@ -176,7 +176,7 @@ typedef struct cm_options {
                                           angle-based flattening); nonzero: the
                                           paper's plain sum of squares */
     double angle_margin;               /* radians; 0: the solver's default */
-    double theta_margin;               /* radians; 0: 1e-5 (every theta >= it) */
+    double theta_margin;               /* radians; 0: 1e-4 (every theta >= it) */
 } cm_options;
 
 /* ---- results ----------------------------------------------------------- */

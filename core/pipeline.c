@@ -240,12 +240,13 @@ static cm_status stage_angles(run *R, cm_error *err)
     ap.max_iterations = R->opts.max_qp_iterations;
     ap.unweighted = R->opts.unweighted_angles;
     ap.angle_margin = R->opts.angle_margin;
-    /* Delaunay margin: 1e-5 rad keeps theta strictly positive while a
-     * near-cocircular input edge (common in random or regular planar
-     * triangulations) is not moved visibly: with 1e-3 a planar Delaunay mesh
-     * no longer mapped to itself (error 1e-5 of its diameter). Newton copes
-     * with the sharper kinks through its merged first phase. */
-    ap.theta_margin = R->opts.theta_margin > 0 ? R->opts.theta_margin : 1e-5;
+    /* Delaunay margin 1e-4 rad, measured: with 1e-3 a random planar
+     * Delaunay mesh with one near-cocircular edge no longer mapped to itself
+     * (error 1e-5 of its diameter); with 1e-5 Newton needed 2-3 times the
+     * iterations (camelhead 19, bunny-bottomcut 30: sharper kinks) and the
+     * layout residual grew 20-fold; the QC figures are the same for all
+     * three. */
+    ap.theta_margin = R->opts.theta_margin > 0 ? R->opts.theta_margin : 1e-4;
     cm_angle_report rep;
     memset(&rep, 0, sizeof rep);
     cm_status s = cm_angles_solve(t, R->alpha, R->vrow_kind, R->vrow_target, &ap, &R->progress,
