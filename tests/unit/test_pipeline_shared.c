@@ -56,7 +56,7 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
             /* The layout is exact to round-off for exact radii (test_layout:
              * 1e-13); here it inherits Newton's residual gradient (stiff
              * edges at the theta margin leave ~3e-10), amplified along the
-             * traversal: measured up to 5e-7 on bunny-bottomcut. The issue's
+             * traversal: measured up to 4e-8 on bunny-bottomcut. The issue's
              * 1e-9 would need a least-squares layout (see the README). */
             CHECK_LE(st->layout_residual, 1e-6);
             if (kind == CM_BOUNDARY_DISK) {
