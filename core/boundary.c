@@ -16,12 +16,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static double dist3(const double *a, const double *b)
-{
-    double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
-    return sqrt(dx * dx + dy * dy + dz * dz);
-}
-
 int32_t cm_nearest_vertex(const cm_mesh *mesh, const cm_topology *topo,
                           const double p[3], int boundary_only)
 {
@@ -30,7 +24,7 @@ int32_t cm_nearest_vertex(const cm_mesh *mesh, const cm_topology *topo,
     for (int32_t v = 0; v < mesh->nv; v++) {
         if (topo->face_count[v] == 0) continue;
         if (boundary_only && !topo->is_boundary[v]) continue;
-        double d = dist3(mesh->pos + 3 * (size_t)v, p);
+        double d = cm_dist3(mesh->pos + 3 * (size_t)v, p);
         if (d < bd) { bd = d; best = v; }
     }
     return best;
@@ -86,7 +80,7 @@ static double *vertex_angle_sums(const cm_mesh *m)
             const double *p = m->pos + 3 * (size_t)t[i];
             const double *q = m->pos + 3 * (size_t)t[(i + 1) % 3];
             const double *r = m->pos + 3 * (size_t)t[(i + 2) % 3];
-            double a = dist3(q, r), b = dist3(p, r), c = dist3(p, q);
+            double a = cm_dist3(q, r), b = cm_dist3(p, r), c = cm_dist3(p, q);
             s[t[i]] += cm_angle_from_lengths(a, b, c);
         }
     }
@@ -116,7 +110,7 @@ static cm_status choose_rectangle_corners(const cm_mesh *mesh, const cm_topology
     }
     s[0] = 0;
     for (int32_t i = 0; i < n; i++)
-        s[i + 1] = s[i] + dist3(mesh->pos + 3 * (size_t)loop[i], mesh->pos + 3 * (size_t)loop[(i + 1) % n]);
+        s[i + 1] = s[i] + cm_dist3(mesh->pos + 3 * (size_t)loop[i], mesh->pos + 3 * (size_t)loop[(i + 1) % n]);
     double S = s[n];
     int32_t nc = 0, best_turn = 0;
     for (int32_t i = 0; i < n; i++) {
@@ -236,7 +230,7 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
         double bd = INFINITY;
         for (int32_t v = 0; v < mesh->nv; v++) {
             if (topo->face_count[v] == 0 || topo->is_boundary[v]) continue;
-            double d = dist3(mesh->pos + 3 * (size_t)v, cen);
+            double d = cm_dist3(mesh->pos + 3 * (size_t)v, cen);
             if (d < bd) { bd = d; c = v; }
         }
     }
@@ -259,7 +253,7 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
     for (int32_t i = 0; i < topo->n_boundary; i++) {
         int32_t v = topo->boundary_loop[i];
         int32_t k = topo->face_count[v];
-        double d = dist3(mesh->pos + 3 * (size_t)v, ref);
+        double d = cm_dist3(mesh->pos + 3 * (size_t)v, ref);
         if ((k > rk || (k == rk && d > rd)) && removable(mesh, topo, &vf, v)) { rk = k; rd = d; r = v; }
     }
     free(vf.start);

@@ -53,12 +53,6 @@ const int32_t *cm_result_boundary_loop(const cm_result *r, size_t *n)
     return r->boundary_loop;
 }
 
-static double dist3(const double *a, const double *b)
-{
-    double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
-    return sqrt(dx * dx + dy * dy + dz * dz);
-}
-
 /* Log circumradius of a face from its lengths: R = abc / (4 area). */
 static double log_circumradius(double a, double b, double c)
 {
@@ -110,7 +104,7 @@ static cm_status stage_intrinsic(run *R, cm_error *err)
     memcpy(t->tri, m->tri, 3 * (size_t)m->nf * sizeof *t->tri);
     memcpy(t->twin, R->topo->twin, 3 * (size_t)m->nf * sizeof *t->twin);
     for (int32_t h = 0; h < 3 * m->nf; h++)
-        t->len[h] = dist3(m->pos + 3 * (size_t)t->tri[h], m->pos + 3 * (size_t)t->tri[cm_next(h)]);
+        t->len[h] = cm_dist3(m->pos + 3 * (size_t)t->tri[h], m->pos + 3 * (size_t)t->tri[cm_next(h)]);
     st->nondelaunay_edges_input = cm_intrinsic_count_nondelaunay(t, 1e-12);
 
     cm_status s;

@@ -11,6 +11,7 @@
  */
 #ifndef CM_TRI_H
 #define CM_TRI_H
+#include <math.h>
 #include <stdint.h>
 #include "circlemap.h"
 
@@ -26,6 +27,13 @@ typedef struct cm_tri {
                                    endpoints it was inserted between, else -1 */
     double *split_t;   /* cap_v: position along (a,b) in [0,1] */
 } cm_tri;
+
+/* Euclidean distance of two 3D points (edge lengths from positions). */
+static inline double cm_dist3(const double *a, const double *b)
+{
+    double dx = a[0] - b[0], dy = a[1] - b[1], dz = a[2] - b[2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
 
 static inline int32_t cm_next(int32_t h) { return (h % 3 == 2) ? h - 2 : h + 1; }
 static inline int32_t cm_prev(int32_t h) { return (h % 3 == 0) ? h + 2 : h - 1; }
