@@ -1,12 +1,19 @@
 /* openapi.c - the OpenAPI 3.1 document of circlemapd, built with jansson.
  *
- * The document describes the API, not the server's code: every path, its
- * parameters, request bodies (multipart with "mesh" and "spec" parts, or a
- * raw mesh body with the spec in the query), responses with their schemas
- * and headers, and the problem codes. The boundary spec's schema is
- * cm_spec_schema() itself, so the published schema cannot drift from the
- * parser; the statistics schema follows api/stats_json.c member by member
- * (its table below is what to edit when that file changes).
+ * The document describes the API as the server really answers it: every
+ * path, its parameters, request bodies (multipart with "mesh" and "spec"
+ * parts, or a raw mesh body with the spec in the query), responses with
+ * their schemas and headers, and the problem codes. Two things are added
+ * mechanically because the server does them for every route: a HEAD
+ * operation for every GET (head_of: server/http.c answers HEAD like GET
+ * without the body) and the X-Request-Id header on every response
+ * (add_request_ids). The boundary spec's schema is cm_spec_schema() itself,
+ * so the published schema cannot drift from the parser; the statistics
+ * schema follows api/stats_json.c member by member (its table below is what
+ * to edit when that file changes). When a route in server/ changes what it
+ * sends, change this file too: tests/integration/test_openapi_conformance.sh
+ * checks real responses against the document and fails on anything it does
+ * not describe.
  *
  * Objects are filled in a fixed order (jansson keeps insertion order), so
  * cm_openapi_text() gives the same bytes every time; the committed
@@ -40,6 +47,9 @@ static json_t *ref(const char *section, const char *name)
     snprintf(buf, sizeof buf, "#/components/%s/%s", section, name);
     return json_pack("{s:s}", "$ref", buf);
 }
+
+/* A pagination cursor: "<created_us>.<id>" (server/jobs.c). */
+#define CURSOR_PATTERN "^[0-9]+\\.[0-9a-f]{32}$"
 
 /* ---- schemas -------------------------------------------------------------- */
 
@@ -200,7 +210,8 @@ static json_t *problem_schema(void)
         "the cause: a library status (parse, empty, index_out_of_range, nonfinite_coordinate, "
         "degenerate_face, nonmanifold_edge, nonmanifold_vertex, inconsistent_orientation, "
         "several_components, several_boundary_loops, closed_surface, not_a_disk, bad_option, "
-        "infeasible, not_converged, canceled, unsupported, out_of_memory, io, internal) or an HTTP "
+        "infeasible, not_converged, canceled (also a job stopped by the time limit), unsupported, "
+        "out_of_memory, io, internal) or an HTTP "
         "one (bad_request, unauthorized, not_found, method_not_allowed, not_acceptable, "
         "idempotency_conflict, job_not_finished, job_failed, payload_too_large, "
         "unsupported_media_type, queue_full, shutting_down). Clients should branch on \"code\", not "
@@ -224,50 +235,72 @@ static json_t *problem_schema(void)
         "required", "type", "title", "status", "code");
 }
 
-static json_t *status_schema(void)
+/* {"type": [t, "null"], "format": "date-time", "description": ...} */
+static json_t *time_member(const char *description, int nullable)
 {
-    return json_pack(
-        "{s:s,s:s,s:s,s:{s:{s:s,s:s},s:{s:s,s:[s,s,s,s,s],s:s},"
-        "s:{s:[s,s],s:[s,s,s,s,s,s,s,n],s:s},s:{s:s,s:i,s:i,s:s},"
-        "s:{s:s,s:s,s:s},s:{s:[s,s],s:s,s:s},s:{s:[s,s],s:s,s:s},"
-        "s:{s:[{s:s}],s:s},s:{s:[{s:s}],s:s},"
-        "s:{s:s,s:s,s:{s:{s:s,s:s},s:{s:s,s:s},s:{s:s,s:s},s:{s:s,s:s}},s:[s]}},"
-        "s:[s,s,s,s,s,s,s]}",
+    if (nullable)
+        return json_pack("{s:[s,s],s:s,s:s}", "type", "string", "null", "format", "date-time",
+                         "description", description);
+    return json_pack("{s:s,s:s,s:s}", "type", "string", "format", "date-time", "description", description);
+}
+
+static json_t *link_member(const char *description)
+{
+    return json_pack("{s:s,s:s,s:s}", "type", "string", "format", "uri-reference", "description", description);
+}
+
+static json_t *status_schema(doc *d)
+{
+    json_t *p = json_object();
+    put(d, p, "id", json_pack("{s:s,s:s,s:s}", "type", "string", "pattern", "^[0-9a-f]{32}$",
+        "description", "the job's id: 32 lowercase hex digits, 128 random bits"));
+    put(d, p, "state", json_pack("{s:s,s:[s,s,s,s,s],s:s}", "type", "string",
+        "enum", "queued", "running", "succeeded", "failed", "canceled",
+        "description", "queued and running are transient; the others are final. A job that passes "
+                       "the time limit (limits.job_time_limit_s) is failed, with error.code "
+                       "canceled; canceled itself is only seen by a request that was waiting on "
+                       "the job (Prefer: wait) when a DELETE removed it"));
+    put(d, p, "stage", json_pack("{s:[s,s],s:[s,s,s,s,s,s,s,n],s:s}", "type", "string", "null",
+        "enum", "topology", "intrinsic", "angles", "energy", "layout", "repair", "statistics",
+        "description", "the pipeline stage running now, where it failed, or statistics once "
+                       "succeeded; null while queued"));
+    put(d, p, "progress", json_pack("{s:s,s:i,s:i,s:s}", "type", "number", "minimum", 0, "maximum", 1,
+        "description", "best estimate of the fraction done (three decimals, never decreasing during "
+                       "a run), 1 when succeeded"));
+    put(d, p, "created_at", time_member("when the job was accepted; RFC 3339, UTC", 0));
+    put(d, p, "started_at", time_member("when its (last) run started; RFC 3339, UTC; null while queued", 1));
+    put(d, p, "finished_at", time_member("when it ended; RFC 3339, UTC; null until then", 1));
+    put(d, p, "expires_at", time_member(
+        "once the job has ended, when it and its result are deleted (finished_at + "
+        "limits.result_ttl_s); absent while it runs and when results never expire "
+        "(result_ttl_s 0)", 0));
+    put(d, p, "error", json_pack("{s:[o],s:s}", "allOf", ref("schemas", "Problem"),
+        "description", "when failed: why, as a problem document whose instance is the job's URL "
+                       "(its status is the HTTP status the same error gets at submission)"));
+    put(d, p, "stats", json_pack("{s:[o],s:s}", "allOf", ref("schemas", "Stats"),
+        "description", "when succeeded (not in the job list: follow links.stats)"));
+    json_t *links = json_object();
+    put(d, links, "self", link_member("this document"));
+    put(d, links, "result", link_member("the mesh with UVs, once succeeded"));
+    put(d, links, "stats", link_member("the statistics document, once succeeded"));
+    put(d, links, "preview", link_member("the SVG preview, once succeeded"));
+    put(d, p, "links", json_pack("{s:s,s:s,s:o,s:[s]}", "type", "object",
+        "description", "where to go next", "properties", links, "required", "self"));
+    return json_pack("{s:s,s:s,s:s,s:o,s:[s,s,s,s,s,s,s,s]}",
         "title", "StatusDocument", "type", "object",
         "description", "The state of one job.",
-        "properties",
-        "id", "type", "string", "description", "the job's id (opaque)",
-        "state", "type", "string", "enum", "queued", "running", "succeeded", "failed", "canceled",
-            "description", "queued and running are transient; the others are final",
-        "stage", "type", "string", "null",
-            "enum", "topology", "intrinsic", "angles", "energy", "layout", "repair", "statistics",
-            "description", "the pipeline stage running now (or where it failed); null while queued",
-        "progress", "type", "number", "minimum", 0, "maximum", 1,
-            "description", "best estimate of the fraction done, 1 when succeeded",
-        "created_at", "type", "string", "format", "date-time", "description", "RFC 3339, UTC",
-        "started_at", "type", "string", "null", "format", "date-time",
-            "description", "RFC 3339, UTC; null while queued",
-        "finished_at", "type", "string", "null", "format", "date-time",
-            "description", "RFC 3339, UTC; null until the job ends",
-        "error", "allOf", "$ref", "#/components/schemas/Problem",
-            "description", "when failed (or canceled): why",
-        "stats", "allOf", "$ref", "#/components/schemas/Stats", "description", "when succeeded",
-        "links", "type", "object", "description", "where to go next (result, stats and preview once succeeded)",
-            "properties",
-            "self", "type", "string", "format", "uri-reference",
-            "result", "type", "string", "format", "uri-reference",
-            "stats", "type", "string", "format", "uri-reference",
-            "preview", "type", "string", "format", "uri-reference",
-            "required", "self",
-        "required", "id", "state", "progress", "created_at", "started_at", "finished_at", "links");
+        "properties", p,
+        "required", "id", "state", "stage", "progress", "created_at", "started_at", "finished_at", "links");
 }
 
 static json_t *info_schema(void)
 {
     return json_pack(
-        "{s:s,s:s,s:s,s:{s:{s:s,s:s},s:{s:s,s:s,s:{s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
-        "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s}},s:[s,s,s,s,s,s]}},"
-        "s:[s,s]}",
+        "{s:s,s:s,s:s,s:{s:{s:s,s:s},"
+        "s:{s:s,s:s,s:{s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
+        "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s}},s:[s,s,s,s,s,s,s,s]},"
+        "s:{s:s,s:{s:s,s:[s,s,s]},s:s},s:{s:s,s:s}},"
+        "s:[s,s,s,s]}",
         "title", "Info", "type", "object",
         "description", "What this server is and what it accepts.",
         "properties",
@@ -275,59 +308,95 @@ static json_t *info_schema(void)
         "limits", "type", "object", "description", "limits and the queue's current state",
             "properties",
             "max_upload_bytes", "type", "integer", "minimum", 0,
-                "description", "largest request body accepted (413 beyond)",
+                "description", "largest request body accepted (413 beyond; --max-upload)",
             "max_faces", "type", "integer", "minimum", 0,
-                "description", "largest mesh accepted, in faces (422 beyond)",
+                "description", "largest mesh accepted, in triangles (422 beyond; --max-faces)",
             "job_time_limit_s", "type", "number", "minimum", 0,
-                "description", "a job running longer is canceled, seconds",
-            "workers", "type", "integer", "minimum", 1, "description", "jobs run at once",
+                "description", "a run longer than this fails (error code canceled), seconds; 0: no "
+                               "limit (--job-timeout)",
+            "workers", "type", "integer", "minimum", 1, "description", "jobs run at once (--workers)",
             "queue_capacity", "type", "integer", "minimum", 0,
-                "description", "jobs that may wait; more are refused with 429 or 503",
+                "description", "jobs that may wait (--queue-length); more are refused with 429",
             "queue_depth", "type", "integer", "minimum", 0, "description", "jobs waiting now",
+            "result_ttl_s", "type", "number", "minimum", 0,
+                "description", "a finished job and its result are deleted this long after it ended, "
+                               "seconds; 0: never (--result-ttl)",
+            "max_wait_s", "type", "number", "minimum", 0,
+                "description", "the longest Prefer: wait=N honoured, seconds (--max-wait)",
             "required", "max_upload_bytes", "max_faces", "job_time_limit_s", "workers",
-            "queue_capacity", "queue_depth",
-        "required", "version", "limits");
+            "queue_capacity", "queue_depth", "result_ttl_s", "max_wait_s",
+        "input_formats", "type", "array", "items", "type", "string", "enum", "glb", "gltf", "obj",
+            "description", "mesh formats POST /v1/jobs accepts",
+        "authentication", "type", "boolean",
+            "description", "true when the server needs Authorization: Bearer <token> (--token-file)",
+        "required", "version", "limits", "input_formats", "authentication");
 }
 
 static json_t *job_list_schema(void)
 {
-    return json_pack("{s:s,s:s,s:s,s:{s:{s:s,s:{s:s},s:s},s:{s:[s,s],s:s}},s:[s,s]}",
+    return json_pack("{s:s,s:s,s:s,s:{s:{s:s,s:{s:s},s:s},s:{s:[s,s],s:s,s:s}},s:[s,s]}",
         "title", "JobList", "type", "object",
-        "description", "One page of jobs, newest first.",
+        "description", "One page of the jobs of this bearer token (all jobs without tokens), newest "
+                       "first (by creation time, then by id); expired jobs are left out.",
         "properties",
         "jobs", "type", "array", "items", "$ref", "#/components/schemas/StatusDocument",
             "description", "status documents (without stats: follow links.stats)",
-        "next", "type", "string", "null",
-            "description", "cursor for the next page (pass as ?cursor=), null on the last page",
+        "next", "type", "string", "null", "pattern", CURSOR_PATTERN,
+            "description", "cursor for the next page (pass as ?cursor=), null on the last page. It "
+                           "names the position after the last job of this page (its creation time "
+                           "in microseconds since 1970, a dot, its id), not the job itself, so it "
+                           "stays valid when that job is deleted.",
         "required", "jobs", "next");
 }
 
 /* ---- components: parameters, headers, responses ----------------------------- */
 
-static json_t *headers_section(void)
+/* One header object: a description and a string or integer schema. */
+static json_t *header_obj(const char *description, const char *type)
 {
-    return json_pack(
-        "{s:{s:s,s:{s:s,s:s}},s:{s:s,s:{s:s}},s:{s:s,s:{s:s,s:i}},s:{s:s,s:{s:s}},"
-        "s:{s:s,s:{s:s}}}",
-        "Location", "description", "the job's URL, /v1/jobs/{id}",
-            "schema", "type", "string", "format", "uri-reference",
-        "ETag", "description", "entity tag of the status document (changes when it does)",
-            "schema", "type", "string",
-        "Retry-After", "description", "seconds to wait before asking again",
-            "schema", "type", "integer", "minimum", 0,
-        "Allow", "description", "the methods this path supports",
-            "schema", "type", "string",
-        "Preference-Applied", "description", "wait=N when the request's Prefer: wait=N was honoured",
-            "schema", "type", "string");
+    return json_pack("{s:s,s:{s:s}}", "description", description, "schema", "type", type);
+}
+
+static json_t *headers_section(doc *d)
+{
+    json_t *h = json_object();
+    put(d, h, "X-Request-Id", json_pack("{s:s,s:{s:s,s:s}}",
+        "description", "a random id of this request, sent on every response (also on errors) and "
+                       "logged with the request: quote it when reporting a problem",
+        "schema", "type", "string", "pattern", "^[0-9a-f]{16}$"));
+    put(d, h, "Location", json_pack("{s:s,s:{s:s,s:s}}", "description", "the job's URL, /v1/jobs/{id}",
+        "schema", "type", "string", "format", "uri-reference"));
+    put(d, h, "ETag", header_obj("strong entity tag of the status document (a hash of its bytes: it "
+                                 "changes exactly when the document does); send it back in If-None-Match",
+                                 "string"));
+    put(d, h, "Cache-Control", header_obj("no-cache: a cache must revalidate (If-None-Match) before "
+                                          "reusing a status document or a job list", "string"));
+    put(d, h, "Retry-After", json_pack("{s:s,s:{s:s,s:i}}",
+        "description", "seconds to wait before asking again: 1 while the job runs, about the mean run "
+                       "time while it is queued; for a full queue about when a place frees up",
+        "schema", "type", "integer", "minimum", 0));
+    put(d, h, "Allow", header_obj("the methods this path supports, e.g. GET, HEAD, DELETE", "string"));
+    put(d, h, "Preference-Applied", header_obj(
+        "wait=N (RFC 7240) whenever the request's Prefer had a wait: N is the number of seconds "
+        "actually waited at most (the request's N, capped by limits.max_wait_s of /v1/info)", "string"));
+    put(d, h, "Idempotent-Replayed", json_pack("{s:s,s:{s:s,s:[s]}}",
+        "description", "true when the response is for a job made by an earlier request with the same "
+                       "Idempotency-Key and payload (no new job was made)",
+        "schema", "type", "string", "enum", "true"));
+    put(d, h, "WWW-Authenticate", header_obj("Bearer realm=\"circlemapd\"", "string"));
+    put(d, h, "Content-Disposition", header_obj("attachment; filename=\"<id>.<format>\"", "string"));
+    return h;
 }
 
 static json_t *parameters_section(void)
 {
     return json_pack(
-        "{s:{s:s,s:s,s:b,s:s,s:{s:s,s:i,s:i}}}",
+        "{s:{s:s,s:s,s:b,s:s,s:{s:s,s:s}}}",
         "JobId", "name", "id", "in", "path", "required", 1,
-            "description", "the job's id, as in its status document",
-            "schema", "type", "string", "minLength", 1, "maxLength", 64);
+            "description", "the job's id, as in its status document: 32 lowercase hex digits (128 "
+                           "random bits). Any other id, or the id of a job made with another bearer "
+                           "token, gives 404.",
+            "schema", "type", "string", "pattern", "^[0-9a-f]{32}$");
 }
 
 /* A problem response; extra headers (a JSON object of header refs) or NULL. */
@@ -346,32 +415,53 @@ static json_t *responses_section(doc *d)
     json_t *r = json_object();
     put(d, r, "BadRequest", problem_response(d,
         "Malformed request: a spec that is not valid JSON or not a valid spec (code parse or "
-        "bad_option, with \"path\"), a bad multipart body or query parameter (bad_request).", NULL));
+        "bad_option, \"path\" the JSON path of the first problem), a multipart body without a "
+        "\"mesh\" part, with an unknown part or without a boundary parameter, the spec given both "
+        "as a part and in the query, an empty mesh, an Idempotency-Key longer than 255 characters, "
+        "or a bad query parameter (bad_request).", NULL));
     put(d, r, "Unauthorized", problem_response(d,
-        "The server requires a bearer token and the request had none or a wrong one (unauthorized).",
-        json_pack("{s:{s:s,s:{s:s}}}", "WWW-Authenticate", "description", "Bearer",
-                  "schema", "type", "string")));
-    put(d, r, "NotFound", problem_response(d, "No job with this id (not_found).", NULL));
+        "The server was started with bearer tokens (--token-file) and the request had no "
+        "Authorization: Bearer header or a token it does not know (unauthorized). There is no 403: "
+        "a job made with another token is answered 404, as if it did not exist.",
+        json_pack("{s:o}", "WWW-Authenticate", ref("headers", "WWW-Authenticate"))));
+    put(d, r, "NotFound", problem_response(d,
+        "No job with this id for this token: never made, deleted, expired (limits.result_ttl_s "
+        "after it ended), or made with another bearer token (not_found).", NULL));
     put(d, r, "MethodNotAllowed", problem_response(d,
-        "The path exists but not with this method (method_not_allowed).",
-        json_pack("{s:o}", "Allow", ref("headers", "Allow"))));
+        "The path exists but not with this method (method_not_allowed); Allow lists the methods "
+        "it has.", json_pack("{s:o}", "Allow", ref("headers", "Allow"))));
     put(d, r, "NotFinished", problem_response(d,
         "The job has no result: still queued or running (job_not_finished, with Retry-After), or "
-        "it failed or was canceled (job_failed: see the status document's error).", retry_after()));
+        "it failed or was canceled (job_failed; the detail repeats the status document's "
+        "error.detail).", retry_after()));
     put(d, r, "PayloadTooLarge", problem_response(d,
-        "The upload is larger than limits.max_upload_bytes of /v1/info (payload_too_large).", NULL));
+        "The upload is larger than limits.max_upload_bytes of /v1/info (payload_too_large). With "
+        "a Content-Length over the limit the answer comes before the body is read, and the "
+        "connection is closed.", NULL));
     put(d, r, "UnsupportedMediaType", problem_response(d,
         "The body's media type is none of multipart/form-data, model/gltf-binary, model/gltf+json, "
-        "model/obj (unsupported_media_type).", NULL));
+        "model/obj, or there is no Content-Type (unsupported_media_type).", NULL));
     put(d, r, "Unprocessable", problem_response(d,
-        "The request is well-formed but cannot be processed: the mesh cannot be read or "
-        "parameterized, or the spec does not fit the mesh (code: the library status, e.g. "
-        "not_a_disk, nonmanifold_edge, infeasible, unsupported; index and line when known).", NULL));
+        "The request is well-formed but cannot be processed. At submission the mesh is read and "
+        "its topology checked, so these come now rather than as a failed job: a mesh that cannot "
+        "be read (parse, index_out_of_range, nonfinite_coordinate, ...), is not a disk "
+        "(closed_surface, several_boundary_loops, several_components, nonmanifold_edge, "
+        "nonmanifold_vertex, not_a_disk, ...), has more triangles than limits.max_faces or a "
+        "required glTF extension that cannot be read (unsupported), a glTF with several triangle "
+        "primitives and none chosen (bad_option; the detail lists them as \"mesh M primitive P "
+        "(N triangles)\"), corners or curvatures that do not sum to 360 degrees / 2 pi, or a "
+        "spec that does not fit the mesh (bad_option: a vertex out of range or not on the "
+        "boundary). \"index\" and \"line\" tell where when known. Also a glb or gltf result "
+        "asked for an OBJ upload (unsupported).", NULL));
     put(d, r, "TooManyRequests", problem_response(d,
-        "The job queue is full (queue_full); try again after Retry-After seconds.", retry_after()));
+        "The job queue is full (queue_full): limits.queue_depth has reached limits.queue_capacity; "
+        "try again after Retry-After seconds.", retry_after()));
     put(d, r, "ServiceUnavailable", problem_response(d,
-        "The server cannot take the request now: the queue is full or it is shutting down "
-        "(queue_full, shutting_down, out_of_memory); try again after Retry-After seconds.", retry_after()));
+        "The server cannot take the job now: it is shutting down (shutting_down, Retry-After 10) or "
+        "out of memory (out_of_memory); try again later.", retry_after()));
+    put(d, r, "InternalError", problem_response(d,
+        "The job store could not be read or written (io; the detail says what failed), or another "
+        "internal error (internal).", NULL));
     return r;
 }
 
@@ -407,12 +497,24 @@ static json_t *json_body(const char *description, const char *schema)
                      "content", "application/json", "schema", ref("schemas", schema));
 }
 
-static json_t *status_headers(doc *d, int with_location)
+/* The headers of a status document response (respond_status in
+ * server/routes_jobs.c): Location on POST only, Retry-After unless final. */
+static json_t *status_headers(doc *d, int with_location, int with_retry)
 {
     json_t *h = json_object();
     if (with_location) put(d, h, "Location", ref("headers", "Location"));
     put(d, h, "ETag", ref("headers", "ETag"));
-    put(d, h, "Retry-After", ref("headers", "Retry-After"));
+    put(d, h, "Cache-Control", ref("headers", "Cache-Control"));
+    if (with_retry) put(d, h, "Retry-After", ref("headers", "Retry-After"));
+    return h;
+}
+
+/* The headers of a POST /v1/jobs answer with a status document. */
+static json_t *created_headers(doc *d, int with_retry)
+{
+    json_t *h = status_headers(d, 1, with_retry);
+    put(d, h, "Preference-Applied", ref("headers", "Preference-Applied"));
+    put(d, h, "Idempotent-Replayed", ref("headers", "Idempotent-Replayed"));
     return h;
 }
 
@@ -420,20 +522,26 @@ static json_t *post_jobs(doc *d)
 {
     json_t *params = json_pack(
         "[{s:s,s:s,s:s,s:{s:s,s:i,s:i}},"
-        " {s:s,s:s,s:s,s:{s:s,s:s},s:s},"
+        " {s:s,s:s,s:s,s:{s:s},s:s},"
         " {s:s,s:s,s:s,s:{s:{s:o}}}]",
         "name", "Idempotency-Key", "in", "header",
-            "description", "A client-chosen key. The same key with the same payload (mesh bytes and "
-                           "canonical spec) returns the job made the first time; the same key with a "
-                           "different payload is refused with 409 (idempotency_conflict).",
+            "description", "A client-chosen key, 1 to 255 characters, kept per bearer token until its "
+                           "job expires. The same key with the same payload (format, canonical spec "
+                           "and mesh bytes) returns the job made the first time (200 or 202 with "
+                           "Idempotent-Replayed: true, even when the queue is full); the same key "
+                           "with a different payload is refused with 409 (idempotency_conflict).",
             "schema", "type", "string", "minLength", 1, "maxLength", 255,
         "name", "Prefer", "in", "header",
-            "description", "wait=N (RFC 7240): hold the response up to N seconds; if the job ends in "
-                           "that time the final status document comes with 200, else 202 as usual.",
-            "schema", "type", "string", "pattern", "^wait=[0-9]+$", "example", "wait=10",
+            "description", "A preference list (RFC 7240) with wait=N, N seconds (a decimal number): "
+                           "hold the response until the job ends or N seconds pass (at most "
+                           "limits.max_wait_s). If the job ends in time the final status document "
+                           "comes with 200, else 202 as usual; either way Preference-Applied says "
+                           "the wait applied. Other preferences are ignored.",
+            "schema", "type", "string", "example", "wait=10",
         "name", "spec", "in", "query",
-            "description", "The boundary spec as URL-encoded JSON, with a raw mesh body only (with "
-                           "multipart, send the spec as the \"spec\" part). Absent: natural boundary.",
+            "description", "The boundary spec as URL-encoded JSON. With a raw mesh body, or with a "
+                           "multipart body that has no \"spec\" part (both at once: 400). Absent, "
+                           "empty or {}: natural boundary with the defaults.",
             "content", "application/json", "schema", ref("schemas", "BoundarySpec"));
     json_t *multipart = json_pack(
         "{s:{s:s,s:[s],s:{s:{s:s,s:s,s:s},s:o}},s:{s:{s:s},s:{s:s}}}",
@@ -441,7 +549,7 @@ static json_t *post_jobs(doc *d)
             "mesh", "type", "string", "contentMediaType", "application/octet-stream",
                 "description", "the mesh file: .glb, .gltf (buffers embedded as data: URIs) or .obj; "
                                "the format comes from the part's Content-Type, else from the file name's "
-                               "extension, else from the content",
+                               "extension, else from the content ('glTF' magic: glb; '{': gltf; else obj)",
             "spec", ref("schemas", "BoundarySpec"),
         "encoding",
             "mesh", "contentType", "model/gltf-binary, model/gltf+json, model/obj, application/octet-stream",
@@ -449,23 +557,21 @@ static json_t *post_jobs(doc *d)
     json_t *body = json_pack(
         "{s:s,s:b,s:{s:o,s:{s:{s:s,s:s}},s:{s:{s:s,s:s}},s:{s:{s:s,s:s}}}}",
         "description", "The mesh and the boundary spec: multipart/form-data with parts \"mesh\" and "
-                       "\"spec\", or the mesh alone as the body with the spec in the query.",
+                       "\"spec\" (no others), or the mesh alone as the body with the spec in the query.",
         "required", 1,
         "content",
             "multipart/form-data", multipart,
             "model/gltf-binary", "schema", "type", "string", "contentMediaType", "model/gltf-binary",
             "model/gltf+json", "schema", "type", "string", "contentMediaType", "model/gltf+json",
             "model/obj", "schema", "type", "string", "contentMediaType", "model/obj");
-    json_t *ok_headers = status_headers(d, 1);
-    put(d, ok_headers, "Preference-Applied", ref("headers", "Preference-Applied"));
     json_t *responses = json_pack("{s:{s:s,s:o,s:{s:{s:o}}},s:{s:s,s:o,s:{s:{s:o}}}}",
-        "200", "description", "With Prefer: wait=N, the job ended within N seconds: its final status "
-                              "document (succeeded, failed or canceled).",
-            "headers", ok_headers,
+        "200", "description", "With Prefer: wait=N, the job ended within the wait: its final status "
+                              "document (succeeded with stats, failed with error, or canceled).",
+            "headers", created_headers(d, 0),
             "content", "application/json", "schema", ref("schemas", "StatusDocument"),
         "202", "description", "The job is queued (or, for a repeated Idempotency-Key, the existing "
-                              "job): its status document.",
-            "headers", status_headers(d, 1),
+                              "job, in whatever state it is): its status document.",
+            "headers", created_headers(d, 1),
             "content", "application/json", "schema", ref("schemas", "StatusDocument"));
     put(d, responses, "400", ref("responses", "BadRequest"));
     put(d, responses, "409", problem_response(d,
@@ -474,53 +580,67 @@ static json_t *post_jobs(doc *d)
     put(d, responses, "415", ref("responses", "UnsupportedMediaType"));
     put(d, responses, "422", ref("responses", "Unprocessable"));
     put(d, responses, "429", ref("responses", "TooManyRequests"));
+    put(d, responses, "500", ref("responses", "InternalError"));
     put(d, responses, "503", ref("responses", "ServiceUnavailable"));
-    json_t *op = operation(d, "createJob", "jobs", "Submit a mesh to parameterize",
+    return operation(d, "createJob", "jobs", "Submit a mesh to parameterize",
         "Queues a job that computes a conformal UV map of the uploaded disk-topology mesh with the "
-        "boundary given by the spec. The spec is checked now (400 with the JSON path of the first "
-        "problem); the mesh is read and checked when the job runs, so mesh errors appear in the "
-        "status document's error (state failed). Poll the Location, or use Prefer: wait=N.",
+        "boundary given by the spec. Before anything is read, a shutting-down server answers 503, "
+        "a full queue 429 and an unknown media type 415 (from the headers alone). Then the spec is "
+        "checked (400 with the JSON path of the first problem), and the mesh is read and its "
+        "topology checked (422: not a disk, non-manifold, several primitives and none chosen, too "
+        "many triangles, ...), so an accepted job has a readable disk. What only the solver can "
+        "find (infeasible boundary data, no convergence) and the time limit show later as state "
+        "failed with the error in the status document. The upload and the job record are stored "
+        "durably before the 202. Poll the Location (Retry-After says when), or use Prefer: wait=N.",
         params, body, responses, 1);
-    return op;
 }
 
 static json_t *list_jobs(doc *d)
 {
-    json_t *params = json_pack("[{s:s,s:s,s:s,s:{s:s,s:i,s:i,s:i}},{s:s,s:s,s:s,s:{s:s}}]",
-        "name", "limit", "in", "query", "description", "jobs per page",
+    json_t *params = json_pack("[{s:s,s:s,s:s,s:{s:s,s:i,s:i,s:i}},{s:s,s:s,s:s,s:{s:s,s:s}}]",
+        "name", "limit", "in", "query", "description", "jobs per page, 1 to 100 (else 400)",
             "schema", "type", "integer", "minimum", 1, "maximum", 100, "default", 20,
-        "name", "cursor", "in", "query", "description", "the \"next\" of the previous page",
-            "schema", "type", "string");
-    json_t *responses = json_pack("{s:o}", "200", json_body("A page of jobs, newest first.", "JobList"));
+        "name", "cursor", "in", "query",
+            "description", "the \"next\" of the previous page; absent or empty: the first page. A "
+                           "value not of that form gives 400.",
+            "schema", "type", "string", "pattern", CURSOR_PATTERN);
+    json_t *ok = json_body("A page of jobs, newest first.", "JobList");
+    put(d, ok, "headers", json_pack("{s:o}", "Cache-Control", ref("headers", "Cache-Control")));
+    json_t *responses = json_pack("{s:o}", "200", ok);
     put(d, responses, "400", ref("responses", "BadRequest"));
     return operation(d, "listJobs", "jobs", "List jobs",
-        "The jobs the server knows, newest first, a page at a time.", params, NULL, responses, 1);
+        "The jobs of this bearer token (all jobs when the server has no tokens), newest first, a "
+        "page at a time. Jobs are listed until they expire.", params, NULL, responses, 1);
 }
 
 static json_t *get_job(doc *d)
 {
-    json_t *ok = json_body("The status document. Retry-After is sent while the job is queued or running.",
-                           "StatusDocument");
-    put(d, ok, "headers", status_headers(d, 0));
-    json_t *responses = json_pack("{s:o,s:{s:s,s:{s:o}}}", "200", ok,
-        "304", "description", "Not modified: the ETag matches If-None-Match.",
-            "headers", "ETag", ref("headers", "ETag"));
+    json_t *ok = json_body("The status document (with stats once succeeded). Retry-After is sent "
+                           "while the job is queued or running.", "StatusDocument");
+    put(d, ok, "headers", status_headers(d, 0, 1));
+    json_t *responses = json_pack("{s:o,s:{s:s,s:o}}", "200", ok,
+        "304", "description", "Not modified: If-None-Match names the current ETag. No body; the same "
+                              "headers as the 200 would have (Retry-After while the job runs).",
+            "headers", status_headers(d, 0, 1));
     put(d, responses, "404", ref("responses", "NotFound"));
     json_t *params = json_pack("[{s:s,s:s,s:s,s:{s:s}}]", "name", "If-None-Match", "in", "header",
-        "description", "an ETag from an earlier response: 304 if unchanged", "schema", "type", "string");
+        "description", "ETags from earlier responses (a comma-separated list, W/ prefixes allowed, "
+                       "or *): 304 when one is the current ETag", "schema", "type", "string");
     return operation(d, "getJob", "jobs", "Get a job's status",
-        "The job's state, stage and progress; its error when failed; its statistics when succeeded.",
-        params, NULL, responses, 1);
+        "The job's state, stage and progress; its error when failed; its statistics when succeeded. "
+        "Cheap to poll: send the ETag back in If-None-Match and wait Retry-After seconds between "
+        "polls.", params, NULL, responses, 1);
 }
 
 static json_t *delete_job(doc *d)
 {
     json_t *responses = json_pack("{s:{s:s}}", "204",
-        "description", "The job was canceled if it was queued or running, and deleted with its result.");
+        "description", "The job was canceled if it was queued or running, and deleted with its files.");
     put(d, responses, "404", ref("responses", "NotFound"));
     return operation(d, "deleteJob", "jobs", "Cancel and delete a job",
-        "Cancels the job if it has not ended, then forgets it: later requests for it give 404.",
-        NULL, NULL, responses, 1);
+        "Cancels the job if it has not ended and forgets it: later requests for it give 404. A "
+        "running job stops at its solver's next iteration; the answer waits for that (up to 10 s) "
+        "so that the job's files are gone when it comes.", NULL, NULL, responses, 1);
 }
 
 static json_t *get_result(doc *d)
@@ -529,14 +649,17 @@ static json_t *get_result(doc *d)
         "name", "format", "in", "query",
         "description", "the format to return; default: the spec's output, else the input's format. "
                        "A glTF input can be returned as any of the three; an OBJ input as obj only "
-                       "(422, unsupported, for glb or gltf).",
+                       "(422, unsupported, for glb or gltf). Another value: 400.",
         "schema", "type", "string", "enum", "glb", "gltf", "obj");
     json_t *responses = json_pack(
-        "{s:{s:s,s:{s:{s:s,s:{s:s}}},s:{s:{s:{s:s,s:s}},s:{s:{s:s,s:s}},s:{s:{s:s,s:s}}}}}",
+        "{s:{s:s,s:{s:o},s:{s:{s:{s:s,s:s}},s:{s:{s:s,s:s}},s:{s:{s:s,s:s}}}}}",
         "200", "description", "The input mesh with its UVs: glTF with TEXCOORD_0 added to the chosen "
-                              "primitive (everything else kept), or OBJ with one vt per vertex.",
-            "headers", "Content-Disposition", "description", "attachment; filename=\"<id>.<format>\"",
-                "schema", "type", "string",
+                              "primitive (an existing TEXCOORD_0 moves to the first free TEXCOORD_n, "
+                              "with the texture references that used it; nodes, transforms, "
+                              "materials, other attributes and primitives, animations and extras "
+                              "kept; a GLB carries its buffer and data: images in the BIN chunk), "
+                              "or OBJ with one vt per vertex and v/vt faces.",
+            "headers", "Content-Disposition", ref("headers", "Content-Disposition"),
             "content",
                 "model/gltf-binary", "schema", "type", "string", "contentMediaType", "model/gltf-binary",
                 "model/gltf+json", "schema", "type", "string", "contentMediaType", "model/gltf+json",
@@ -545,6 +668,7 @@ static json_t *get_result(doc *d)
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
     put(d, responses, "422", ref("responses", "Unprocessable"));
+    put(d, responses, "500", ref("responses", "InternalError"));
     return operation(d, "getJobResult", "jobs", "Download the mesh with UVs",
         "The result of a succeeded job.", params, NULL, responses, 1);
 }
@@ -554,9 +678,10 @@ static json_t *get_stats(doc *d)
     json_t *responses = json_pack("{s:o}", "200", json_body("The statistics document.", "Stats"));
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
+    put(d, responses, "500", ref("responses", "InternalError"));
     return operation(d, "getJobStats", "jobs", "Get a job's statistics",
-        "Distortion, solver residuals, iteration counts and times of a succeeded job.",
-        NULL, NULL, responses, 1);
+        "Distortion, solver residuals, iteration counts and the time of each pipeline stage of a "
+        "succeeded job (the status document's stats, as a file).", NULL, NULL, responses, 1);
 }
 
 static json_t *get_preview(doc *d)
@@ -567,6 +692,7 @@ static json_t *get_preview(doc *d)
             "content", "image/svg+xml", "schema", "type", "string");
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
+    put(d, responses, "500", ref("responses", "InternalError"));
     return operation(d, "getJobPreview", "jobs", "Get a picture of the UV layout",
         "A preview of a succeeded job's UV map.", NULL, NULL, responses, 1);
 }
@@ -577,56 +703,116 @@ static json_t *text_response(const char *description, const char *example)
                      "content", "text/plain", "schema", "type", "string", "example", example);
 }
 
+/* The HEAD operation of a GET one: the server answers HEAD on every GET
+ * path with the same status and headers and no body (server/http.c). */
+static json_t *head_of(doc *d, json_t *get)
+{
+    const char *gid = json_string_value(json_object_get(get, "operationId"));
+    const char *summary = json_string_value(json_object_get(get, "summary"));
+    char id[64], sum[160];
+    /* getJob -> headJob, listJobs -> headJobs */
+    const char *rest = !strncmp(gid, "get", 3) ? gid + 3 : !strncmp(gid, "list", 4) ? gid + 4 : gid;
+    snprintf(id, sizeof id, "head%s", rest);
+    snprintf(sum, sizeof sum, "%s (headers only)", summary);
+    json_t *head = json_deep_copy(get);
+    if (!head) { d->fail = 1; return NULL; }
+    put(d, head, "operationId", str(id));
+    put(d, head, "summary", str(sum));
+    put(d, head, "description", str("The same as GET (status and headers, e.g. ETag or "
+                                     "Content-Length) without the body."));
+    const char *code;
+    json_t *r;
+    json_object_foreach(json_object_get(head, "responses"), code, r)
+        if (!json_object_get(r, "$ref")) json_object_del(r, "content");
+    return head;
+}
+
+/* A path item with a GET operation (and its HEAD); parameters may be NULL. */
+static json_t *get_item(doc *d, json_t *parameters, json_t *get)
+{
+    json_t *item = json_object();
+    if (parameters) put(d, item, "parameters", parameters);
+    put(d, item, "get", get);
+    put(d, item, "head", head_of(d, get));
+    return item;
+}
+
+static json_t *job_param(void) { return json_pack("[o]", ref("parameters", "JobId")); }
+
 static json_t *paths_section(doc *d)
 {
     json_t *p = json_object();
-    json_t *jobs = json_object();
-    put(d, jobs, "get", list_jobs(d));
+    json_t *jobs = get_item(d, NULL, list_jobs(d));
     put(d, jobs, "post", post_jobs(d));
     put(d, p, "/v1/jobs", jobs);
 
-    json_t *job = json_pack("{s:[o]}", "parameters", ref("parameters", "JobId"));
-    put(d, job, "get", get_job(d));
+    json_t *job = get_item(d, job_param(), get_job(d));
     put(d, job, "delete", delete_job(d));
     put(d, p, "/v1/jobs/{id}", job);
+    put(d, p, "/v1/jobs/{id}/result", get_item(d, job_param(), get_result(d)));
+    put(d, p, "/v1/jobs/{id}/stats", get_item(d, job_param(), get_stats(d)));
+    put(d, p, "/v1/jobs/{id}/preview.svg", get_item(d, job_param(), get_preview(d)));
 
-    json_t *res = json_pack("{s:[o]}", "parameters", ref("parameters", "JobId"));
-    put(d, res, "get", get_result(d));
-    put(d, p, "/v1/jobs/{id}/result", res);
-
-    json_t *st = json_pack("{s:[o]}", "parameters", ref("parameters", "JobId"));
-    put(d, st, "get", get_stats(d));
-    put(d, p, "/v1/jobs/{id}/stats", st);
-
-    json_t *pv = json_pack("{s:[o]}", "parameters", ref("parameters", "JobId"));
-    put(d, pv, "get", get_preview(d));
-    put(d, p, "/v1/jobs/{id}/preview.svg", pv);
-
-    put(d, p, "/v1/info", json_pack("{s:o}", "get", operation(d, "getInfo", "service",
-        "Get the server's version and limits", "Version, limits and the queue's state.", NULL, NULL,
+    put(d, p, "/v1/info", get_item(d, NULL, operation(d, "getInfo", "service",
+        "Get the server's version and limits", "Version, limits, the queue's state, the input "
+        "formats and whether bearer tokens are needed.", NULL, NULL,
         json_pack("{s:o}", "200", json_body("The info document.", "Info")), 1)));
 
-    put(d, p, "/v1/openapi.json", json_pack("{s:o}", "get", operation(d, "getOpenApi", "service",
-        "Get this document", "The OpenAPI 3.1 description of the API.", NULL, NULL,
+    put(d, p, "/v1/openapi.json", get_item(d, NULL, operation(d, "getOpenApi", "service",
+        "Get this document", "The OpenAPI 3.1 description of the API (no token needed).", NULL, NULL,
         json_pack("{s:{s:s,s:{s:{s:{s:s}}}}}", "200", "description", "This document.",
                   "content", "application/json", "schema", "type", "object"), 0)));
 
-    put(d, p, "/healthz", json_pack("{s:o}", "get", operation(d, "getHealth", "service",
-        "Liveness probe", "200 while the process serves requests.", NULL, NULL,
+    put(d, p, "/healthz", get_item(d, NULL, operation(d, "getHealth", "service",
+        "Liveness probe", "200 while the process serves requests (no token needed).", NULL, NULL,
         json_pack("{s:o}", "200", text_response("Alive.", "ok\n")), 0)));
 
     json_t *ready = json_pack("{s:o}", "200", text_response("Ready to accept jobs.", "ready\n"));
-    put(d, ready, "503", ref("responses", "ServiceUnavailable"));
-    put(d, p, "/readyz", json_pack("{s:o}", "get", operation(d, "getReadiness", "service",
-        "Readiness probe", "200 when a POST /v1/jobs would be accepted now; 503 when the queue is "
-        "full or the server is shutting down.", NULL, NULL, ready, 0)));
+    put(d, ready, "503", problem_response(d,
+        "Not ready: shutting down (shutting_down), the job queue is full (queue_full), or the job "
+        "store cannot be written (io); with Retry-After.", retry_after()));
+    put(d, p, "/readyz", get_item(d, NULL, operation(d, "getReadiness", "service",
+        "Readiness probe", "200 exactly when a POST /v1/jobs could be accepted now: the server is "
+        "not draining, the queue has a free place and the job store takes a write (checked at most "
+        "once a second); 503 otherwise. No token needed.", NULL, NULL, ready, 0)));
 
-    put(d, p, "/metrics", json_pack("{s:o}", "get", operation(d, "getMetrics", "service",
-        "Prometheus metrics", "Counters and gauges in the Prometheus text exposition format "
-        "(Content-Type text/plain; version=0.0.4): requests by status, jobs by final state, queue "
-        "depth, job durations.", NULL, NULL,
+    put(d, p, "/metrics", get_item(d, NULL, operation(d, "getMetrics", "service",
+        "Prometheus metrics", "The Prometheus text exposition format (Content-Type text/plain; "
+        "version=0.0.4): circlemap_build_info, circlemap_uptime_seconds, "
+        "circlemap_http_requests_total{route,code}, circlemap_http_request_duration_seconds "
+        "(histogram), circlemap_jobs_submitted_total, circlemap_jobs_finished_total{state}, "
+        "circlemap_jobs_requeued_total, circlemap_jobs{state}, circlemap_queue_depth, "
+        "circlemap_queue_capacity, circlemap_workers, circlemap_workers_busy and "
+        "circlemap_stage_duration_seconds{stage} (histogram, succeeded jobs), among others.", NULL, NULL,
         json_pack("{s:o}", "200", text_response("Metrics.", "circlemap_queue_depth 0\n")), 1)));
     return p;
+}
+
+/* X-Request-Id on every response object that is not a $ref (the ones in
+ * components/responses get it there), as server/http.c sends it. */
+static void add_request_id(doc *d, json_t *responses)
+{
+    const char *code;
+    json_t *r;
+    json_object_foreach(responses, code, r) {
+        if (json_object_get(r, "$ref")) continue;
+        json_t *h = json_object_get(r, "headers");
+        if (!h) {
+            h = json_object();
+            put(d, r, "headers", h);
+        }
+        put(d, h, "X-Request-Id", ref("headers", "X-Request-Id"));
+    }
+}
+
+static void add_request_ids(doc *d, json_t *root)
+{
+    const char *path, *method;
+    json_t *item, *op;
+    json_object_foreach(json_object_get(root, "paths"), path, item)
+        json_object_foreach(item, method, op)
+            if (strcmp(method, "parameters")) add_request_id(d, json_object_get(op, "responses"));
+    add_request_id(d, json_object_get(json_object_get(root, "components"), "responses"));
 }
 
 json_t *cm_openapi_document(void)
@@ -642,10 +828,15 @@ json_t *cm_openapi_document(void)
         "spec, and get back the mesh with conformal UVs computed with circle patterns (Kharevych, "
         "Springborn, Schroeder 2006), its statistics and a preview. Jobs run in the background: "
         "POST /v1/jobs answers 202 with the job's status document and its Location, which the "
-        "client polls (Retry-After says how often) until the state is final. Errors are RFC 9457 "
-        "problem documents (application/problem+json) whose \"code\" names the cause. When the "
-        "server is started with a bearer token, every operation except the probes and this "
-        "document needs Authorization: Bearer <token>.",
+        "client polls (Retry-After says how often; ETag and If-None-Match make a poll cheap) until "
+        "the state is final, or the client asks to wait with Prefer: wait=N. Jobs and results are "
+        "stored durably and survive a restart until limits.result_ttl_s after they end. Errors "
+        "are RFC 9457 problem documents (application/problem+json) whose \"code\" names the "
+        "cause. Every GET path also answers HEAD. Every response carries X-Request-Id (also "
+        "logged) and X-Content-Type-Options: nosniff. When the server is started with bearer "
+        "tokens, every operation except the probes and this document needs Authorization: Bearer "
+        "<token> (401 otherwise), and a job is visible only to the token that made it (404 for "
+        "any other).",
         "license", "name", "MIT", "identifier", "MIT"));
     put(&d, root, "servers", json_pack("[{s:s,s:s}]", "url", "http://127.0.0.1:8080",
                                        "description", "the default listen address"));
@@ -657,7 +848,7 @@ json_t *cm_openapi_document(void)
 
     json_t *schemas = json_object();
     put(&d, schemas, "BoundarySpec", cm_spec_schema());
-    put(&d, schemas, "StatusDocument", status_schema());
+    put(&d, schemas, "StatusDocument", status_schema(&d));
     put(&d, schemas, "JobList", job_list_schema());
     put(&d, schemas, "Stats", stats_schema(&d));
     put(&d, schemas, "Problem", problem_schema());
@@ -665,13 +856,14 @@ json_t *cm_openapi_document(void)
     json_t *components = json_object();
     put(&d, components, "schemas", schemas);
     put(&d, components, "parameters", parameters_section());
-    put(&d, components, "headers", headers_section());
+    put(&d, components, "headers", headers_section(&d));
     put(&d, components, "responses", responses_section(&d));
     put(&d, components, "securitySchemes", json_pack("{s:{s:s,s:s,s:s}}", "bearerAuth",
         "type", "http", "scheme", "bearer",
         "description", "Needed only when the server was started with a token (then for every "
                        "operation but /healthz, /readyz and /v1/openapi.json)."));
     put(&d, root, "components", components);
+    add_request_ids(&d, root);
     if (d.fail) { json_decref(root); return NULL; }
     return root;
 }

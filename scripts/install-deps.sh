@@ -16,8 +16,17 @@
 #   libmicrohttpd-dev                  the HTTP daemon (server/)
 #   libtinygltf-dev nlohmann-json3-dev  glTF input (core/gltf.cc; tinygltf needs nlohmann json)
 #   python3                            shared/tools scripts (mesh checks, subdivision)
+#   python3-yaml                       reading deploy/k8s/*.yaml in test_deploy_files
 #   curl                               the daemon's integration tests
 #   openssl                            a self-signed certificate for the TLS integration test
+#   nodejs npm                         the npm clients of tests/clients/ (Khronos glTF validator,
+#                                      three.js, Redocly's OpenAPI linter) that
+#                                      tests/integration/test_gltf_clients.sh runs on the daemon's output
+#
+# A node and an npm already on PATH count as installed even when dpkg does
+# not list Debian's package of that name: NodeSource's `nodejs` package
+# bundles npm (dpkg lists no `npm`) and conflicts with Debian's `npm`, so
+# asking apt for it would fail on such a machine.
 set -euo pipefail
 
 PACKAGES=(
@@ -25,8 +34,21 @@ PACKAGES=(
     clang libclang-rt-14-dev
     libsuitesparse-dev libopenblas0-pthread
     libjansson-dev libmicrohttpd-dev libtinygltf-dev nlohmann-json3-dev
-    python3 curl openssl
+    python3 python3-yaml curl openssl
+    nodejs npm
 )
+
+# package -> a command that, when on PATH, means it is there already (see above)
+declare -A PROVIDED_BY_COMMAND=([nodejs]=node [npm]=npm)
+
+# installed PACKAGE: dpkg has it, or its command comes from elsewhere.
+installed() {
+    local status cmd
+    status=$(dpkg-query -W -f='${Status}' "$1" 2>/dev/null || true)
+    [[ "$status" == "install ok installed" ]] && return 0
+    cmd="${PROVIDED_BY_COMMAND[$1]:-}"
+    [[ -n "$cmd" ]] && command -v "$cmd" >/dev/null 2>&1
+}
 
 log() { printf 'install-deps: %s\n' "$*"; }
 
@@ -44,10 +66,7 @@ fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
-    status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
-    if [[ "$status" != "install ok installed" ]]; then
-        missing+=("$p")
-    fi
+    installed "$p" || missing+=("$p")
 done
 
 if [[ ${#missing[@]} -eq 0 ]]; then
@@ -78,8 +97,7 @@ log "running: apt-get install -y --no-install-recommends ${missing[*]}"
 # rather than as a confusing CMake error later.
 still=()
 for p in "${missing[@]}"; do
-    status=$(dpkg-query -W -f='${Status}' "$p" 2>/dev/null || true)
-    [[ "$status" == "install ok installed" ]] || still+=("$p")
+    installed "$p" || still+=("$p")
 done
 if [[ ${#still[@]} -gt 0 ]]; then
     log "still missing after install: ${still[*]}"

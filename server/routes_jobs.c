@@ -131,7 +131,7 @@ static void respond_created(srv_req *q, srv_resp *r, srv_job *job)
     int final = 0;
     if (applied > 0) final = srv_jobs_wait_final(ctx->jobs, job, srv_mono_us() + (int64_t)(applied * 1e6));
     respond_status(q, r, job, final ? 200 : 202, 0);
-    if (wait >= 0) srv_resp_header(r, "Preference-Applied", "wait=%.0f", applied);
+    if (wait >= 0) srv_resp_header(r, "Preference-Applied", "wait=%g", applied); /* the wait as applied: 0.5 stays 0.5 */
 }
 
 int srv_h_jobs_precheck(srv_req *q, srv_resp *r)

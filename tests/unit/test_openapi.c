@@ -1,7 +1,8 @@
 /* test_openapi.c - tests of api/openapi.c: the OpenAPI document is
  * complete, self-consistent, agrees with the spec schema, the statistics
  * writer and the problem writer, and equals the committed api/openapi.json
- * byte for byte.
+ * byte for byte. Whether it describes what the daemon really sends is
+ * checked on real responses by tests/integration/test_openapi_conformance.sh.
  *
  * To regenerate api/openapi.json after changing the document (or the spec
  * schema it embeds), run this test with CM_WRITE_OPENAPI set to the path:
@@ -80,16 +81,16 @@ static void check_members(json_t *schema, json_t *inst, const char *where)
 static void test_paths(json_t *doc)
 {
     static const struct { const char *path, *methods; } want[] = {
-        {"/v1/jobs", "get post"},
-        {"/v1/jobs/{id}", "get delete"},
-        {"/v1/jobs/{id}/result", "get"},
-        {"/v1/jobs/{id}/stats", "get"},
-        {"/v1/jobs/{id}/preview.svg", "get"},
-        {"/v1/info", "get"},
-        {"/healthz", "get"},
-        {"/readyz", "get"},
-        {"/metrics", "get"},
-        {"/v1/openapi.json", "get"},
+        {"/v1/jobs", "get head post"},
+        {"/v1/jobs/{id}", "get head delete"},
+        {"/v1/jobs/{id}/result", "get head"},
+        {"/v1/jobs/{id}/stats", "get head"},
+        {"/v1/jobs/{id}/preview.svg", "get head"},
+        {"/v1/info", "get head"},
+        {"/healthz", "get head"},
+        {"/readyz", "get head"},
+        {"/metrics", "get head"},
+        {"/v1/openapi.json", "get head"},
     };
     json_t *paths = json_object_get(doc, "paths");
     CHECK_EQ_INT(json_object_size(paths), sizeof want / sizeof want[0]);
@@ -98,7 +99,7 @@ static void test_paths(json_t *doc)
         json_t *item = json_object_get(paths, want[i].path);
         CHECK(item != NULL);
         if (!item) { fprintf(stderr, "  missing path %s\n", want[i].path); continue; }
-        char methods[32];
+        char methods[40];
         snprintf(methods, sizeof methods, "%s", want[i].methods);
         for (char *m = strtok(methods, " "); m; m = strtok(NULL, " ")) {
             json_t *op = json_object_get(item, m);
@@ -118,6 +119,25 @@ static void test_paths(json_t *doc)
             json_object_foreach(resp, code, r) has_2xx |= code[0] == '2';
             CHECK(has_2xx);
             CHECK(json_object_get(resp, "405") != NULL);
+            /* every response names X-Request-Id (server/http.c sends it on all) */
+            json_object_foreach(resp, code, r) {
+                json_t *target = json_object_get(r, "$ref") ? resolve(doc, json_string_value(json_object_get(r, "$ref"))) : r;
+                int has_id = json_object_get(json_object_get(target, "headers"), "X-Request-Id") != NULL;
+                CHECK(has_id);
+                if (!has_id) fprintf(stderr, "  %s %s %s: no X-Request-Id\n", m, want[i].path, code);
+            }
+        }
+        /* HEAD answers what GET answers, without a body */
+        json_t *get = json_object_get(item, "get"), *head = json_object_get(item, "head");
+        if (get && head) {
+            const char *code;
+            json_t *r;
+            CHECK_EQ_INT(json_object_size(json_object_get(head, "responses")),
+                         json_object_size(json_object_get(get, "responses")));
+            json_object_foreach(json_object_get(get, "responses"), code, r)
+                CHECK(json_object_get(json_object_get(head, "responses"), code) != NULL);
+            json_object_foreach(json_object_get(head, "responses"), code, r)
+                CHECK(json_object_get(r, "$ref") || !json_object_get(r, "content"));
         }
     }
     json_decref(ids);
@@ -134,8 +154,17 @@ static void test_paths(json_t *doc)
         CHECK(json_object_get(json_object_get(post, "responses"), codes[i]) != NULL);
     json_t *h202 = json_object_get(json_object_get(json_object_get(post, "responses"), "202"), "headers");
     CHECK(json_object_get(h202, "Location") != NULL);
+    CHECK(json_object_get(h202, "Retry-After") != NULL);
+    CHECK(json_object_get(h202, "Preference-Applied") != NULL);  /* sent whenever Prefer had a wait */
+    CHECK(json_object_get(h202, "Idempotent-Replayed") != NULL); /* a replayed Idempotency-Key */
+    json_t *h200 = json_object_get(json_object_get(json_object_get(post, "responses"), "200"), "headers");
+    CHECK(json_object_get(h200, "Idempotent-Replayed") != NULL);
+    CHECK(json_object_get(h200, "Retry-After") == NULL); /* a final document: no Retry-After */
+    CHECK(json_object_get(json_object_get(post, "responses"), "500") != NULL);
     json_t *get = json_object_get(json_object_get(paths, "/v1/jobs/{id}"), "get");
     CHECK(json_object_get(json_object_get(get, "responses"), "304") != NULL);
+    CHECK(json_object_get(json_object_get(json_object_get(json_object_get(get, "responses"), "304"),
+                                          "headers"), "ETag") != NULL);
     CHECK(json_object_get(json_object_get(json_object_get(json_object_get(get, "responses"), "200"),
                                           "headers"), "ETag") != NULL);
     json_t *del = json_object_get(json_object_get(paths, "/v1/jobs/{id}"), "delete");
@@ -153,6 +182,14 @@ static void test_components(json_t *doc)
     json_t *spec = cm_spec_schema();
     CHECK(json_equal(spec, json_object_get(schemas, "BoundarySpec")));
     json_decref(spec);
+    /* members the server sends that an older document missed */
+    json_t *sprops = json_object_get(json_object_get(schemas, "StatusDocument"), "properties");
+    CHECK(json_object_get(sprops, "expires_at") != NULL);
+    json_t *iprops = json_object_get(json_object_get(schemas, "Info"), "properties");
+    const char *info_members[] = {"input_formats", "authentication"};
+    for (size_t i = 0; i < 2; i++) CHECK(json_object_get(iprops, info_members[i]) != NULL);
+    json_t *lprops = json_object_get(json_object_get(iprops, "limits"), "properties");
+    CHECK(json_object_get(lprops, "result_ttl_s") && json_object_get(lprops, "max_wait_s"));
     json_t *bearer = json_object_get(json_object_get(comp, "securitySchemes"), "bearerAuth");
     CHECK(bearer && !strcmp(json_string_value(json_object_get(bearer, "scheme")), "bearer"));
     CHECK(!strcmp(json_string_value(json_object_get(doc, "openapi")), "3.1.0"));

@@ -1,0 +1,210 @@
+#!/usr/bin/env bash
+# test_gltf_clients.sh - third-party clients on the daemon's glTF results
+# and on its OpenAPI document.
+#
+# The issue asks that every glTF result pass the Khronos glTF validator
+# with no errors, that a second real client load it and find the UVs, and
+# that the OpenAPI document be linted with a real OpenAPI linter. The
+# clients are npm packages pinned in tests/clients/package-lock.json
+# (installed by tests/clients/setup.sh; skipped without node/npm or the
+# registry, except under CI=true, where that is a failure).
+#
+# glTF inputs: the project's own, always (the sample disk as .glb and .gltf;
+# tests/clients/make_test_gltf.py's document with a node tree, three meshes,
+# a textured material, an existing TEXCOORD_0, extras and an animation,
+# mapped on a primitive named by the spec, as .gltf and as a raw .glb
+# upload), and every .gltf/.glb of ../shared/data/meshes when it is there:
+# those MANIFEST.md classes as not disks must be refused with 422, every
+# other one must succeed. Each result is fetched as glb and as gltf
+# (?format=), then:
+#   - tests/clients/validate_gltf.mjs: zero errors (warnings are reported);
+#   - tests/clients/load_three.mjs: three.js's GLTFLoader reads it, the
+#     mapped primitive has one finite uv per vertex with as many flipped
+#     triangles as the job's statistics say, and the rest of the input
+#     (nodes, transforms, attributes, materials, textures, extras,
+#     animations) is unchanged.
+# Negative controls show each client check can fail: a corrupted result
+# must have validator errors, an input without UVs must fail the loader
+# check, an OpenAPI document with a dangling $ref must fail the lint.
+# Then `redocly lint` (tests/clients/redocly.yaml) on api/openapi.json and
+# on what the daemon serves at /v1/openapi.json, which must be the same
+# bytes.
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+need_tools
+source "$(dirname "${BASH_SOURCE[0]}")/../clients/setup.sh"
+clients_setup
+[[ -x "${CM_MAKE_SAMPLE:-}" ]] || fail "CM_MAKE_SAMPLE (${CM_MAKE_SAMPLE:-unset}) is needed"
+SRC="${CM_SOURCE_DIR:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)}"
+
+IN="$CM_T/in" OUT="$CM_T/out"
+mkdir -p "$IN" "$OUT"
+start_daemon "$CM_T/data" --workers 2
+
+# ---- submissions ----------------------------------------------------------
+# Each accepted job is a row of JOBS: "id|input file|mesh|primitive|normalized".
+JOBS=()
+
+# submit NAME FILE SPEC [MESH PRIMITIVE [NORMALIZED]]: upload (multipart,
+# format from the file name) and expect 202.
+submit() {
+    local name="$1" file="$2" spec="$3"
+    local -a parts=(-F "mesh=@$file")
+    [[ -n "$spec" ]] && parts+=(-F "spec=$spec")
+    req POST /v1/jobs "${parts[@]}"
+    expect_eq "$name accepted" "$CODE" 202
+    JOBS+=("$(body_get id)|$file|${4:-}|${5:-}|${6:-}")
+}
+
+sample "$IN/sample.obj" 8
+obj_to_gltf "$IN/sample.obj" "$IN/sample.glb"
+obj_to_gltf "$IN/sample.obj" "$IN/sample.gltf"
+submit sample.glb "$IN/sample.glb" ""
+submit sample.gltf "$IN/sample.gltf" ""
+
+check "make_test_gltf.py (.gltf)" python3 "$CLIENTS_DIR/make_test_gltf.py" "$IN/sample.obj" "$IN/rich.gltf"
+check "make_test_gltf.py (.glb)" python3 "$CLIENTS_DIR/make_test_gltf.py" "$IN/sample.obj" "$IN/rich.glb"
+# several triangle primitives and no choice: 422 naming each of them
+req POST /v1/jobs -F "mesh=@$IN/rich.gltf"
+expect_eq "several primitives, none chosen" "$CODE" 422
+expect_eq "its code" "$(body_get code)" bad_option
+for p in "mesh 0 primitive 0" "mesh 1 primitive 0" "mesh 1 primitive 1"; do
+    CM_CHECKS=$((CM_CHECKS + 1))
+    grep -q "$p" "$CM_T/body" || fail "the 422 does not list \"$p\": $(cat "$CM_T/body")"
+done
+CM_CHECKS=$((CM_CHECKS + 1))
+grep -q "mesh 1 primitive 2" "$CM_T/body" && fail "the 422 lists the LINES primitive as a choice"
+submit "rich.gltf mesh 1 primitive 1" "$IN/rich.gltf" '{"gltf":{"mesh":1,"primitive":1}}' 1 1
+submit "rich.gltf mesh 0 (instanced twice)" "$IN/rich.gltf" '{"gltf":{"mesh":0}}' 0 0
+# a raw GLB body with the spec in the query, a rectangle, normalized
+req POST /v1/jobs -H 'Content-Type: model/gltf-binary' --data-binary "@$IN/rich.glb" \
+    --url-query 'spec={"gltf":{"mesh":1,"primitive":1},"boundary":"rectangle","normalize":true}'
+expect_eq "rich.glb (raw body) accepted" "$CODE" 202
+JOBS+=("$(body_get id)|$IN/rich.glb|1|1|normalized")
+
+# ../shared/data/meshes: MANIFEST.md classes these as no disk (closed when
+# welded, several components apart, or Draco-compressed without its buffer)
+declare -A REFUSED=(
+    [AnimatedMorphSphere-embedded.gltf]=closed_surface
+    [BoxTextured-embedded.gltf]=closed_surface
+    [BoxTextured.glb]=closed_surface
+    [Box-Draco.gltf]=unsupported
+)
+M="${CM_SHARED_MESHES:-}"
+shared=0
+if [[ -n "$M" && -d "$M" ]]; then
+    for f in "$M"/*.gltf "$M"/*.glb; do
+        [[ -f "$f" ]] || continue
+        b=$(basename "$f")
+        shared=$((shared + 1))
+        if [[ -n "${REFUSED[$b]:-}" ]]; then
+            req POST /v1/jobs -F "mesh=@$f"
+            expect_eq "$b refused" "$CODE" 422
+            expect_eq "$b: why" "$(body_get code)" "${REFUSED[$b]}"
+        else
+            submit "$b" "$f" ""
+        fi
+    done
+    note "$shared glTF files from $M (${#REFUSED[@]} refused at submission, as expected)"
+else
+    note "../shared/data/meshes not found: the project's own glTF files only"
+fi
+
+# ---- results ----------------------------------------------------------------
+RESULTS=()   # "result file|input file|mesh|primitive|normalized|flipped"
+for row in "${JOBS[@]}"; do
+    IFS='|' read -r id file mesh prim norm <<<"$row"
+    b=$(basename "$file")
+    expect_eq "$b: job $id" "$(wait_final "$id" 600)" succeeded
+    req GET "/v1/jobs/$id/stats"
+    expect_eq "$b: stats" "$CODE" 200
+    flipped=$(body_get quality.flipped_faces)
+    req GET "/v1/jobs/$id/result"
+    expect_eq "$b: result" "$CODE" 200
+    case "$file" in
+        *.glb) expect_eq "$b: the result keeps the input's format" "$(header Content-Type)" model/gltf-binary ;;
+        *) expect_eq "$b: the result keeps the input's format" "$(header Content-Type)" model/gltf+json ;;
+    esac
+    for fmt in glb gltf; do
+        req GET "/v1/jobs/$id/result?format=$fmt"
+        expect_eq "$b: result as $fmt" "$CODE" 200
+        out="$OUT/${b%.*}-$id.$fmt"
+        cp "$CM_T/body" "$out"
+        RESULTS+=("$out|$file|$mesh|$prim|$norm|$flipped")
+    done
+done
+CM_CHECKS=$((CM_CHECKS + 1))
+(( ${#RESULTS[@]} >= 10 )) || fail "only ${#RESULTS[@]} glTF results to check"
+
+# ---- the Khronos glTF validator --------------------------------------------
+files=()
+for row in "${RESULTS[@]}"; do files+=("${row%%|*}"); done
+"$NODE" "$CLIENTS_DIR/validate_gltf.mjs" "${files[@]}" >"$CM_T/validator.txt" 2>&1
+rc=$?
+CM_CHECKS=$((CM_CHECKS + 1))
+if (( rc != 0 )); then
+    cat "$CM_T/validator.txt" >&2
+    fail "the glTF validator found errors (exit $rc)"
+fi
+grep -E '^  (error|warning)' "$CM_T/validator.txt" | head -n 20
+note "$(tail -n 1 "$CM_T/validator.txt")"
+
+# negative control: a result (the sample's, as .gltf) whose new TEXCOORD_0
+# accessor runs past its buffer view
+python3 - "${files[1]}" "$CM_T/broken.gltf" <<'EOF'
+import json, sys
+d = json.load(open(sys.argv[1]))
+a = d["accessors"][d["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"]]
+a["count"] += 1000
+json.dump(d, open(sys.argv[2], "w"))
+EOF
+check "the validator flags a broken result" \
+    "$NODE" "$CLIENTS_DIR/validate_gltf.mjs" --expect-errors "$CM_T/broken.gltf" >"$CM_T/validator-neg.txt" 2>&1
+
+# ---- three.js GLTFLoader -----------------------------------------------------
+for row in "${RESULTS[@]}"; do
+    IFS='|' read -r out file mesh prim norm flipped <<<"$row"
+    args=(--input "$file" --result "$out")
+    [[ -n "$mesh" ]] && args+=(--mesh "$mesh" --primitive "$prim")
+    [[ -n "$norm" ]] && args+=(--normalized)
+    [[ "$flipped" =~ ^[0-9]+$ ]] && args+=(--flipped "$flipped")
+    CM_CHECKS=$((CM_CHECKS + 1))
+    "$NODE" "$CLIENTS_DIR/load_three.mjs" "${args[@]}" >"$CM_T/three.txt" 2>&1 || {
+        cat "$CM_T/three.txt" >&2
+        fail "three.js GLTFLoader check failed on $(basename "$out") (from $(basename "$file"))"
+    }
+    grep '^load_three:' "$CM_T/three.txt" | sed "s|$OUT/||"
+done
+# negative control: the input itself has no UVs on the sample's primitive
+CM_CHECKS=$((CM_CHECKS + 1))
+"$NODE" "$CLIENTS_DIR/load_three.mjs" --input "$IN/sample.gltf" --result "$IN/sample.gltf" >"$CM_T/three-neg.txt" 2>&1 &&
+    fail "load_three.mjs passed a file without TEXCOORD_0"
+grep -q "no uv (TEXCOORD_0)" "$CM_T/three-neg.txt" || fail "load_three.mjs failed for another reason: $(cat "$CM_T/three-neg.txt")"
+
+# ---- the OpenAPI document: redocly lint --------------------------------------
+redocly() { "$NODE" "$CLIENTS_DIR/node_modules/@redocly/cli/bin/cli.js" "$@"; }
+req GET /v1/openapi.json
+expect_eq "GET /v1/openapi.json" "$CODE" 200
+cp "$CM_T/body" "$CM_T/served-openapi.json"
+check "the served document is api/openapi.json, byte for byte" cmp -s "$CM_T/served-openapi.json" "$SRC/api/openapi.json"
+for doc in "$SRC/api/openapi.json" "$CM_T/served-openapi.json"; do
+    CM_CHECKS=$((CM_CHECKS + 1))
+    redocly lint --config "$CLIENTS_DIR/redocly.yaml" --format stylish "$doc" >"$CM_T/lint.txt" 2>&1 || {
+        cat "$CM_T/lint.txt" >&2
+        fail "redocly lint found errors in $doc"
+    }
+    note "redocly lint $(basename "$doc"): $(grep -E 'valid|warning|error' "$CM_T/lint.txt" | tail -n 1)"
+done
+# negative control: a dangling $ref must fail the lint
+python3 - "$SRC/api/openapi.json" "$CM_T/broken-openapi.json" <<'EOF'
+import json, sys
+d = json.load(open(sys.argv[1]))
+d["components"]["schemas"].pop("Problem")
+json.dump(d, open(sys.argv[2], "w"))
+EOF
+CM_CHECKS=$((CM_CHECKS + 1))
+redocly lint --config "$CLIENTS_DIR/redocly.yaml" "$CM_T/broken-openapi.json" >"$CM_T/lint-neg.txt" 2>&1 &&
+    fail "redocly lint passed a document with a dangling \$ref"
+
+stop_daemon TERM
+expect_eq "exit status" "$DAEMON_RC" 0
+finish
