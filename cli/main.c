@@ -1,14 +1,27 @@
-/* main.c - the circlemap command-line tool: an OBJ in, an OBJ with UVs out,
- * plus the statistics document and an SVG preview, for shell scripts.
- * All the work is the library's; this file parses arguments, reports
- * progress and maps statuses to documented exit codes. */
+/* main.c - the circlemap command-line tool: a mesh in (OBJ, or glTF 2.0 as
+ * .glb / .gltf), the same mesh with UVs out, plus the statistics document
+ * and an SVG preview, for shell scripts.
+ * All the work is the library's; this file parses arguments, picks the
+ * formats, reports progress and maps statuses to documented exit codes.
+ *
+ * glTF goes through core/gltf.h, the same wrapper the daemon uses
+ * (server/upload.c, server/worker.c), with the same defaults: glTF input
+ * is welded by position unless --no-weld (its vertices are split along
+ * normal and UV seams), OBJ only with --weld; a file with several triangle
+ * primitives needs --mesh/--primitive, and the error lists them. The
+ * output of a glTF input is the input document with TEXCOORD_0 added (GLB
+ * or .gltf), or OBJ; an OBJ input can only be written as OBJ, because the
+ * wrapper writes glTF by editing the document it read. */
 #include "circlemap.h"
+#include "gltf.h"
 #include "stats_json.h"
 #include <errno.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <stdint.h>
 #include <string.h>
+#include <strings.h>
 #include <unistd.h>
 
 enum {
@@ -23,11 +36,19 @@ enum {
 };
 
 static const char usage_text[] =
-    "usage: circlemap IN.obj OUT.obj [options]\n"
+    "usage: circlemap IN OUT [options]\n"
     "\n"
     "Discrete conformal UV map of a disk-topology triangle mesh with circle\n"
     "patterns (Kharevych, Springborn, Schroeder 2006) on its intrinsic Delaunay\n"
-    "triangulation. OUT.obj gets one vt per vertex and faces v/vt.\n"
+    "triangulation.\n"
+    "\n"
+    "IN is Wavefront OBJ or glTF 2.0 (.glb, or .gltf with data: URI buffers),\n"
+    "told by its extension, else by its first bytes ('glTF' magic, a JSON '{');\n"
+    "IN '-' reads stdin, OUT '-' writes stdout.\n"
+    "OUT's format comes from its extension (.obj, .glb, .gltf), else --format,\n"
+    "else IN's format. An OBJ output has one vt per vertex and faces v/vt; a\n"
+    "glTF output is the input document with TEXCOORD_0 added to the mapped\n"
+    "primitive and everything else kept. glTF output needs glTF input.\n"
     "\n"
     "options:\n"
     "  --boundary KIND    natural (default) | curvature | polygon | rectangle | disk\n"
@@ -43,6 +64,15 @@ static const char usage_text[] =
     "  --triangulation T  intrinsic (default: intrinsic Delaunay) | input (the paper's\n"
     "                     plain mode on the input's own triangles)\n"
     "  --weld             merge vertices with identical positions before solving\n"
+    "                     (default for glTF input, off for OBJ)\n"
+    "  --no-weld          keep vertices with identical positions apart (glTF:\n"
+    "                     keep the file's seams; the default for OBJ)\n"
+    "  --mesh N           glTF: map primitive --primitive (default 0) of mesh N\n"
+    "  --primitive M      glTF: map primitive M of --mesh (default 0); without\n"
+    "                     either, the file's only triangle primitive (a file with\n"
+    "                     several is refused with exit 4 and a list of them)\n"
+    "  --format F         obj | glb | gltf: OUT's format when its extension is\n"
+    "                     none of these (e.g. OUT '-' for stdout)\n"
     "  --unweighted       angle QP with the paper's plain sum of squares (default:\n"
     "                     weights 1/alpha^2, which protect small angles)\n"
     "  --angle-margin R   positivity margin of the angle QP, radians (default 1e-3)\n"
@@ -53,8 +83,10 @@ static const char usage_text[] =
     "  -q, --quiet        no progress and no summary on stderr\n"
     "  -h, --help         this text;  --version  the version\n"
     "\n"
-    "exit codes: 0 ok, 1 usage, 2 input unreadable, 3 invalid mesh, 4 invalid or\n"
-    "infeasible boundary options, 5 solver failure, 6 output not written,\n"
+    "exit codes: 0 ok, 1 usage (also: glTF output asked for an OBJ input),\n"
+    "2 input unreadable, 3 invalid mesh (malformed file, not a disk, a glTF\n"
+    "extension that cannot be read), 4 invalid or infeasible options (boundary,\n"
+    "corners, centre, glTF primitive), 5 solver failure, 6 output not written,\n"
     "7 interrupted.\n";
 
 static volatile sig_atomic_t interrupted = 0;
@@ -170,6 +202,100 @@ static int exit_code_for(cm_status s)
     }
 }
 
+/* Exit code of a failed read: the reader's statuses differ from the
+ * pipeline's in meaning (CM_ERR_UNSUPPORTED is a glTF extension that
+ * cannot be read, so the file is what is wrong; CM_ERR_BAD_OPTION is a
+ * missing or wrong --mesh/--primitive). */
+static int exit_code_for_read(cm_status s)
+{
+    switch (s) {
+    case CM_ERR_IO: return EXIT_INPUT;
+    case CM_ERR_BAD_OPTION: return EXIT_BOUNDARY;
+    case CM_ERR_NOMEM:
+    case CM_ERR_INTERNAL: return EXIT_SOLVER;
+    default: return EXIT_MESH;
+    }
+}
+
+typedef enum mesh_format { FMT_UNKNOWN = 0, FMT_OBJ, FMT_GLB, FMT_GLTF } mesh_format;
+
+static const char *format_name(mesh_format f)
+{
+    return f == FMT_OBJ ? "obj" : f == FMT_GLB ? "glb" : f == FMT_GLTF ? "gltf" : "unknown";
+}
+
+static mesh_format format_from_name(const char *name)
+{
+    if (!strcasecmp(name, "obj")) return FMT_OBJ;
+    if (!strcasecmp(name, "glb")) return FMT_GLB;
+    if (!strcasecmp(name, "gltf")) return FMT_GLTF;
+    return FMT_UNKNOWN;
+}
+
+/* By the path's extension (case-insensitive); UNKNOWN for others and "-". */
+static mesh_format format_from_path(const char *path)
+{
+    const char *slash = strrchr(path, '/');
+    const char *dot = strrchr(slash ? slash + 1 : path, '.');
+    return dot ? format_from_name(dot + 1) : FMT_UNKNOWN;
+}
+
+/* By the first bytes, as the daemon sniffs an upload without a name: the
+ * GLB magic, a JSON object (after white space and a UTF-8 byte order
+ * mark), else OBJ text, whose parser names what is wrong if it is not. */
+static mesh_format format_sniff(const char *buf, size_t len)
+{
+    if (len >= 4 && !memcmp(buf, "glTF", 4)) return FMT_GLB;
+    size_t i = 0;
+    if (len >= 3 && !memcmp(buf, "\xEF\xBB\xBF", 3)) i = 3;
+    while (i < len && (buf[i] == ' ' || buf[i] == '\t' || buf[i] == '\r' || buf[i] == '\n')) i++;
+    return i < len && buf[i] == '{' ? FMT_GLTF : FMT_OBJ;
+}
+
+/* The whole file (or stdin for "-") into a malloc'd buffer,
+ * NUL-terminated (not counted). 0 with errno set on failure. Reads until
+ * EOF rather than trusting a size, so a pipe works too. */
+static int read_file(const char *path, char **out, size_t *out_len)
+{
+    int is_stdin = !strcmp(path, "-");
+    FILE *f = is_stdin ? stdin : fopen(path, "rb");
+    if (!f) return 0;
+    size_t cap = 1 << 16, len = 0;
+    char *buf = malloc(cap);
+    int e = buf ? 0 : ENOMEM;
+    while (!e) {
+        if (cap - len < 2) {
+            char *nb = cap > SIZE_MAX / 2 ? NULL : realloc(buf, 2 * cap);
+            if (!nb) { e = ENOMEM; break; }
+            buf = nb;
+            cap *= 2;
+        }
+        size_t got = fread(buf + len, 1, cap - len - 1, f);
+        len += got;
+        if (got == 0) {
+            if (ferror(f)) e = errno ? errno : EIO;
+            break;
+        }
+    }
+    if (!is_stdin) fclose(f);
+    if (e) { free(buf); errno = e; return 0; }
+    buf[len] = 0;
+    *out = buf;
+    *out_len = len;
+    return 1;
+}
+
+/* Strict non-negative int for --mesh / --primitive. */
+static int parse_index(const char *s, int *out)
+{
+    char *end;
+    errno = 0;
+    long v = strtol(s, &end, 10);
+    if (end == s || *end || errno || v < 0 || v > 0x7fffffffL) return 0;
+    *out = (int)v;
+    return 1;
+}
+
 /* Write buf to path through a temporary file and a rename, so that a
  * failed or interrupted run never leaves a truncated output. */
 static int write_file(const char *path, const char *buf, size_t len)
@@ -193,10 +319,13 @@ int main(int argc, char **argv)
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;
     cm_options opts;
-    cm_obj_options oo;
     memset(&opts, 0, sizeof opts);
-    memset(&oo, 0, sizeof oo);
+    cm_gltf_options go;
+    memset(&go, 0, sizeof go);
     int quiet = 0;
+    int weld = -1; /* -1: the format's default (glTF welds, OBJ does not) */
+    int has_mesh = 0, has_prim = 0;
+    mesh_format out_format = FMT_UNKNOWN;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int has_next = i + 1 < argc;
@@ -204,8 +333,22 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--version")) { printf("circlemap %s\n", CM_VERSION); return EXIT_OK; }
         else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) quiet = 1;
         else if (!strcmp(a, "--normalize")) opts.normalize = 1;
-        else if (!strcmp(a, "--weld")) oo.weld = 1;
-        else if (!strcmp(a, "--unweighted")) opts.unweighted_angles = 1;
+        else if (!strcmp(a, "--weld")) weld = 1;
+        else if (!strcmp(a, "--no-weld")) weld = 0;
+        else if ((!strcmp(a, "--mesh") || !strcmp(a, "--primitive")) && has_next) {
+            int is_mesh = a[2] == 'm';
+            if (!parse_index(argv[++i], is_mesh ? &go.mesh_index : &go.primitive_index)) {
+                fprintf(stderr, "circlemap: %s: '%s' is not a non-negative integer\n", a, argv[i]);
+                return EXIT_USAGE;
+            }
+            if (is_mesh) has_mesh = 1;
+            else has_prim = 1;
+        } else if (!strcmp(a, "--format") && has_next) {
+            if (!(out_format = format_from_name(argv[++i]))) {
+                fprintf(stderr, "circlemap: --format: '%s' is none of obj, glb, gltf\n", argv[i]);
+                return EXIT_USAGE;
+            }
+        } else if (!strcmp(a, "--unweighted")) opts.unweighted_angles = 1;
         else if (!strcmp(a, "--angle-margin") && has_next) opts.angle_margin = atof(argv[++i]);
         else if (!strcmp(a, "--theta-margin") && has_next) opts.theta_margin = atof(argv[++i]);
         else if (!strcmp(a, "--boundary") && has_next) {
@@ -233,6 +376,9 @@ int main(int argc, char **argv)
         else { fprintf(stderr, "circlemap: unexpected argument '%s'\n", a); return EXIT_USAGE; }
     }
     if (!in || !outp) { fputs(usage_text, stderr); return EXIT_USAGE; }
+    if (format_from_path(outp)) out_format = format_from_path(outp);
+    go.has_primitive = has_mesh || has_prim;
+    go.keep_seams = weld == 0;
 
     cm_corner *corners = NULL;
     if (corners_arg) {
@@ -261,13 +407,46 @@ int main(int argc, char **argv)
 
     cm_error err;
     cm_mesh *mesh = NULL;
+    cm_gltf *doc = NULL;
     cm_result *res = NULL;
     int code = EXIT_OK;
-    cm_status s = cm_obj_read_file(in, &oo, &mesh, &err);
-    if (s != CM_OK) {
-        fprintf(stderr, "circlemap: %s: %s: %s\n", in, cm_status_name(s), err.message);
+    cm_status s;
+    char *bytes = NULL;
+    size_t nbytes = 0;
+    if (!read_file(in, &bytes, &nbytes)) {
+        fprintf(stderr, "circlemap: cannot read %s: %s\n", in, strerror(errno));
         free(corners);
-        return exit_code_for(s);
+        return EXIT_INPUT;
+    }
+    mesh_format in_format = format_from_path(in);
+    if (!in_format) in_format = format_sniff(bytes, nbytes);
+    if (!out_format) out_format = in_format;
+    if (in_format == FMT_OBJ && out_format != FMT_OBJ) {
+        fprintf(stderr, "circlemap: %s is OBJ, which can only be written as OBJ, not as %s (%s): "
+                "glTF output is the input glTF document with UVs added\n", in, format_name(out_format), outp);
+        code = EXIT_USAGE;
+    } else if (in_format == FMT_OBJ && go.has_primitive) {
+        fprintf(stderr, "circlemap: %s is OBJ: --mesh and --primitive are for glTF input\n", in);
+        code = EXIT_USAGE;
+    }
+    if (code != EXIT_OK) {
+        free(bytes);
+        free(corners);
+        return code;
+    }
+    if (in_format == FMT_OBJ) {
+        cm_obj_options oo = {0};
+        oo.weld = weld == 1;
+        s = cm_obj_read(bytes, nbytes, &oo, &mesh, &err);
+    } else {
+        s = cm_gltf_read(bytes, nbytes, &go, &doc, &mesh, &err);
+    }
+    free(bytes); /* the parsed mesh and document are all that is needed */
+    if (s != CM_OK) {
+        fprintf(stderr, "circlemap: %s (%s): %s: %s\n", in, format_name(in_format), cm_status_name(s),
+                err.message);
+        free(corners);
+        return exit_code_for_read(s);
     }
     s = cm_parameterize(mesh, &opts, &res, &err);
     if (ps.bar) fputs("\r\033[K", stderr);
@@ -278,7 +457,10 @@ int main(int argc, char **argv)
     }
     char *buf = NULL;
     size_t len = 0;
-    if ((s = cm_obj_write(mesh, res, &buf, &len, &err)) != CM_OK || !write_file(outp, buf, len)) {
+    errno = 0;
+    s = out_format == FMT_OBJ ? cm_obj_write(mesh, res, &buf, &len, &err)
+                              : cm_gltf_write(doc, mesh, res, out_format == FMT_GLB, &buf, &len, &err);
+    if (s != CM_OK || !write_file(outp, buf, len)) {
         fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
         free(buf);
         code = EXIT_OUTPUT;
@@ -315,6 +497,7 @@ int main(int argc, char **argv)
                 st->time_total);
 done:
     cm_result_free(res);
+    cm_gltf_free(doc);
     cm_mesh_free(mesh);
     free(corners);
     return code;
