@@ -9,31 +9,25 @@
  * Laplacian of the dual graph with a Dirichlet row removed, positive
  * definite for a connected triangulation with every theta in (0, pi).
  *
- * Phase 1. Across an edge with tiny theta, f(x) of Eq. 6 drops from
+ * Stiff edges. Across an edge with tiny theta, f(x) of Eq. 6 drops from
  * pi - theta to 0 within |x| ~ theta, so S has a kink of width theta there
- * and Newton from circumradii crawls (a prototype took > 200 iterations on
- * a real mesh; a grid of near-cocircular quads, theta ~ 1e-7, does not
- * converge in 200, see tests/unit/test_newton.c). If any interior edge has
- * theta < merge_theta, we first minimize S restricted to rho_k = rho_l
- * across all such edges (faces merged by union-find into one variable: its
- * gradient is the sum of its faces' gradients, its Hessian the sum of
- * theirs, edges inside a group contribute nothing), to max |grad| <= 1e-2
- * only, since phase 1 just provides a starting point (and is skipped if
- * the start is already that close). Then three sweeps of
- * a nonlinear Gauss-Seidel on the merged edges (relax_merged) set each
- * stiff edge's x to what its two faces want, and Newton solves the full
- * problem from there.
+ * and plain Newton from circumradii crawls (a prototype took > 200
+ * iterations on a real mesh). The default is the mixed phase (see
+ * mixed_phase below: each edge's angle is an unknown of its own, which
+ * makes the kink smooth), then plain Newton to finish.
  *
- * Defaults chosen by experiment (phase 1 + phase 2 iterations through
- * the pipeline, theta from the angle QP, rho from circumradii):
- *                     no phase 1  1e-2  1e-2+relax  3e-2+relax  5e-2+relax
- *   camelhead (22.7k)     26       17       13          14          10
- *   bunny-bottomcut       68       14       12           9           9
- *   spot-ballcut          22       10        8           9           6
- *   alligator, lilium, bump-domain, snail, inspired_mesh: 2-5 for all.
- * Hence merge_theta = 5e-2 with relaxation; 1e-1 was worse again
- * (camelhead 19: the edges freed in phase 2 are no longer stiff enough for
- * the local solve to be right).
+ * Phase 1 (optional, params.merge_theta > 0; the default before the mixed
+ * phase existed, kept for comparison in the tests). Every interior edge
+ * with theta < merge_theta merges its two faces into one variable
+ * (union-find: a group's gradient is the sum of its faces' gradients, its
+ * Hessian the sum of theirs, edges inside a group contribute nothing);
+ * S restricted to that is minimized to max |grad| <= 1e-2 only (skipped if
+ * the start is already that close), three sweeps of a nonlinear
+ * Gauss-Seidel on the merged edges (relax_merged) set each stiff edge's x
+ * to what its two faces want, and Newton solves the full problem from
+ * there. At 5e-2 it took camelhead 10-18 iterations, but 106 on camelhead
+ * subdivided once (90.8k faces) and 141 at 363k: the freed stiff edges
+ * then flip from one side of their kink to the other.
  *
  * Stopping. max |grad| over the free variables <= tolerance (1e-10), or
  * stalled below a round-off floor computed at every iterate (max |grad| <=
@@ -56,7 +50,8 @@
  * the O(nf) part (energy, gradient, Hessian values) took ~0.45 s of a
  * ~4-6 s iteration, the rest being CHOLMOD.
  *
- * Report: iterations counts phase 2 only, phase1_iterations phase 1;
+ * Report: iterations counts the mixed and the plain phase, phase1_iterations
+ * phase 1;
  * merged_faces is the number of faces in phase-1 groups of two or more;
  * gradient_norm and floor are those of the free variables at the end (the
  * derivative of the fixed face 0 is not reduced by Newton: it equals minus
@@ -70,6 +65,7 @@
 #include "error.h"
 #include "sparse.h"
 #include <float.h>
+#include <stdint.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -78,12 +74,13 @@
 #define PI_LO 1.2246467991473532e-16
 #define DEFAULT_MAX_ITERATIONS 200
 #define DEFAULT_TOLERANCE 1e-10
-#define DEFAULT_MERGE_THETA 5e-2
 #define ARMIJO_C1 1e-4
 #define MAX_BACKTRACKS 60
 #define NOISE_FACTOR 1e-14
 #define PHASE1_TOLERANCE 1e-2 /* phase 1 only gives a starting point */
 #define RELAX_SWEEPS 3
+#define MIXED_TOLERANCE 1e-8
+#define MIXED_MAX_ITERATIONS 100
 
 /* pi - theta without the 1.2e-16 error of M_PI (matters for theta near pi). */
 static double pi_minus(double theta) { return (PI_HI - theta) + PI_LO; }
@@ -394,6 +391,196 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
     }
 }
 
+/* ---- the mixed phase: stiff edges carry their angle ------------------- */
+
+/* Across an edge with tiny theta, f(x) is a smoothed step of width theta:
+ * away from the step the edge's Hessian weight w = -2 f'(x) ~ 2 theta / x^2
+ * says "moving x is cheap" while moving it across the step changes the
+ * angle by pi - theta. Newton then proposes to jump across, the line search
+ * cuts the step to a length that still crosses, and the iterates flip x
+ * from one side of the step to the other for dozens of iterations (seen on
+ * camelhead subdivided to 363k faces: 100 of 141 iterations). In the
+ * angle phi = f(x) the same relation is smooth: x = g(phi) =
+ * log(sin(theta + phi) / sin(phi)). So for every interior edge this phase
+ * keeps phi as an unknown of its own (for an edge with large theta it makes
+ * no difference: measured, restricting it to theta < 0.1 gave the same
+ * iteration counts or one more) and solves the optimality system
+ *   G_v(rho, phi) = 0  (Eq. 9 per variable, the edge's angle taken from phi),
+ *   R_e = x_e - g(phi_e) = 0,  x_e = rho_k - rho_l,
+ * by Newton. Eliminating dphi_e = -(w_e / 2) (R_e + dx_e) with
+ * w_e = 2 / |g'(phi_e)| = 2 sin(phi) sin(theta + phi) / sin(theta) leaves
+ * the Hessian of Eq. 10 with w_e in place of w(x_e) (same pattern, same
+ * symbolic analysis) and the right-hand side -(G + sum_e w_e R_e (e_k - e_l)).
+ * Where phi = f(x) this is exactly the Newton step; elsewhere it moves phi
+ * smoothly and lets x follow. Step length: phi stays inside (0, pi - theta)
+ * (at most 0.995 of the way to a bound), then Armijo backtracking on S
+ * itself along drho (phi is auxiliary; S is the convex function being
+ * minimized, so the iterates still only go downhill), judged by the
+ * gradient when S cannot resolve the step, as in newton_phase. If drho is
+ * not a descent direction of S (possible while phi and x disagree), the
+ * merit is M = |G|^2 + sum_e (R_e / theta_e)^2 instead (the Newton step is
+ * a descent direction of any fixed weighting of the residuals). The phase
+ * stops at max(|G|, |R_e| / theta_e) <= MIXED_TOLERANCE, after
+ * MIXED_MAX_ITERATIONS, or when no step is accepted; plain Newton
+ * (newton_phase) then finishes on S with the stopping test stated at the
+ * top of this file (1-2 iterations after a converged mixed phase).
+ *
+ * Measured (Newton iterations in all, theta from the angle QP, rho from
+ * circumradii; before: phase 1 merging at 5e-2 + relaxation + plain Newton):
+ *                        before   mixed
+ *   camelhead (22.7k)      18       6
+ *   bunny-bottomcut        15       6
+ *   spot-ballcut            6       5
+ *   camelhead x4 (90.8k)  106       5
+ * (Residual merit instead of S: spot-ballcut took 78, the step cut to 1e-4
+ * for dozens of iterations; starting from phase 1's merged point instead of
+ * circumradii: 90.8k stalled.) */
+static double mixed_eval(work *w, const double *rho, const double *phi, const uint8_t *mixed,
+                         double *G, double *R, int hess, double *worst)
+{
+    double *gf = w->gface, *vals = hess ? cm_sparse_values(w->sp) : NULL;
+    const int32_t *var = w->var;
+    int32_t n = w->n;
+    for (int32_t f = 0; f < w->nf; f++) gf[f] = w->clin[f];
+    if (hess) memset(vals, 0, (size_t)w->colptr[n] * sizeof *vals);
+    double M = 0, wr = 0;
+    for (int32_t e = 0; e < w->ne; e++) {
+        int32_t k = w->ek[e], l = w->el[e];
+        const cm_edge_consts *c = &w->ec[e];
+        double pk, pl, we;
+        if (mixed[e]) {
+            double p = phi[e], s = sin(0.5 * c->theta);
+            pk = p;
+            pl = c->eps - p;
+            we = 2.0 * sin(p) * sin(c->theta + p) / c->sin_theta;
+            R[e] = (rho[k] - rho[l]) - log1p(c->sin_theta / tan(p) - 2.0 * s * s);
+            double r = R[e] / c->theta;
+            M += r * r;
+            wr = fmax(wr, fabs(r));
+        } else {
+            cm_edge_eval(rho[k] - rho[l], c, &pk, &pl, &we);
+        }
+        gf[k] -= 2.0 * pk;
+        gf[l] -= 2.0 * pl;
+        if (!hess) continue;
+        int32_t a = var[k], b = var[l];
+        if (a == b) continue;
+        if (a >= 0) vals[w->diag[a]] += we;
+        if (b >= 0) vals[w->diag[b]] += we;
+        if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
+    }
+    for (int32_t v = 0; v < n; v++) G[v] = 0;
+    for (int32_t f = 0; f < w->nf; f++)
+        if (var[f] >= 0) G[var[f]] += gf[f];
+    for (int32_t v = 0; v < n; v++) {
+        M += G[v] * G[v];
+        wr = fmax(wr, fabs(G[v]));
+    }
+    *worst = wr;
+    return M;
+}
+
+static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_progress *progress,
+                             double frac0, double frac1, int *iterations, cm_error *err)
+{
+    int32_t n = w->n, ne = w->ne;
+    *iterations = 0;
+    if (n == 0 || ne == 0) return CM_OK;
+    uint8_t *mixed = calloc((size_t)ne, 1);
+    double *phi = malloc((size_t)ne * sizeof *phi), *pt = malloc((size_t)ne * sizeof *pt);
+    double *R = malloc((size_t)ne * sizeof *R), *Rt = malloc((size_t)ne * sizeof *Rt);
+    double *Rs = malloc((size_t)ne * sizeof *Rs);
+    cm_status s = CM_OK;
+    if (!mixed || !phi || !pt || !R || !Rt || !Rs) {
+        s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton mixed phase)");
+        goto out;
+    }
+    int any = 0;
+    for (int32_t e = 0; e < ne; e++) {
+        double pk, pl, we;
+        cm_edge_eval(w->rho[w->ek[e]] - w->rho[w->el[e]], &w->ec[e], &pk, &pl, &we);
+        /* start at f(x), kept off the bounds where g is infinite */
+        double eps = w->ec[e].eps;
+        phi[e] = fmin(fmax(pk, 1e-3 * eps), (1.0 - 1e-3) * eps);
+        mixed[e] = 1;
+        any = 1;
+    }
+    if (!any) goto out;
+    double worst, M = mixed_eval(w, w->rho, phi, mixed, w->g, R, 1, &worst), w0 = worst;
+    for (int it = 0;; it++) {
+        *iterations = it;
+        if (worst <= tol || it >= max_iterations) break; /* newton_phase finishes */
+        double p = w0 > tol ? fmin(1.0, fmax(0.0, log(w0 / worst) / log(w0 / tol))) : 1.0;
+        if (cm_progress_tick(progress, CM_STAGE_ENERGY, frac0 + (frac1 - frac0) * p)) {
+            s = cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during Newton iteration %d", it);
+            goto out;
+        }
+        if ((s = cm_sparse_factor(w->sp, 0.0, err)) != CM_OK) goto out;
+        /* right-hand side -(G + sum_e w_e R_e (e_k - e_l)) */
+        for (int32_t v = 0; v < n; v++) w->gtrial[v] = -w->g[v];
+        for (int32_t e = 0; e < ne; e++) {
+            if (!mixed[e]) continue;
+            const cm_edge_consts *c = &w->ec[e];
+            double we = 2.0 * sin(phi[e]) * sin(c->theta + phi[e]) / c->sin_theta;
+            int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
+            if (a == b) continue;
+            if (a >= 0) w->gtrial[a] -= we * R[e];
+            if (b >= 0) w->gtrial[b] += we * R[e];
+        }
+        if ((s = cm_sparse_solve(w->sp, w->gtrial, w->d, err)) != CM_OK) goto out;
+        /* dphi_e (kept in Rt until the step is taken) and the longest step
+         * that keeps every phi inside its interval */
+        double amax = 1.0;
+        for (int32_t e = 0; e < ne; e++) {
+            if (!mixed[e]) continue;
+            const cm_edge_consts *c = &w->ec[e];
+            int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
+            double dx = (a >= 0 ? w->d[a] : 0.0) - (b >= 0 ? w->d[b] : 0.0);
+            double we = 2.0 * sin(phi[e]) * sin(c->theta + phi[e]) / c->sin_theta;
+            double dp = -0.5 * we * (R[e] + dx);
+            Rt[e] = dp;
+            if (dp < 0) amax = fmin(amax, 0.995 * phi[e] / -dp);
+            else if (dp > 0) amax = fmin(amax, 0.995 * (c->eps - phi[e]) / dp);
+        }
+        double *dphi = Rt;
+        double alpha = amax, Mt, wt;
+        /* energy merit: slope of S along d from the true gradient */
+        double slope = 0, mag0 = 0, S0 = 0;
+        int use_S = 1;
+        if (use_S) {
+            double gm = gradient(w, w->rho, w->fl, 0, NULL);
+            (void)gm;
+            for (int32_t v = 0; v < n; v++) slope += w->fl[v] * w->d[v];
+            S0 = energy(w, w->rho, &mag0);
+            if (!(slope < 0)) use_S = 0;
+        }
+        int accepted = 0;
+        for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++, alpha *= 0.5) {
+            for (int32_t f = 0; f < w->nf; f++)
+                w->rtrial[f] = w->var[f] >= 0 ? w->rho[f] + alpha * w->d[w->var[f]] : w->rho[f];
+            for (int32_t e = 0; e < ne; e++) pt[e] = mixed[e] ? phi[e] + alpha * dphi[e] : 0.0;
+            /* trial residuals: G into w->fl (scratch), R into R only when accepted */
+            if (use_S) {
+                double mt, St = energy(w, w->rtrial, &mt);
+                if (St <= S0 + ARMIJO_C1 * alpha * slope) accepted = 1;
+                else if (-alpha * slope <= NOISE_FACTOR * mag0) accepted = 1;
+                continue;
+            }
+            Mt = mixed_eval(w, w->rtrial, pt, mixed, w->fl, Rs, 0, &wt);
+            if (Mt <= (1.0 - 2e-4 * alpha) * M) accepted = 1;
+        }
+        if (!accepted) break; /* leave the rest to newton_phase */
+        double *tmp = w->rho;
+        w->rho = w->rtrial;
+        w->rtrial = tmp;
+        for (int32_t e = 0; e < ne; e++) if (mixed[e]) phi[e] = pt[e];
+        M = mixed_eval(w, w->rho, phi, mixed, w->g, R, 1, &worst);
+    }
+out:
+    free(mixed); free(phi); free(pt); free(R); free(Rt); free(Rs);
+    return s;
+}
+
 /* ---- phase 1: merging across tiny theta -------------------------------- */
 
 static int32_t uf_find(int32_t *parent, int32_t x)
@@ -509,7 +696,7 @@ cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
                        p.max_iterations, p.tolerance, p.merge_theta);
     int maxit = p.max_iterations ? p.max_iterations : DEFAULT_MAX_ITERATIONS;
     double tol = p.tolerance > 0 ? p.tolerance : DEFAULT_TOLERANCE;
-    double merge_theta = p.merge_theta == 0 ? DEFAULT_MERGE_THETA : p.merge_theta;
+    double merge_theta = p.merge_theta > 0 ? p.merge_theta : -1.0; /* phase 1 only on request */
     if (t->nf <= 0) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "Newton: no faces");
 
     /* Contract checks: theta in (0, pi) on every halfedge, rho finite. */
@@ -574,7 +761,14 @@ cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
     if (nm) relax_merged(&w, t, theta, mh, nm, RELAX_SWEEPS);
     s = build_pattern(&w, err);
     if (s != CM_OK) goto done;
-    s = newton_phase(&w, maxit, tol, progress, split, 1.0, &o2, err);
+    int mixed_it = 0;
+    /* max_iterations bounds the mixed and the plain phase together */
+    s = mixed_phase(&w, maxit < MIXED_MAX_ITERATIONS ? maxit : MIXED_MAX_ITERATIONS,
+                    MIXED_TOLERANCE, progress, split, split + 0.5 * (1.0 - split), &mixed_it, err);
+    if (s != CM_OK) goto done;
+    split += 0.5 * (1.0 - split);
+    s = newton_phase(&w, maxit - mixed_it, tol, progress, split, 1.0, &o2, err);
+    o2.iterations += mixed_it;
     if (s == CM_OK || s == CM_ERR_NOT_CONVERGED)
         memcpy(rho, w.rho, (size_t)t->nf * sizeof *rho); /* the last iterate either way */
 

@@ -9,8 +9,9 @@
 typedef struct cm_newton_params {
     int max_iterations;       /* 0: 200 per phase */
     double tolerance;         /* 0: 1e-10 on max |grad| */
-    double merge_theta;       /* phase 1 merges faces across edges with theta below
-                                 this (0: default, see newton.c; <0: no phase 1) */
+    double merge_theta;       /* > 0: first a phase 1 that merges faces across edges
+                                 with theta below this (see newton.c); <= 0 (the
+                                 default): none, the mixed phase handles them */
 } cm_newton_params;
 
 typedef struct cm_newton_report {

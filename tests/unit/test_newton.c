@@ -200,12 +200,12 @@ done:
 static void test_identity(void)
 {
     cm_newton_report rep;
-    /* Jittered grids have some near-cocircular quads (theta ~ 1e-3), so the
-     * default runs phase 1; without it plain Newton must get there too. */
-    CHECK_EQ_INT(solve_identity("delaunay 12x12 jitter 0.3", 12, 0.3, 0.3, 0, 1e-9, &rep), CM_OK);
-    CHECK(rep.iterations > 0);
-    CHECK_EQ_INT(solve_identity("delaunay 12x12 jitter 0.3, no phase 1", 12, 0.3, 0.3, -1, 1e-9, &rep),
+    /* Jittered grids have some near-cocircular quads (theta ~ 1e-3): the
+     * default (mixed phase) and the optional phase 1 must both get there. */
+    CHECK_EQ_INT(solve_identity("delaunay 12x12 jitter 0.3, phase 1", 12, 0.3, 0.3, 5e-2, 1e-9, &rep),
                  CM_OK);
+    CHECK(rep.iterations > 0);
+    CHECK_EQ_INT(solve_identity("delaunay 12x12 jitter 0.3", 12, 0.3, 0.3, 0, 1e-9, &rep), CM_OK);
     CHECK_EQ_INT(rep.phase1_iterations, 0);
     CHECK_EQ_INT(rep.merged_faces, 0);
     CHECK_EQ_INT(solve_identity("delaunay 30x30 jitter 0.4", 30, 0.4, 0.3, 0, 1e-9, &rep), CM_OK);
@@ -223,16 +223,16 @@ static void test_identity(void)
 static void test_tiny_theta(void)
 {
     cm_newton_report r1, r0;
-    CHECK_EQ_INT(solve_identity("near-cocircular, phase 1", 16, 1e-5, 0.3, 0, 1e-8, &r1), CM_OK);
+    CHECK_EQ_INT(solve_identity("near-cocircular, phase 1", 16, 1e-5, 0.3, 5e-2, 1e-8, &r1), CM_OK);
     CHECK(r1.phase1_iterations > 0);
     CHECK(r1.merged_faces > 0);
     CHECK(r1.iterations < 40);
-    /* the same without phase 1, for comparison (reported, not required to
-     * converge within the default 200 iterations) */
-    cm_status s = solve_identity("near-cocircular, no phase 1", 16, 1e-5, 0.3, -1, 1e-8, &r0);
-    CHECK(s == CM_OK || s == CM_ERR_NOT_CONVERGED);
+    /* the default, the mixed phase: no merging, and it must converge at
+     * least as fast (plain Newton alone took > 200 iterations here) */
+    CHECK_EQ_INT(solve_identity("near-cocircular, mixed", 16, 1e-5, 0.3, 0, 1e-8, &r0), CM_OK);
     CHECK_EQ_INT(r0.phase1_iterations, 0);
     CHECK_EQ_INT(r0.merged_faces, 0);
+    CHECK(r0.iterations <= r1.iterations + r1.phase1_iterations);
 }
 
 /* Degenerate sizes: one triangle (nothing to solve) and a nearly
@@ -253,7 +253,8 @@ static void test_small(void)
     double tmin = delaunay_theta(&p, theta);
     CHECK(tmin > 0 && tmin < 1e-5);
     for (int f = 0; f < 2; f++) { lr[f] = log_circumradius(&p, f); rho[f] = lr[f] + 0.2 * (f + 1); }
-    CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, NULL, NULL, &rep, &err), CM_OK);
+    cm_newton_params merge = {0, 0, 5e-2};
+    CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &merge, NULL, &rep, &err), CM_OK);
     CHECK_EQ_INT(rep.merged_faces, 2);
     CHECK_EQ_INT(rep.phase1_iterations, 0);
     CHECK_NEAR(rho[1] - rho[0], lr[1] - lr[0], 1e-9);
