@@ -55,7 +55,8 @@ static json_t *ref(const char *section, const char *name)
 
 /* One member of a statistics group: 'i' integer, 'n' number or null (the
  * stats writer sends null for a non-finite value, e.g. QC max over a
- * flipped face), 'c' count that must be >= 0, 'm' the angle QP's method. */
+ * flipped face), 'c' count that must be >= 0, 'm' the angle QP's method,
+ * 'l' the layout's method. */
 typedef struct member {
     const char *name;
     char kind;
@@ -70,6 +71,9 @@ static json_t *member_schema(const member *m)
         return json_pack("{s:s,s:i,s:s}", "type", "integer", "minimum", 0, "description", m->description);
     if (m->kind == 'm')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "active_set", "interior_point",
+                         "description", m->description);
+    if (m->kind == 'l')
+        return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "traversal", "least_squares",
                          "description", m->description);
     return json_pack("{s:s,s:s}", "type", "integer", "description", m->description);
 }
@@ -129,6 +133,8 @@ static const member ST_ENERGY[] = {
 };
 static const member ST_LAYOUT[] = {
     {"residual", 'n', "max relative edge length mismatch of the planar layout (stage 3)"},
+    {"traversal_residual", 'n', "the same for the traversal alone, before any least-squares fit"},
+    {"method", 'l', "traversal, or least_squares when the traversal was above 1e-9"},
 };
 static const member ST_REPAIR[] = {
     {"flipped_before", 'c', "flipped UV faces before repair"},

@@ -45,7 +45,9 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "merged_faces", (json_int_t)s->newton_merged_faces,
         "gradient_norm", num(s->newton_gradient_norm),
         "roundoff_floor", num(s->newton_floor));
-    json_t *lay = json_pack("{s:o}", "residual", num(s->layout_residual));
+    json_t *lay = json_pack("{s:o,s:o,s:s}", "residual", num(s->layout_residual),
+        "traversal_residual", num(s->layout_traversal_residual),
+        "method", s->layout_least_squares ? "least_squares" : "traversal");
     json_t *rep = json_pack("{s:I,s:I}",
         "flipped_before", (json_int_t)s->flipped_before_repair,
         "moved_vertices", (json_int_t)s->repaired_vertices);

@@ -221,6 +221,8 @@ typedef struct cm_stats {
     double newton_floor;                /* the round-off floor it was judged at */
     /* stage 3 */
     double layout_residual;             /* max relative edge length mismatch */
+    double layout_traversal_residual;   /* the same for the traversal alone */
+    int layout_least_squares;           /* 1: refitted by least squares (traversal > 1e-9) */
     /* repair */
     int64_t flipped_before_repair;
     int64_t repaired_vertices;

@@ -17,7 +17,9 @@
  * the rim), while summing corner angles adds one rounding per step
  * (test_layout: 1e-15 of the diameter on 14 and 30 rings).
  * A vertex is placed once, by the first face that reaches it; the other
- * faces' view of it enters only the residual.
+ * faces' view of it enters only the residual. When that residual is above
+ * 1e-9 (Newton's round-off accumulated along the tree), cm_layout_run
+ * refits the whole layout by least squares (layout_lsq.c).
  *
  * Start face: the middle of a longest BFS path of the dual graph (BFS from
  * the component's lowest face to the farthest face A, BFS from A to the
@@ -32,6 +34,10 @@
 #include "error.h"
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
+
+static cm_status layout_traversal(const cm_tri *t, const double *theta, const double *rho,
+                                  double *uv, cm_layout_report *rep, int refit, cm_error *err);
 
 /* The face across halfedge h, or -1. */
 static int32_t across(const cm_tri *t, int32_t h)
@@ -111,11 +117,44 @@ static void place(double *uv, uint8_t *placed, int32_t v, const double *p, doubl
     placed[v] = 1;
 }
 
+/* Largest relative edge-length mismatch over every halfedge, i.e. both
+ * faces' view of each edge; NaN-safe (returns NaN if any is). */
+static double layout_residual(const cm_tri *t, const double *len, const double *uv)
+{
+    double res = 0.0;
+    for (int32_t h = 0; h < 3 * t->nf; h++) {
+        int32_t a = t->tri[h], b = t->tri[cm_next(h)];
+        double l = len[h], dx = uv[2 * a] - uv[2 * b], dy = uv[2 * a + 1] - uv[2 * b + 1];
+        double dl = sqrt(dx * dx + dy * dy);
+        double e = fabs(dl - l) / l;
+        if (!(e <= res)) res = e;  /* also catches NaN */
+    }
+    return res;
+}
+
 cm_status cm_layout(const cm_tri *t, const double *theta, const double *rho,
                     double *uv, double *residual, cm_error *err)
 {
+    cm_layout_report rep;
+    cm_status s = layout_traversal(t, theta, rho, uv, &rep, 0, err);
+    if (residual) *residual = s == CM_OK ? rep.residual : 0.0;
+    return s;
+}
+
+cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
+                        double *uv, cm_layout_report *rep, cm_error *err)
+{
+    cm_layout_report r;
+    cm_status s = layout_traversal(t, theta, rho, uv, &r, 1, err);
+    if (rep) *rep = r;
+    return s;
+}
+
+static cm_status layout_traversal(const cm_tri *t, const double *theta, const double *rho,
+                                  double *uv, cm_layout_report *rep, int refit, cm_error *err)
+{
     int32_t nf = t->nf;
-    if (residual) *residual = 0.0;
+    memset(rep, 0, sizeof *rep);
     if (nf == 0) return CM_OK;
     size_t n = (size_t)nf;
     double *phi = malloc(3 * n * sizeof *phi);
@@ -183,20 +222,30 @@ cm_status cm_layout(const cm_tri *t, const double *theta, const double *rho,
         }
     }
 
-    /* Residual over every halfedge, i.e. both faces' view of each edge. */
-    double res = 0.0;
-    for (int32_t h = 0; h < 3 * nf; h++) {
-        int32_t a = t->tri[h], b = t->tri[cm_next(h)];
-        double l = len[h], dx = uv[2 * a] - uv[2 * b], dy = uv[2 * a + 1] - uv[2 * b + 1];
-        double dl = sqrt(dx * dx + dy * dy);
-        double e = fabs(dl - l) / l;
-        if (!(e <= res)) res = e;  /* also catches NaN */
-    }
+    double res = layout_residual(t, len, uv);
     if (!isfinite(res)) {
         st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "layout produced non-finite positions");
         goto done;
     }
-    if (residual) *residual = res;
+    rep->residual = rep->traversal_residual = res;
+    if (refit && res > CM_LAYOUT_LSQ_THRESHOLD) {
+        size_t nuv = 2 * (size_t)t->nv;
+        double *fit = malloc((nuv ? nuv : 1) * sizeof *fit);
+        if (!fit) {
+            st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory for the layout (%d faces)", (int)nf);
+            goto done;
+        }
+        memcpy(fit, uv, nuv * sizeof *fit);
+        st = cm_layout_least_squares(t, phi, len, fit, err);
+        double r2 = st == CM_OK ? layout_residual(t, len, fit) : NAN;
+        if (st == CM_OK && r2 < res) {
+            memcpy(uv, fit, nuv * sizeof *fit);
+            rep->residual = r2;
+            rep->least_squares = 1;
+        }
+        free(fit);
+        if (st != CM_OK) goto done;
+    }
 
 done:
     free(phi);

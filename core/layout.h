@@ -13,4 +13,25 @@
  * theta_h) for interior edges, pi - theta_h on the boundary. */
 cm_status cm_layout(const cm_tri *t, const double *theta, const double *rho,
                     double *uv, double *residual, cm_error *err);
+
+/* Relative edge-length accuracy below which the traversal is kept; above
+ * it cm_layout_run refits by least squares (layout_lsq.c). */
+#define CM_LAYOUT_LSQ_THRESHOLD 1e-9
+
+typedef struct cm_layout_report {
+    double residual;           /* of the returned layout (as above) */
+    double traversal_residual; /* of the traversal alone */
+    int least_squares;         /* 1 if the least-squares fit was used */
+} cm_layout_report;
+
+/* cm_layout, then the least-squares fit when the traversal's residual is
+ * above CM_LAYOUT_LSQ_THRESHOLD (kept only if it is better). */
+cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
+                        double *uv, cm_layout_report *rep, cm_error *err);
+
+/* layout_lsq.c: the global least-squares layout. phi and len per halfedge
+ * (as in cm_layout), uv in: a layout (two of its vertices stay pinned),
+ * out: the fit. */
+cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const double *len,
+                                  double *uv, cm_error *err);
 #endif

@@ -290,7 +290,11 @@ static cm_status stage_layout(run *R, cm_error *err)
     cm_stats *st = &R->res->stats;
     R->uv_t = calloc(2 * (size_t)t->nv, sizeof *R->uv_t);
     if (!R->uv_t) return NOMEM();
-    cm_status s = cm_layout(t, R->theta, R->rho, R->uv_t, &st->layout_residual, err);
+    cm_layout_report lrep;
+    cm_status s = cm_layout_run(t, R->theta, R->rho, R->uv_t, &lrep, err);
+    st->layout_residual = lrep.residual;
+    st->layout_traversal_residual = lrep.traversal_residual;
+    st->layout_least_squares = lrep.least_squares;
     if (s != CM_OK) return s;
     if (R->plan->removed_vertex >= 0) {
         R->on_line = calloc((size_t)t->nv, 1);

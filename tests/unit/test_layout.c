@@ -392,9 +392,67 @@ static void test_rings(void)
     cm_tri_free(t);
 }
 
+
+/* The least-squares layout (layout_lsq.c): exact data come back as they
+ * are; inconsistent data (rho with noise, as Newton's round-off leaves it,
+ * only larger) are fitted with a smaller residual than the traversal's,
+ * and cm_layout_run uses the fit only above CM_LAYOUT_LSQ_THRESHOLD. */
+static void test_least_squares(void)
+{
+    double *p;
+    cm_tri *t = ring_disk(30, &p);
+    int32_t nf = t->nf, nv = t->nv;
+    double *theta = malloc(3 * (size_t)nf * sizeof *theta), *rho = malloc((size_t)nf * sizeof *rho);
+    double *rho2 = malloc((size_t)nf * sizeof *rho2);
+    double *uv = malloc(2 * (size_t)nv * sizeof *uv), *uv2 = malloc(2 * (size_t)nv * sizeof *uv2);
+    double tmin, tmax;
+    exact_theta_rho(t, theta, rho, &tmin, &tmax);
+    cm_error err;
+    cm_layout_report rep;
+
+    /* exact data: traversal kept (below the threshold), no fit */
+    CHECK_EQ_INT(cm_layout_run(t, theta, rho, uv, &rep, &err), CM_OK);
+    CHECK_EQ_INT(rep.least_squares, 0);
+    CHECK_LE(rep.residual, CM_LAYOUT_LSQ_THRESHOLD);
+    /* the fit itself on exact data changes nothing beyond round-off */
+    memcpy(uv2, uv, 2 * (size_t)nv * sizeof *uv);
+    double *phi = malloc(3 * (size_t)nf * sizeof *phi), *len = malloc(3 * (size_t)nf * sizeof *len);
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t g = t->twin[h];
+        phi[h] = g >= 0 ? cm_edge_phi(rho[h / 3] - rho[g / 3], theta[h]) : M_PI - theta[h];
+        len[h] = 2 * exp(rho[h / 3]) * sin(phi[h]);
+    }
+    /* Tolerance 1e-10 of the diameter (~60): the data are exact only to
+     * ~1e-13 (closure defect of this disk, whose smallest theta is ~1e-4),
+     * and the fit, pinned at two vertices, amplifies that ~100-fold (measured
+     * 6e-12 of the diameter); the traversal reaches 1e-13 here. */
+    CHECK_EQ_INT(cm_layout_least_squares(t, phi, len, uv2, &err), CM_OK);
+    CHECK_LE(similarity_error(p, uv2, nv), 1e-10);
+    double moved = 0;
+    for (int32_t i = 0; i < 2 * nv; i++) moved = fmax(moved, fabs(uv2[i] - uv[i]));
+    CHECK_LE(moved, 1e-10 * 60);
+
+    /* noisy rho: relative length noise ~1e-7, the traversal accumulates it */
+    for (int32_t f = 0; f < nf; f++) rho2[f] = rho[f] + 2e-7 * (rnd() - 0.5);
+    double trav;
+    CHECK_EQ_INT(cm_layout(t, theta, rho2, uv, &trav, &err), CM_OK);
+    CHECK_EQ_INT(cm_layout_run(t, theta, rho2, uv2, &rep, &err), CM_OK);
+    CHECK(rep.traversal_residual == trav);
+    CHECK_EQ_INT(rep.least_squares, 1);
+    CHECK(rep.residual < 0.5 * trav);
+    CHECK_EQ_INT(count_inverted(uv2, t), 0);
+    /* the fit stays close to the traversal (it only spreads the mismatch) */
+    CHECK_LE(similarity_error(uv, uv2, nv), 10 * trav);
+    printf("least squares: %d faces, exact data moved %.2e; rho noise 2e-7: traversal %.2e -> fit %.2e\n",
+           (int)nf, moved, trav, rep.residual);
+    free(phi); free(len); free(theta); free(rho); free(rho2); free(uv); free(uv2); free(p);
+    cm_tri_free(t);
+}
+
 int main(void)
 {
     test_identity();
     test_rings();
+    test_least_squares(); /* last: it draws from rnd() */
     return cm_test_finish("layout");
 }

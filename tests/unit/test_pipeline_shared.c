@@ -53,12 +53,13 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
             CHECK(st->theta_min > 0 && st->theta_max < M_PI);
             CHECK_LE(st->qp_primal_residual, 1e-9);
             CHECK_LE(st->newton_gradient_norm, fmax(1e-10, st->newton_floor));
-            /* The layout is exact to round-off for exact radii (test_layout:
-             * 1e-13); here it inherits Newton's residual gradient (stiff
+            /* The traversal inherits Newton's residual gradient (stiff
              * edges at the theta margin leave ~3e-10), amplified along the
-             * traversal: measured up to 4e-8 on bunny-bottomcut. The issue's
-             * 1e-9 would need a least-squares layout (see the README). */
-            CHECK_LE(st->layout_residual, 1e-6);
+             * tree (measured up to 1e-7 on bunny-bottomcut); above 1e-9 the
+             * least-squares fit (layout_lsq.c) takes over: measured
+             * 3e-11 .. 2.5e-10. */
+            CHECK_LE(st->layout_residual, 1e-9);
+            CHECK(st->layout_residual <= st->layout_traversal_residual);
             if (kind == CM_BOUNDARY_DISK) {
                 const double *uv = cm_result_uv(r);
                 size_t nb = 0;
