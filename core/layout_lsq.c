@@ -7,25 +7,31 @@
  * round-off floor), so the corner angles around a vertex sum to 2 pi only
  * to that accuracy, and the mismatch accumulates along the traversal tree:
  * on curved meshes of 20k-1M faces the edges that close a cycle of the
- * tree were measured 1e-8 .. 4e-8 off. The local data are consistent to
- * the floor; only the accumulation is wrong. A least-squares fit spreads it.
+ * tree were measured 1e-9 .. 2e-7 off. The local data are consistent to
+ * the floor; only the accumulation is wrong, and it is mostly a drift of
+ * the faces' rotations. Two linear least-squares fits spread it:
  *
- * The fit: every face f has a target triangle, its own edge vectors e_h
- * (lengths 2 r_f sin phi_h, angles phi_h of Eq. 6, up to a rotation), and
- * the planar positions u (complex) minimize
- *     E(u) = sum_f min_{z_f} sum_{h in f} | u_head(h) - u_tail(h) - z_f e_h |^2,
- * i.e. each output triangle as similar as possible to its target, with a
- * free rotation and scale z_f per face. Eliminating z_f gives per face the
- * Hermitian 3x3 form M_f = D'D - conj(q) q' / s with D the face's
- * edge-vertex incidence, q = D' conj(e), s = sum |e_h|^2; in real
- * coordinates (x_v, y_v) each vertex pair gets the block [[A, -B], [B, A]]
- * with A + iB = M_f. E is zero exactly at a consistent layout, so exact
- * data come back unchanged. Its null space (translation, and rotation and
- * scale of a consistent layout) is removed by pinning two vertices at their
- * traversal positions: the first vertex of face 0 and the vertex farthest
- * from it. The sum of the blocks is a symmetric positive definite matrix
- * of size 2 (nv - 2) on the vertex adjacency pattern: one CHOLMOD
- * analysis, factorization and solve (sparse.h).
+ * 1. Rotations. Each face f has its target triangle in a local frame (its
+ *    own lengths 2 r_f sin phi_h and angles phi_h) and a rotation psi_f
+ *    (the direction of its first halfedge); the traversal gives psi_f to
+ *    ~1e-8. Across an interior edge the two faces see the edge in
+ *    opposite directions: psi_l + a_g = psi_k + a_h + pi (a_h the local
+ *    direction of halfedge h; the 2 pi ambiguity is resolved by the
+ *    traversal's psi). The corrections dpsi minimize the sum of squared
+ *    violations with face 0 held: a graph Laplacian of the dual graph.
+ * 2. Positions. With the rotations fixed every halfedge has a target
+ *    vector t_h = l_h exp(i (psi_f + a_h)); the corrections du minimize
+ *    sum_h |u_head - u_tail - t_h|^2 / l_h^2 (relative errors count) with
+ *    one vertex held: a weighted graph Laplacian of the vertex graph,
+ *    solved for the x and the y part with one factorization.
+ * Both are solved for the correction to the traversal (small numbers, so
+ * the right-hand sides carry the information at full relative precision).
+ * Exact data give zero right-hand sides and come back unchanged.
+ *
+ * Cost (measured): a joint fit of positions and per-face similarities
+ * (one 2 nv x 2 nv system) took 6.5 s on 363k faces, as long as Newton;
+ * these two scalar Laplacians (nf - 1 and nv - 1 unknowns) are several
+ * times cheaper.
  */
 #include "layout.h"
 #include "error.h"
@@ -35,65 +41,93 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Sorted, duplicate-free neighbour lists (plus the vertex itself) of every
- * vertex in a face: adj[adjptr[v] .. adjptr[v+1]). */
-static cm_status vertex_adjacency(const cm_tri *t, int32_t **adjptr_out, int32_t **adj_out,
-                                  cm_error *err)
+/* Solve L x = b for the weighted graph Laplacian of n nodes and m edges
+ * (ea[k], eb[k], weight w[k] > 0) with node `held` removed (its x is 0),
+ * and the nodes with active[v] == 0 too (NULL: all active; inactive nodes
+ * must have no edges),
+ * for nrhs right-hand sides b[r * n + v] (the held node's entries are
+ * ignored); x has the same layout (may alias b). Duplicate edges add up. */
+static cm_status laplacian_solve(int32_t n, int64_t m, const int32_t *ea, const int32_t *eb,
+                                 const double *w, int32_t held, const uint8_t *active, int nrhs,
+                                 const double *b, double *x, cm_error *err)
 {
-    int32_t nv = t->nv, nf = t->nf;
-    int32_t *ptr = calloc((size_t)nv + 1, sizeof *ptr);
-    int32_t *adj = malloc((9 * (size_t)nf + 1) * sizeof *adj);
-    if (!ptr || !adj) {
-        free(ptr);
-        free(adj);
-        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout adjacency)");
+    cm_status st = CM_OK;
+    int32_t *idx = malloc((size_t)n * sizeof *idx), *colptr = NULL, *rowidx = NULL, *fill = NULL;
+    double *rhs = NULL, *sol = NULL;
+    cm_sparse *sp = NULL;
+    if (!idx) goto nomem;
+    int32_t N = 0;
+    for (int32_t v = 0; v < n; v++) idx[v] = v == held || (active && !active[v]) ? -1 : N++;
+    if (N == 0) {
+        for (int64_t i = 0; i < (int64_t)nrhs * n; i++) x[i] = 0.0;
+        goto done;
     }
-    /* every face vertex lists the face's 3 vertices (itself included) */
-    for (int32_t h = 0; h < 3 * nf; h++) ptr[t->tri[h] + 1] += 3;
-    for (int32_t v = 0; v < nv; v++) ptr[v + 1] += ptr[v];
-    int32_t *fill = malloc(((size_t)nv + 1) * sizeof *fill);
-    if (!fill) {
-        free(ptr);
-        free(adj);
-        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout adjacency)");
+    /* upper pattern: column max(i, j) gets row min(i, j), plus the diagonal */
+    colptr = calloc((size_t)N + 1, sizeof *colptr);
+    fill = malloc(((size_t)N + 1) * sizeof *fill);
+    if (!colptr || !fill) goto nomem;
+    for (int32_t c = 0; c < N; c++) colptr[c + 1] = 1;
+    for (int64_t k = 0; k < m; k++) {
+        int32_t i = idx[ea[k]], j = idx[eb[k]];
+        if (i >= 0 && j >= 0 && i != j) colptr[(i > j ? i : j) + 1]++;
     }
-    memcpy(fill, ptr, (size_t)nv * sizeof *fill);
-    for (int32_t f = 0; f < nf; f++)
-        for (int i = 0; i < 3; i++) {
-            int32_t v = t->tri[3 * f + i];
-            for (int j = 0; j < 3; j++) adj[fill[v]++] = t->tri[3 * f + j];
-        }
-    /* sort (insertion sort: lists are short) and deduplicate in place */
+    for (int32_t c = 0; c < N; c++) colptr[c + 1] += colptr[c];
+    rowidx = malloc(((size_t)colptr[N] + 1) * sizeof *rowidx);
+    if (!rowidx) goto nomem;
+    memcpy(fill, colptr, (size_t)N * sizeof *fill);
+    for (int64_t k = 0; k < m; k++) {
+        int32_t i = idx[ea[k]], j = idx[eb[k]];
+        if (i >= 0 && j >= 0 && i != j) rowidx[fill[i > j ? i : j]++] = i < j ? i : j;
+    }
+    for (int32_t c = 0; c < N; c++) rowidx[fill[c]++] = c;
+    /* sort each column (short: a node's degree) and drop duplicates */
     int32_t out = 0;
-    for (int32_t v = 0; v < nv; v++) {
-        int32_t b = ptr[v], e = ptr[v + 1], start = out;
-        for (int32_t i = b + 1; i < e; i++) {
-            int32_t x = adj[i], j = i - 1;
-            while (j >= b && adj[j] > x) { adj[j + 1] = adj[j]; j--; }
-            adj[j + 1] = x;
+    for (int32_t c = 0; c < N; c++) {
+        int32_t lo = colptr[c], hi = colptr[c + 1], start = out;
+        for (int32_t a = lo + 1; a < hi; a++) {
+            int32_t r = rowidx[a], q = a - 1;
+            while (q >= lo && rowidx[q] > r) { rowidx[q + 1] = rowidx[q]; q--; }
+            rowidx[q + 1] = r;
         }
-        for (int32_t i = b; i < e; i++)
-            if (out == start || adj[out - 1] != adj[i]) adj[out++] = adj[i];
-        ptr[v] = start;
+        for (int32_t a = lo; a < hi; a++)
+            if (out == start || rowidx[out - 1] != rowidx[a]) rowidx[out++] = rowidx[a];
+        colptr[c] = start;
     }
-    ptr[nv] = out;
-    free(fill);
-    *adjptr_out = ptr;
-    *adj_out = adj;
-    return CM_OK;
-}
-
-/* Index of row r in the sorted rows of column c, or -1. */
-static int64_t find_entry(const int32_t *colptr, const int32_t *rowidx, int32_t c, int32_t r)
-{
-    int32_t lo = colptr[c], hi = colptr[c + 1] - 1;
-    while (lo <= hi) {
-        int32_t mid = lo + (hi - lo) / 2;
-        if (rowidx[mid] == r) return mid;
-        if (rowidx[mid] < r) lo = mid + 1;
-        else hi = mid - 1;
+    colptr[N] = out;
+    if ((st = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, N, N, colptr, rowidx, &sp, err)) != CM_OK)
+        goto done;
+    double *val = cm_sparse_values(sp);
+    memset(val, 0, (size_t)out * sizeof *val);
+    for (int64_t k = 0; k < m; k++) {
+        int32_t i = idx[ea[k]], j = idx[eb[k]];
+        if (i >= 0) val[colptr[i + 1] - 1] += w[k]; /* diagonal: last in its column */
+        if (j >= 0) val[colptr[j + 1] - 1] += w[k];
+        if (i < 0 || j < 0 || i == j) continue;
+        int32_t c = i > j ? i : j, r = i < j ? i : j, lo = colptr[c], hi = colptr[c + 1] - 1;
+        while (lo <= hi) { /* binary search for row r */
+            int32_t mid = lo + (hi - lo) / 2;
+            if (rowidx[mid] < r) lo = mid + 1;
+            else hi = mid - 1;
+        }
+        val[lo] -= w[k];
     }
-    return -1;
+    if ((st = cm_sparse_factor(sp, 0.0, err)) != CM_OK) goto done;
+    rhs = malloc((size_t)N * sizeof *rhs);
+    sol = malloc((size_t)N * sizeof *sol);
+    if (!rhs || !sol) goto nomem;
+    for (int r = 0; r < nrhs; r++) {
+        for (int32_t v = 0; v < n; v++)
+            if (idx[v] >= 0) rhs[idx[v]] = b[(size_t)r * n + v];
+        if ((st = cm_sparse_solve(sp, rhs, sol, err)) != CM_OK) goto done;
+        for (int32_t v = 0; v < n; v++) x[(size_t)r * n + v] = idx[v] >= 0 ? sol[idx[v]] : 0.0;
+    }
+    goto done;
+nomem:
+    st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d unknowns)", (int)n);
+done:
+    cm_sparse_free(sp);
+    free(idx); free(colptr); free(rowidx); free(fill); free(rhs); free(sol);
+    return st;
 }
 
 cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const double *len,
@@ -101,136 +135,76 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
 {
     int32_t nv = t->nv, nf = t->nf;
     if (nf == 0) return CM_OK;
+    size_t H = 3 * (size_t)nf;
     cm_status st = CM_OK;
-    int32_t *adjptr = NULL, *adj = NULL, *idx = NULL, *colptr = NULL, *rowidx = NULL;
-    double *rhs = NULL, *sol = NULL;
-    cm_sparse *sp = NULL;
-    if ((st = vertex_adjacency(t, &adjptr, &adj, err)) != CM_OK) return st;
-
-    /* pins: the first vertex of face 0 and the vertex farthest from it */
-    int32_t p0 = t->tri[0], p1 = -1;
-    double far = -1;
-    for (int32_t v = 0; v < nv; v++) {
-        if (adjptr[v + 1] == adjptr[v] || v == p0) continue;
-        double d = hypot(uv[2 * v] - uv[2 * p0], uv[2 * v + 1] - uv[2 * p0 + 1]);
-        if (d > far) { far = d; p1 = v; }
-    }
-    if (p1 < 0) goto done; /* a single vertex in faces: nothing to fit */
-
-    idx = malloc((size_t)nv * sizeof *idx);
-    if (!idx) goto nomem;
-    int32_t n = 0;
-    for (int32_t v = 0; v < nv; v++)
-        idx[v] = (adjptr[v + 1] > adjptr[v] && v != p0 && v != p1) ? n++ : -1;
-    if (n == 0) goto done;
-
-    /* upper-triangle pattern: column 2j (x_j) holds rows 2i, 2i+1 of every
-     * free neighbour i < j and 2j; column 2j+1 also 2j+1 */
-    int32_t N = 2 * n;
-    colptr = malloc(((size_t)N + 1) * sizeof *colptr);
-    if (!colptr) goto nomem;
-    colptr[0] = 0;
-    for (int32_t v = 0; v < nv; v++) {
-        int32_t j = idx[v];
-        if (j < 0) continue;
-        int32_t lower = 0;
-        for (int32_t k = adjptr[v]; k < adjptr[v + 1]; k++)
-            if (idx[adj[k]] >= 0 && idx[adj[k]] < j) lower++;
-        colptr[2 * j + 1] = 2 * lower + 1;
-        colptr[2 * j + 2] = 2 * lower + 2;
-    }
-    for (int32_t c = 0; c < N; c++) colptr[c + 1] += colptr[c];
-    rowidx = malloc(((size_t)colptr[N] + 1) * sizeof *rowidx);
-    if (!rowidx) goto nomem;
-    for (int32_t v = 0; v < nv; v++) {
-        int32_t j = idx[v];
-        if (j < 0) continue;
-        /* adjacency is sorted by vertex, not by free index: collect, sort */
-        int32_t c0 = colptr[2 * j], c1 = colptr[2 * j + 1], m = 0;
-        for (int32_t k = adjptr[v]; k < adjptr[v + 1]; k++) {
-            int32_t i = idx[adj[k]];
-            if (i >= 0 && i < j) rowidx[c0 + m++] = i;
-        }
-        for (int32_t a = 1; a < m; a++) {
-            int32_t x = rowidx[c0 + a], b = a - 1;
-            while (b >= 0 && rowidx[c0 + b] > x) { rowidx[c0 + b + 1] = rowidx[c0 + b]; b--; }
-            rowidx[c0 + b + 1] = x;
-        }
-        for (int32_t a = m - 1; a >= 0; a--) {
-            int32_t i = rowidx[c0 + a];
-            rowidx[c0 + 2 * a] = 2 * i;
-            rowidx[c0 + 2 * a + 1] = 2 * i + 1;
-            rowidx[c1 + 2 * a] = 2 * i;
-            rowidx[c1 + 2 * a + 1] = 2 * i + 1;
-        }
-        rowidx[c0 + 2 * m] = 2 * j;
-        rowidx[c1 + 2 * m] = 2 * j;
-        rowidx[c1 + 2 * m + 1] = 2 * j + 1;
-    }
-    if ((st = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, N, N, colptr, rowidx, &sp, err)) != CM_OK)
+    double *a = malloc(H * sizeof *a);              /* local direction per halfedge */
+    double *psi = malloc((size_t)nf * sizeof *psi); /* rotation per face */
+    int32_t *ea = malloc(H * sizeof *ea), *eb = malloc(H * sizeof *eb);
+    double *w = malloc(H * sizeof *w);
+    double *b = malloc(2 * (H > (size_t)nv ? H : (size_t)nv) * sizeof *b);
+    uint8_t *used = calloc((size_t)nv + 1, 1);
+    if (!a || !psi || !ea || !eb || !w || !b || !used) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);
         goto done;
-    double *val = cm_sparse_values(sp);
-    memset(val, 0, (size_t)colptr[N] * sizeof *val);
-    rhs = calloc((size_t)N, sizeof *rhs);
-    sol = malloc((size_t)N * sizeof *sol);
-    if (!rhs || !sol) goto nomem;
-
-    for (int32_t f = 0; f < nf; f++) {
-        const int32_t *v = t->tri + 3 * f;
-        const double *ph = phi + 3 * f, *ln = len + 3 * f;
-        /* target: v0 at 0, v1 at len[h0], v2 at len[h2] e^{i phi[h1]} (the
-         * angle at v0 is opposite h1 = v1 -> v2) */
-        double complex P[3] = {0.0, ln[0], ln[2] * cexp(I * ph[1])};
-        double complex e[3] = {P[1] - P[0], P[2] - P[1], P[0] - P[2]};
-        double s = 0;
-        for (int h = 0; h < 3; h++) s += creal(e[h] * conj(e[h]));
-        /* q_v = sum_h D_hv conj(e_h): halfedge h runs v_h -> v_{h+1} */
-        double complex q[3];
-        for (int a = 0; a < 3; a++) q[a] = conj(e[(a + 2) % 3]) - conj(e[a]);
-        for (int a = 0; a < 3; a++) {
-            for (int b = 0; b < 3; b++) {
-                double complex m = (a == b ? 2.0 : -1.0) - conj(q[a]) * q[b] / s;
-                double A = creal(m), B = cimag(m);
-                int32_t ia = idx[v[a]], ib = idx[v[b]];
-                if (ia < 0) continue; /* pinned rows are not unknowns */
-                if (ib < 0) {
-                    /* known u_b moves to the right-hand side: rhs -= K_ab u_b */
-                    double xb = uv[2 * v[b]], yb = uv[2 * v[b] + 1];
-                    rhs[2 * ia] -= A * xb - B * yb;
-                    rhs[2 * ia + 1] -= B * xb + A * yb;
-                    continue;
-                }
-                if (ia > ib) continue; /* upper triangle: (row block a) <= (column block b) */
-                /* block rows (2ia, 2ia+1) x columns (2ib, 2ib+1): [[A, -B], [B, A]] */
-                int64_t k;
-                if ((k = find_entry(colptr, rowidx, 2 * ib, 2 * ia)) >= 0) val[k] += A;
-                if (ia != ib && (k = find_entry(colptr, rowidx, 2 * ib, 2 * ia + 1)) >= 0) val[k] += B;
-                if ((k = find_entry(colptr, rowidx, 2 * ib + 1, 2 * ia)) >= 0) val[k] += -B;
-                if ((k = find_entry(colptr, rowidx, 2 * ib + 1, 2 * ia + 1)) >= 0) val[k] += A;
-            }
-        }
     }
-    if ((st = cm_sparse_factor(sp, 0.0, err)) != CM_OK) goto done;
-    if ((st = cm_sparse_solve(sp, rhs, sol, err)) != CM_OK) goto done;
+    /* local frames: v0 at 0, v1 at l_h0, v2 at l_h2 e^{i phi_h1} (the angle
+     * at v0 is opposite h1 = v1 -> v2); the traversal's rotation */
+    for (int32_t f = 0; f < nf; f++) {
+        const double *ph = phi + 3 * f, *ln = len + 3 * f;
+        double complex P[3] = {0.0, ln[0], ln[2] * cexp(I * ph[1])};
+        for (int i = 0; i < 3; i++) a[3 * f + i] = carg(P[(i + 1) % 3] - P[i]);
+        int32_t v0 = t->tri[3 * f], v1 = t->tri[3 * f + 1];
+        psi[f] = atan2(uv[2 * v1 + 1] - uv[2 * v0 + 1], uv[2 * v1] - uv[2 * v0]);
+    }
+
+    /* 1. rotations: psi_l - psi_k = a_h - a_g + pi (mod 2 pi) per interior edge */
+    int64_t m = 0;
+    for (int32_t f = 0; f < nf; f++) b[f] = 0.0;
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t g = t->twin[h];
+        if (g <= h) continue;
+        int32_t k = h / 3, l = g / 3;
+        double c = a[h] - a[g] + M_PI, r = psi[l] - psi[k] - c;
+        r -= 2.0 * M_PI * nearbyint(r / (2.0 * M_PI)); /* the violation, near 0 */
+        ea[m] = k; eb[m] = l; w[m] = 1.0; m++;
+        /* min sum (dpsi_l - dpsi_k + r)^2: row k gets +r, row l gets -r */
+        b[k] += r;
+        b[l] -= r;
+    }
+    double *dpsi = b; /* solved in place */
+    if ((st = laplacian_solve(nf, m, ea, eb, w, 0, NULL, 1, b, dpsi, err)) != CM_OK) goto done;
+    for (int32_t f = 0; f < nf; f++) psi[f] += dpsi[f];
+
+    /* 2. positions: u_head - u_tail = t_h, weight 1 / l_h^2, vertex of
+     * face 0 held; b holds the x then the y right-hand side */
+    m = 0;
+    for (size_t i = 0; i < 2 * (size_t)nv; i++) b[i] = 0.0;
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t i = t->tri[h], j = t->tri[cm_next(h)];
+        double ang = psi[h / 3] + a[h], wh = 1.0 / (len[h] * len[h]);
+        double sx = (uv[2 * j] - uv[2 * i]) - len[h] * cos(ang);
+        double sy = (uv[2 * j + 1] - uv[2 * i + 1]) - len[h] * sin(ang);
+        ea[m] = i; eb[m] = j; w[m] = wh; m++;
+        /* min w |du_j - du_i + s|^2: row i gets +w s, row j gets -w s */
+        b[i] += wh * sx; b[j] -= wh * sx;
+        b[nv + i] += wh * sy; b[nv + j] -= wh * sy;
+        used[i] = used[j] = 1;
+    }
+    double *du = b;
+    if ((st = laplacian_solve(nv, m, ea, eb, w, t->tri[0], used, 2, b, du, err)) != CM_OK) goto done;
     for (int32_t v = 0; v < nv; v++) {
-        int32_t j = idx[v];
-        if (j < 0) continue;
-        if (!isfinite(sol[2 * j]) || !isfinite(sol[2 * j + 1])) {
+        if (!used[v]) continue; /* vertices in no face stay as they are */
+        if (!isfinite(du[v]) || !isfinite(du[nv + v])) {
             st = cm_fail(err, CM_ERR_INTERNAL, 0, v, "least-squares layout: vertex %d not finite", (int)v);
             goto done;
         }
     }
     for (int32_t v = 0; v < nv; v++) {
-        int32_t j = idx[v];
-        if (j < 0) continue;
-        uv[2 * v] = sol[2 * j];
-        uv[2 * v + 1] = sol[2 * j + 1];
+        if (!used[v]) continue;
+        uv[2 * v] += du[v];
+        uv[2 * v + 1] += du[nv + v];
     }
-    goto done;
-nomem:
-    st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d vertices)", (int)nv);
 done:
-    cm_sparse_free(sp);
-    free(adjptr); free(adj); free(idx); free(colptr); free(rowidx); free(rhs); free(sol);
+    free(a); free(psi); free(ea); free(eb); free(w); free(b); free(used);
     return st;
 }
