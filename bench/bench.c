@@ -44,6 +44,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "blas_select.h"
 #include "circlemap.h"
 
 /* Boundary First Flattening (default mode) on the shared meshes, copied from
@@ -293,10 +294,12 @@ static void run_in_child(const char *path, const bench_config *cfg, bench_row *r
 
 static void print_header(FILE *f, const bench_config *cfg, size_t n)
 {
-    fprintf(f, "circlemap %s benchmark: %zu mesh(es), boundary %s. Times in seconds; "
+    const char *threads = getenv("OPENBLAS_NUM_THREADS");
+    fprintf(f, "circlemap %s benchmark: %zu mesh(es), boundary %s, BLAS kernels %s, "
+               "OPENBLAS_NUM_THREADS %s. Times in seconds; "
                "BFF columns are Boundary First Flattening's figures from PEERS.md "
                "(another run: compare ratios, not absolutes).\n\n",
-            CM_VERSION, n, cfg->boundary_name);
+            CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), threads ? threads : "unset");
     fprintf(f, "| mesh | faces | read s |");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %s s |", cm_stage_name((cm_stage)s));
@@ -387,6 +390,7 @@ static int is_dir(const char *p)
 
 int main(int argc, char **argv)
 {
+    cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
     bench_config cfg = {CM_BOUNDARY_NATURAL, "natural", NULL};
     const char *dir = NULL, *markdown = NULL;
     const char *extra[MAX_MESHES], *files[MAX_MESHES];

@@ -12,6 +12,7 @@
  * output of a glTF input is the input document with TEXCOORD_0 added (GLB
  * or .gltf), or OBJ; an OBJ input can only be written as OBJ, because the
  * wrapper writes glTF by editing the document it read. */
+#include "blas_select.h"
 #include "circlemap.h"
 #include "gltf.h"
 #include "stats_json.h"
@@ -316,6 +317,7 @@ static int write_file(const char *path, const char *buf, size_t len)
 
 int main(int argc, char **argv)
 {
+    cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;
     cm_options opts;

@@ -26,6 +26,7 @@
  * (GET then gives 404, as for a job that never existed); a lookup treats an
  * expired job as gone even before the janitor's next round.
  */
+#include "blas_select.h"
 #include "server.h"
 #include "error.h"
 #include "problem.h"
@@ -187,6 +188,7 @@ static void release_queued(void *user, srv_job *job)
 
 int main(int argc, char **argv)
 {
+    cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
     /* OpenBLAS and libgomp read their thread counts in constructors that
      * run when the libraries are loaded, before main: a setenv here would
      * come too late, so the daemon sets them and starts itself again once

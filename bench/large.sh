@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# large.sh - the benchmark on large meshes made by subdivision.
+#
+# Subdivides ../shared/data/meshes/camelhead.obj (22.7K faces) with
+# ../shared/tools/subdivide.py 1, 2 and 3 times (90.8K, 363K and 1.45M faces;
+# cached in $OUT, default build/bench-large/) and runs circlemap_bench on them,
+# each in its own process (peak memory per mesh). Prints the Markdown table
+# and writes it to $OUT/large.md. A benchmark, not a test: nothing is asserted.
+#
+# Usage: bench/large.sh [LEVEL...]   (default: 1 2 3)
+# Environment: BUILD (default build), SHARED (default ../shared),
+#   OPENBLAS_NUM_THREADS (default 2: the benchmark has the machine to itself).
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+BUILD="${BUILD:-$ROOT/build}"
+SHARED="${SHARED:-$ROOT/../shared}"
+OUT="${OUT:-$BUILD/bench-large}"
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-2}"
+levels=("$@")
+[[ ${#levels[@]} -gt 0 ]] || levels=(1 2 3)
+
+src="$SHARED/data/meshes/camelhead.obj"
+tool="$SHARED/tools/subdivide.py"
+if [[ ! -f "$src" || ! -f "$tool" ]]; then
+    echo "large.sh: $src or $tool not found (the shared data set is not beside this clone)" >&2
+    exit 77
+fi
+if [[ ! -x "$BUILD/circlemap_bench" ]]; then
+    echo "large.sh: $BUILD/circlemap_bench not built (scripts/build.sh $BUILD -DCMAKE_BUILD_TYPE=Release)" >&2
+    exit 1
+fi
+mkdir -p "$OUT"
+args=()
+for l in "${levels[@]}"; do
+    f="$OUT/camelhead-x$((4 ** l)).obj"
+    if [[ ! -s "$f" ]]; then
+        echo "large.sh: subdividing camelhead $l time(s) -> $f" >&2
+        python3 "$tool" "$src" "$f.tmp" "$l" >/dev/null
+        mv "$f.tmp" "$f"
+    fi
+    args+=("$f")
+done
+"$BUILD/circlemap_bench" --markdown "$OUT/large.md" "${args[@]}"

@@ -1,0 +1,55 @@
+/* blas_select.c - OpenBLAS's kernels for this CPU, when it guessed wrong.
+ *
+ * Debian 12's OpenBLAS 0.3.21 (DYNAMIC_ARCH) recognises newer Xeons
+ * (Cooper Lake, Sapphire Rapids) but has no kernel set for them and falls
+ * back to the generic SSE3 "Prescott" kernels. CHOLMOD's supernodal
+ * factorization spends its time in dgemm/dtrsm, and the Prescott dgemm is
+ * about half as fast as the AVX-512 one here: measured on 363K faces,
+ * the whole pipeline 22.0 / 21.5 s with the default kernels against
+ * 19.4 / 17.6 s with OPENBLAS_CORETYPE=SkylakeX. OpenBLAS reads that
+ * variable only when it is loaded, before main(), so the only way to
+ * change kernels from inside the program is to set it and exec again.
+ *
+ * Safety: only when the running core name is "Prescott" (the fallback, so
+ * an explicit or correct choice is never overridden), only for kernels the
+ * CPU supports (SkylakeX needs AVX-512 F/BW/DQ/VL, Haswell AVX2 + FMA),
+ * never when OPENBLAS_CORETYPE is already set (which also stops a second
+ * exec), and openblas_get_corename is looked up with dlsym, so with
+ * another BLAS this does nothing.
+ */
+#include "blas_select.h"
+#include <dlfcn.h>
+#include <stdlib.h>
+#include <string.h>
+#include <strings.h>
+#include <unistd.h>
+
+void cm_blas_select_kernels(char **argv)
+{
+    if (getenv("OPENBLAS_CORETYPE") || getenv("CM_BLAS_KEEP")) return;
+    const char *(*corename)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "openblas_get_corename");
+    if (!corename) return;
+    const char *name = corename();
+    if (!name || strcasecmp(name, "prescott") != 0) return;
+#if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
+    const char *want = NULL;
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+        __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
+        want = "SkylakeX";
+    else if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
+        want = "Haswell";
+    if (!want || setenv("OPENBLAS_CORETYPE", want, 1) != 0) return;
+    execv("/proc/self/exe", argv);
+    unsetenv("OPENBLAS_CORETYPE"); /* exec failed: keep running as we are */
+#else
+    (void)argv;
+#endif
+}
+
+const char *cm_blas_core_name(void)
+{
+    const char *(*corename)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "openblas_get_corename");
+    const char *name = corename ? corename() : NULL;
+    return name ? name : "not OpenBLAS";
+}

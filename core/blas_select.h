@@ -1,0 +1,18 @@
+/* blas_select.h - choose OpenBLAS's CPU kernels when it fell back to the
+ * generic ones (see blas_select.c). For the programs' main(), not for the
+ * library's callers: it may replace the running process. */
+#ifndef CM_BLAS_SELECT_H
+#define CM_BLAS_SELECT_H
+
+/* Call first thing in main(), before any thread starts. If OpenBLAS is the
+ * BLAS, runs its generic "Prescott" kernels, the CPU has AVX-512 (or AVX2 +
+ * FMA) and the user has not set OPENBLAS_CORETYPE, sets OPENBLAS_CORETYPE to
+ * SkylakeX (or Haswell) and re-executes the program with the same
+ * arguments (OpenBLAS reads the variable only when it is loaded). Returns
+ * only when nothing was done or the exec failed (then the program simply
+ * runs with the kernels it has). CM_BLAS_KEEP=1 disables it. */
+void cm_blas_select_kernels(char **argv);
+
+/* OpenBLAS's kernel set (e.g. "SkylakeX"), or "not OpenBLAS"; static. */
+const char *cm_blas_core_name(void);
+#endif
