@@ -75,6 +75,9 @@ start_daemon() {
     shift
     CM_STARTS=$((CM_STARTS + 1))
     DAEMON_LOG="$CM_T/daemon.$CM_STARTS.log"
+    # created here, so that the wait below never reads a file the daemon's
+    # redirection has not opened yet ("sed: can't read ...")
+    : >"$DAEMON_LOG"
     "$CM_DAEMON" --listen 127.0.0.1:0 --data-dir "$dir" "$@" 2>"$DAEMON_LOG" &
     DAEMON_PID=$!
     CM_PIDS+=("$DAEMON_PID")
@@ -208,27 +211,53 @@ wait_busy() {
 # with the CLI on this machine (the solver's speed changes with the build
 # type, the machine and the code, so a fixed ring count would make a job
 # either too quick to catch in the middle or needlessly slow). Rings grow
-# by about 1.4 (twice the triangles) per try; SLOW_RINGS gets the count.
+# by about 1.4 (twice the triangles) per try until a run is measurable,
+# then aim at 1.15 times the wanted time, assuming the time grows as
+# rings^e with e measured on the last two tries (2, time linear in the
+# triangles, until both are measurable; at most 3), and at most doubling
+# the rings per try: the solver is superlinear, so one long jump from a
+# small mesh overshot two- to threefold (a 4 s mesh took 12 s), which made
+# the tests slow and let a stage without progress callbacks outlast
+# test_timeout's margin. SLOW_RINGS gets the count.
+# The probe counts the CLI's CPU time (user + system), not its wall time:
+# on a loaded machine (parallel builds, other tests) the wall time of the
+# probe swells and would pick a mesh too small, while the daemon's job
+# needs at least the same CPU time, so its wall time can only be longer.
+# (A wall-clock probe took 3.2 s on a mesh the daemon then ran in 1.2 s,
+# under a --job-timeout of 1 s that the job was meant to run past.)
 slow_sample() {
-    local out="$1" want="$2" rings=24 t0 t1 ms
+    local out="$1" want="$2" rings=24 ms wall prev_rings=0 prev_ms=0 next
+    local TIMEFORMAT='%R %U %S' # wall, user and system seconds of `time`
     [[ -x "${CM_CLI:-}" ]] || fail "CM_CLI (${CM_CLI:-unset}) is needed to size a slow mesh"
     while :; do
         sample "$out" "$rings"
-        t0=$(date +%s%N)
-        OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "$CM_CLI" "$out" "$CM_T/slow_probe.obj" -q >/dev/null 2>&1 ||
+        # bash's time keyword: no GNU time needed; its report goes to the
+        # group's stderr, the CLI's own output to /dev/null (the gsub: a
+        # locale may print the seconds with a decimal comma)
+        { time OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 "$CM_CLI" "$out" "$CM_T/slow_probe.obj" -q \
+            >/dev/null 2>&1; } 2>"$CM_T/slow_probe.time" ||
             fail "the CLI failed on the $rings-ring sample"
-        t1=$(date +%s%N)
-        ms=$(( (t1 - t0) / 1000000 ))
+        read -r wall ms < <(awk '{ gsub(/,/, "."); printf "%d %d\n", $1 * 1000, ($2 + $3) * 1000 }' "$CM_T/slow_probe.time")
+        [[ "$ms" =~ ^[0-9]+$ ]] || fail "could not read the CLI's CPU time: $(cat "$CM_T/slow_probe.time")"
         if (( ms >= want * 1000 || rings >= 400 )); then break; fi
-        # jump straight to about the right size once a run is measurable
         if (( ms > 200 )); then
-            rings=$(python3 -c "import math,sys; r,ms,w=map(float,sys.argv[1:]); print(min(400, max(int(r*1.2)+1, int(r*math.sqrt(1.3*w*1000/ms)+1))))" "$rings" "$ms" "$want")
+            next=$(python3 - "$rings" "$ms" "$prev_rings" "$prev_ms" "$want" <<'EOF'
+import math, sys
+r, ms, pr, pms, want = map(float, sys.argv[1:])
+e = 2.0
+if pr > 0 and pms > 50 and ms > pms:
+    e = min(3.0, max(2.0, math.log(ms / pms) / math.log(r / pr)))
+goal = r * (1.15 * want * 1000 / ms) ** (1 / e)
+print(int(min(400, max(r * 1.2 + 1, min(goal, 2 * r)))))
+EOF
+            )
         else
-            rings=$(( rings * 14 / 10 + 1 ))
+            next=$(( rings * 14 / 10 + 1 ))
         fi
+        prev_rings=$rings prev_ms=$ms rings=$next
     done
     SLOW_RINGS=$rings
-    note "slow mesh: $rings rings, $ms ms with the CLI"
+    note "slow mesh: $rings rings, $ms ms CPU ($wall ms wall) with the CLI"
 }
 
 # sample OUT [RINGS]: the project's sample disk (tools/make_sample.c).

@@ -57,13 +57,21 @@ done
 rq "wait for the end" POST /v1/jobs "${OBJ[@]}" -H 'Prefer: wait=60'
 expect_eq "POST with Prefer: wait" "$CODE" 200
 S=$(body_get id)
-rq "a short wait" POST /v1/jobs -F "mesh=@$CM_T/s10.glb" -H 'Prefer: respond-async, wait=0.01'
+# The short wait must end before the job does, so it goes with the slow
+# mesh (seconds of CPU): the 10-ring glTF sample finishes in about 9 ms in
+# a Release build, inside the 10 ms wait, and was answered 200.
+rq "a short wait" POST /v1/jobs -H 'Content-Type: model/obj' --data-binary "@$CM_T/slow.obj" \
+    -H 'Prefer: respond-async, wait=0.01'
 expect_eq "POST with a short wait" "$CODE" 202
-G=$(body_get id)
+W=$(body_get id)
 expect_eq "Preference-Applied as asked" "$(header Preference-Applied)" "wait=0.01"
-rq "queued or running" GET "/v1/jobs/$G"
+rq "queued or running" GET "/v1/jobs/$W"
 expect_eq "GET while not final" "$CODE" 200
-[[ "$(fast_get state)" =~ ^(queued|running|succeeded)$ ]] || fail "state $(fast_get state)"
+[[ "$(fast_get state)" =~ ^(queued|running)$ ]] || fail "the slow job is $(fast_get state) right after a 10 ms wait"
+expect_eq "the slow job" "$(wait_final "$W" 300)" succeeded
+rq "a glTF upload" POST /v1/jobs -F "mesh=@$CM_T/s10.glb"
+expect_eq "POST a glTF job" "$CODE" 202
+G=$(body_get id)
 expect_eq "$G" "$(wait_final "$G" 120)" succeeded
 rq "" GET "/v1/jobs/$S"
 expect_eq "GET succeeded job" "$CODE" 200
@@ -106,7 +114,7 @@ expect_eq "key too long" "$CODE" 400
 rq "" GET "/v1/jobs?limit=1"
 expect_eq "first page" "$CODE" 200
 NEXT=$(body_get next)
-[[ "$NEXT" != null ]] || fail "a page of 1 of 3 jobs without next"
+[[ "$NEXT" != null ]] || fail "a page of 1 of several jobs without next"
 rq "" GET "/v1/jobs?limit=1&cursor=$NEXT"
 expect_eq "next page" "$CODE" 200
 rq "" GET "/v1/jobs?cursor=nonsense"
