@@ -72,6 +72,8 @@ static json_t *member_schema(const member *m)
     if (m->kind == 'm')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "active_set", "interior_point",
                          "description", m->description);
+    if (m->kind == 'b')
+        return json_pack("{s:s,s:s}", "type", "boolean", "description", m->description);
     if (m->kind == 'l')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "traversal", "least_squares",
                          "description", m->description);
@@ -100,13 +102,17 @@ static const member ST_INPUT[] = {
     {"unreferenced_vertices", 'c', "vertices used by no face"},
     {"boundary_vertices", 'c', "vertices on the boundary loop"},
     {"ears", 'c', "boundary vertices with a single triangle"},
-    {"ears_split", 'c', "ear triangles split in the output (extra output vertices)"},
+    {"ears_split", 'c', "of edges_split, the edges opposite an ear"},
+    {"edges_split", 'c', "input edges between two boundary vertices that would cut off a straight run of a "
+                         "prescribed boundary (disk, rectangle, polygon), split at their midpoint in the output: "
+                         "one extra output vertex and two extra triangles each"},
 };
 static const member ST_INTRINSIC[] = {
     {"nondelaunay_edges_input", 'c', "interior edges of the input whose opposite angles sum to more than pi"},
     {"flips", 'c', "intrinsic edge flips (stage 0)"},
     {"flips_skipped", 'c', "flips refused because they would make a loop or a multi-edge"},
-    {"splits", 'c', "intrinsic ear splits on straight sides"},
+    {"splits", 'c', "edge splits in the solver's triangulation on straight sides: edges_split plus the "
+                    "bridges that intrinsic flips made"},
 };
 static const member ST_ANGLES[] = {
     {"method", 'm', "the solver whose result this is: the active set, or its interior-point fallback"},
@@ -139,6 +145,9 @@ static const member ST_LAYOUT[] = {
 static const member ST_REPAIR[] = {
     {"flipped_before", 'c', "flipped UV faces before repair"},
     {"moved_vertices", 'c', "vertices moved by the repair"},
+    {"budget_exhausted", 'b', "the repair's region solves used up their work budget (2e8 + 200 per face "
+                              "Gauss-Seidel row updates, well under a second; the faces left got single-vertex "
+                              "moves only)"},
 };
 static const member ST_QC[] = {
     {"mean", 'n', "area-weighted mean"},

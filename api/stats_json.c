@@ -15,14 +15,15 @@ json_t *cm_stats_to_json(const cm_stats *s)
 {
     json_t *root = json_object();
     if (!root) return NULL;
-    json_t *in = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
+    json_t *in = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
         "vertices", (json_int_t)s->vertices, "triangles", (json_int_t)s->triangles,
         "input_faces", (json_int_t)s->input_faces,
         "polygons_triangulated", (json_int_t)s->polygons_triangulated,
         "welded_vertices", (json_int_t)s->welded_vertices,
         "unreferenced_vertices", (json_int_t)s->unreferenced_vertices,
         "boundary_vertices", (json_int_t)s->boundary_vertices,
-        "ears", (json_int_t)s->ears, "ears_split", (json_int_t)s->ears_split);
+        "ears", (json_int_t)s->ears, "ears_split", (json_int_t)s->ears_split,
+        "edges_split", (json_int_t)s->edges_split);
     json_t *intr = json_pack("{s:I,s:I,s:I,s:I}",
         "nondelaunay_edges_input", (json_int_t)s->nondelaunay_edges_input,
         "flips", (json_int_t)s->intrinsic_flips,
@@ -48,9 +49,10 @@ json_t *cm_stats_to_json(const cm_stats *s)
     json_t *lay = json_pack("{s:o,s:o,s:s}", "residual", num(s->layout_residual),
         "traversal_residual", num(s->layout_traversal_residual),
         "method", s->layout_least_squares ? "least_squares" : "traversal");
-    json_t *rep = json_pack("{s:I,s:I}",
+    json_t *rep = json_pack("{s:I,s:I,s:b}",
         "flipped_before", (json_int_t)s->flipped_before_repair,
-        "moved_vertices", (json_int_t)s->repaired_vertices);
+        "moved_vertices", (json_int_t)s->repaired_vertices,
+        "budget_exhausted", s->repair_budget_exhausted != 0);
     json_t *qc = json_pack("{s:o,s:o,s:o,s:o,s:o}",
         "mean", num(s->qc_mean), "p50", num(s->qc_p50), "p95", num(s->qc_p95),
         "p99", num(s->qc_p99), "max", num(s->qc_max));

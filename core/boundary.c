@@ -6,10 +6,12 @@
  * original boundary straight (kappa = 0) and bounds the curvature of r's
  * neighbours to be positive (sum at most pi), so that the boundary becomes
  * a line that an inversion (disk.c) turns into a circle.
- * See boundary.h for the treatment of ears.
+ * See boundary.h for the treatment of ears and bridges: the edges to split
+ * are found here on the input (cm_bridges_find) and split by the pipeline.
  */
 #include "boundary.h"
 #include "angles.h"
+#include "bridges.h"
 #include "error.h"
 #include <math.h>
 #include <stdio.h>
@@ -36,7 +38,7 @@ void cm_boundary_plan_free(cm_boundary_plan *p)
     free(p->vrow_kind);
     free(p->vrow_target);
     free(p->keep_two);
-    free(p->ears);
+    free(p->splits);
     free(p);
 }
 
@@ -199,6 +201,45 @@ static int removable(const cm_mesh *m, const cm_topology *topo, const vertex_fac
     return 1;
 }
 
+/* The bridges to split (bridges.h) for the rows already in p, ignoring the
+ * faces of removed (-1: none), plus the input halfedge extra (-1: none);
+ * the list is increasing, one halfedge per edge. The slack is twice the
+ * larger of the QP's margins (angle margin default 1e-3 rad in angles.c):
+ * a side that may turn by no more than that cannot hold two positive
+ * angles at the bridge's ends. */
+static cm_status plan_splits(const cm_mesh *mesh, const cm_topology *topo, const cm_options *opts,
+                             int32_t removed, int32_t extra, cm_boundary_plan *p, cm_error *err)
+{
+    p->bridge_slack = 2 * fmax(1e-3, fmax(opts->angle_margin, opts->theta_margin));
+    int32_t *list = NULL, n = 0;
+    cm_status st = cm_bridges_find(mesh->tri, topo->twin, mesh->nf, mesh->nv, p->vrow_kind, p->vrow_target,
+                                   removed, p->bridge_slack, &list, &n, err);
+    if (st != CM_OK) return st;
+    if (extra >= 0 && topo->twin[extra] >= 0) {
+        int32_t e = extra < topo->twin[extra] ? extra : topo->twin[extra];
+        int32_t *l = realloc(list, ((size_t)n + 1) * sizeof *l);
+        if (!l) { free(list); return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory"); }
+        list = l;
+        int32_t i = n;
+        while (i > 0 && list[i - 1] > e) { list[i] = list[i - 1]; i--; }
+        if (i > 0 && list[i - 1] == e) { /* already there: undo the shift */
+            memmove(list + i, list + i + 1, (size_t)(n - i) * sizeof *list);
+        } else {
+            list[i] = e;
+            n++;
+        }
+    }
+    p->splits = list;
+    p->n_splits = n;
+    p->n_ear_splits = 0;
+    for (int32_t k = 0; k < n; k++) {
+        int32_t h = list[k], g = topo->twin[h];
+        int32_t d = mesh->tri[cm_prev(h)], e = mesh->tri[cm_prev(g)];
+        p->n_ear_splits += topo->face_count[d] == 1 || topo->face_count[e] == 1;
+    }
+    return CM_OK;
+}
+
 static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
                            const cm_options *opts, cm_boundary_plan *p, cm_error *err)
 {
@@ -264,20 +305,18 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
                        "(every boundary vertex has an interior edge to another boundary vertex)");
     p->removed_vertex = r;
     /* rows */
-    int32_t *left = malloc((size_t)mesh->nv * sizeof *left); /* faces left per vertex */
     uint8_t *nbr = calloc((size_t)mesh->nv, 1);
-    if (!left || !nbr) { free(left); free(nbr); return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory"); }
-    memcpy(left, topo->face_count, (size_t)mesh->nv * sizeof *left);
+    if (!nbr) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
+    int32_t chord = -1; /* r's one face (r, x, y): the halfedge y -> x of the other face */
     for (int32_t f = 0; f < mesh->nf; f++) {
         const int32_t *t = mesh->tri + 3 * (size_t)f;
         if (t[0] != r && t[1] != r && t[2] != r) continue;
-        for (int i = 0; i < 3; i++) {
-            left[t[i]]--;
+        for (int i = 0; i < 3; i++)
             if (t[i] != r) nbr[t[i]] = 1;
-        }
+        int at = t[0] == r ? 0 : t[1] == r ? 1 : 2;
+        chord = topo->twin[3 * f + (at + 1) % 3];
     }
     p->vrow_kind[r] = CM_VROW_NONE;
-    int32_t ears = 0;
     for (int32_t v = 0; v < mesh->nv; v++) {
         if (v == r || topo->face_count[v] == 0) continue;
         if (nbr[v]) {
@@ -287,18 +326,16 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
             p->vrow_kind[v] = CM_VROW_EQUAL;
             p->vrow_target[v] = M_PI;
             p->keep_two[v] = 1;
-            if (left[v] == 1) ears++;
         }
     }
-    p->ears = malloc(((size_t)ears + 1) * sizeof *p->ears);
-    if (!p->ears) { free(left); free(nbr); return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory"); }
-    for (int32_t i = 0; i < topo->n_boundary; i++) {
-        int32_t v = topo->boundary_loop[i];
-        if (v != r && !nbr[v] && left[v] == 1) p->ears[p->n_ears++] = v;
-    }
-    free(left);
     free(nbr);
-    return CM_OK;
+    /* With one face, r's neighbours x, y are both on the line of the rest
+     * of the boundary and the new boundary is the single edge x-y along the
+     * same line: the whole polygon is degenerate. Splitting x-y gives the
+     * new boundary a free vertex (the edge is interior in the input: its
+     * other face survives, or r would not be removable). */
+    if (topo->face_count[r] != 1) chord = -1;
+    return plan_splits(mesh, topo, opts, r, chord, p, err);
 }
 
 cm_status cm_boundary_plan_create(const cm_mesh *mesh, const cm_topology *topo,
@@ -385,13 +422,13 @@ cm_status cm_boundary_plan_create(const cm_mesh *mesh, const cm_topology *topo,
                              sum, 2 * M_PI);
             goto done;
         }
-        int32_t ears = 0;
         for (int32_t i = 0; i < topo->n_boundary; i++) {
             int32_t v = topo->boundary_loop[i];
             double target = M_PI - kappa[v];
             int32_t k = topo->face_count[v];
-            if (k == 1 && kappa[v] <= 0 && is_rect) { ears++; }
-            else if (k == 1 && kappa[v] <= 0) {
+            if (k == 1 && kappa[v] <= 0 && is_rect) {
+                /* an ear on a side: its opposite edge is a bridge, split below */
+            } else if (k == 1 && kappa[v] <= 0) {
                 st = cm_fail(err, CM_ERR_INFEASIBLE, 0, v,
                              "vertex %d is an ear (a boundary vertex with one triangle) on a straight "
                              "or reflex part of the boundary: its one angle would have to be %.6g degrees; "
@@ -408,20 +445,7 @@ cm_status cm_boundary_plan_create(const cm_mesh *mesh, const cm_topology *topo,
             p->vrow_target[v] = target;
             if (kappa[v] <= 0) p->keep_two[v] = 1;
         }
-        if (ears) {
-            p->ears = malloc((size_t)ears * sizeof *p->ears);
-            if (!p->ears) { st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory"); goto done; }
-            for (int32_t i = 0; i < topo->n_boundary; i++) {
-                int32_t v = topo->boundary_loop[i];
-                if (topo->face_count[v] == 1 && kappa[v] <= 0) p->ears[p->n_ears++] = v;
-            }
-            p->split_in_output = 1;
-            if (mesh->nf < 2) {
-                st = cm_fail(err, CM_ERR_INFEASIBLE, 0, p->ears[0],
-                             "vertex %d is an ear on a straight side of a one-triangle mesh", (int)p->ears[0]);
-                goto done;
-            }
-        }
+        st = plan_splits(mesh, topo, opts, -1, -1, p, err);
         break;
     }
     default:

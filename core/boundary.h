@@ -4,14 +4,16 @@
  * choice of automatic rectangle corners, and the handling of ears.
  *
  * An ear is a boundary vertex with a single triangle. On a straight side
- * (curvature 0) its one angle would have to be pi, so:
- *  - disk: the ear's opposite edge is split in the solver triangulation only
- *    (the output face is inscribed in the circle, not degenerate);
- *  - automatic rectangle: ears are preferred as corners; the other ears
- *    have their triangle split in the output too (the output ear face would
- *    otherwise collapse onto the side);
- *  - user polygon or curvature: an ear with curvature <= 0 is refused with
- *    an error naming it.
+ * (curvature 0) its one angle would have to be pi. More generally an
+ * interior edge between two boundary vertices (a bridge, bridges.h) that cuts
+ * off a straight run of the boundary makes that region degenerate; the edge
+ * opposite an ear is the shortest such bridge. So:
+ *  - disk, rectangle (automatic or given corners): every such bridge is
+ *    split at its midpoint, in the solver triangulation and in the output
+ *    mesh (its two faces become four, conforming); automatic rectangle
+ *    corners prefer ears, which then need no split;
+ *  - polygon and curvature: an ear with curvature <= 0 is refused with an
+ *    error naming it (the user chose the corners); longer bridges are split.
  */
 #ifndef CM_BOUNDARY_H
 #define CM_BOUNDARY_H
@@ -25,9 +27,11 @@ typedef struct cm_boundary_plan {
     uint8_t *vrow_kind;      /* nv: CM_VROW_* for each input vertex */
     double *vrow_target;     /* nv: radians */
     uint8_t *keep_two;       /* nv: boundary vertices that must keep >= 2 triangles */
-    int32_t *ears;           /* ear vertices whose opposite edge is split (solver) */
-    int32_t n_ears;
-    int split_in_output;     /* nonzero: ears[] are split in the output mesh too */
+    int32_t *splits;         /* input halfedges (3f+i) of the edges split at their
+                                midpoint in the solver and in the output, increasing */
+    int32_t n_splits;
+    int32_t n_ear_splits;    /* of them, edges opposite an ear (input face count 1) */
+    double bridge_slack;     /* radians: the slack of cm_bridges_find used */
     int32_t removed_vertex;  /* disk: the vertex removed with its faces, else -1 */
     int32_t center_vertex;   /* disk: the vertex sent to the centre, or -1 */
     int32_t corners[4];      /* rectangle corners, -1 unused */

@@ -193,12 +193,13 @@ typedef struct cm_stats {
     int64_t unreferenced_vertices;
     int64_t boundary_vertices;
     int64_t ears;                       /* boundary vertices with one triangle */
-    int64_t ears_split;                 /* ear triangles split in the output */
+    int64_t ears_split;                 /* of edges_split, those opposite an ear */
     /* stage 0 */
     int64_t nondelaunay_edges_input;    /* interior edges with alpha_k+alpha_l > pi */
     int64_t intrinsic_flips;
     int64_t intrinsic_flips_skipped;    /* flips refused: would make a loop or multi-edge */
-    int64_t intrinsic_splits;           /* intrinsic ear splits (straight sides) */
+    int64_t intrinsic_splits;           /* solver edge splits (straight sides): edges_split
+                                           plus the bridges made by flips */
     /* stage 1 */
     int qp_iterations;
     int qp_method;                      /* 0 active set, 1 interior point */
@@ -241,6 +242,13 @@ typedef struct cm_stats {
     int64_t disk_center_vertex;         /* -1 unless disk */
     int64_t disk_removed_vertex;
     int64_t corner_vertices[4];         /* rectangle corners, -1 unused */
+    /* straight sides (disk, rectangle, polygon): input edges between two
+     * boundary vertices that would cut off a straight run (every ear's
+     * opposite edge among them), split at their midpoint in the output: one
+     * extra output vertex and two extra triangles each */
+    int64_t edges_split;
+    int repair_budget_exhausted;        /* 1: the repair's region solves hit their
+                                           work budget (repair.c: 2e8 + 200 nf row updates) */
 } cm_stats;
 
 typedef struct cm_result cm_result; /* opaque */
@@ -255,14 +263,16 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
 void cm_result_free(cm_result *r); /* accepts NULL */
 
 /* UVs, 2 per output vertex. Output vertices are the input's vertices in
- * order, followed by ears_split extra vertices (see cm_result_triangles). */
+ * order, followed by edges_split extra vertices (see cm_result_triangles). */
 const double *cm_result_uv(const cm_result *r);
 size_t cm_result_vertex_count(const cm_result *r);
-/* Output triangles, 3 per triangle: the input's in order; an ear split
- * replaces its triangle in place and appends the second half at the end. */
+/* Output triangles, 3 per triangle: the input's in order; an edge split
+ * replaces the edge's two triangles in place by a half of each and appends
+ * the two other halves at the end (input's nf + 2 edges_split in all; the
+ * mesh stays conforming). */
 const int32_t *cm_result_triangles(const cm_result *r);
 size_t cm_result_triangle_count(const cm_result *r);
-/* Extra output vertex k (k < ears_split) lies in 3D at the midpoint of the
+/* Extra output vertex k (k < edges_split) lies in 3D at the midpoint of the
  * input edge (a, b): parents[2k], parents[2k+1]. */
 const int32_t *cm_result_split_parents(const cm_result *r);
 const double *cm_result_face_qc(const cm_result *r); /* per output triangle */

@@ -1177,7 +1177,11 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
                        "cm_gltf_write: the mesh (%d vertices, %d triangles) is not the one read from this document "
                        "(%d, %d)", (int)mesh->nv, (int)mesh->nf, (int)doc->nv, (int)doc->nf);
     const int32_t nv = doc->nv, extra = res->nv - nv;
-    if (extra < 0 || res->nf - doc->nf != extra || !res->uv || !res->tri || (extra > 0 && !res->split_parents))
+    /* Extra vertices come from edge splits (cm_result_split_parents): each
+     * adds one vertex and one or two triangles; a result with extra
+     * vertices and no extra triangles (or the reverse) is not one of ours. */
+    if (extra < 0 || res->nf - doc->nf < extra || res->nf - doc->nf > 2 * extra || !res->uv || !res->tri ||
+        (extra > 0 && !res->split_parents))
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
                        "cm_gltf_write: result of %d vertices, %d triangles does not extend the mesh's %d, %d",
                        (int)res->nv, (int)res->nf, (int)nv, (int)doc->nf);
@@ -1190,8 +1194,9 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
     cm_status st = CM_OK;
     tinygltf::Primitive &p = m.meshes[(size_t)doc->mesh_index].primitives[(size_t)doc->prim_index];
 
-    /* Ear splits (rare: rectangle corners): every attribute gets the new
-     * vertices appended and the indices are rewritten. */
+    /* Edge splits (bridges on straight sides: disk, rectangle, polygon):
+     * every attribute gets the new vertices appended and the indices are
+     * rewritten. */
     if (extra > 0) {
         std::vector<int32_t> origin((size_t)extra, -1); /* glTF vertex each new one copies */
         std::vector<uint8_t> ibytes(4 * 3 * (size_t)res->nf);

@@ -64,7 +64,7 @@ cm_status cm_gltf_read(const void *buf, size_t len, const cm_gltf_options *opts,
  * moved to the next free TEXCOORD_n; the primitive's material (a copy of it
  * when other primitives share it) is remapped to read set n wherever it read
  * set 0, so the textures keep their coordinates. A welded duplicate gets its
- * representative's UV. If the result has extra vertices (ear splits), every
+ * representative's UV. If the result has extra vertices (edge splits), every
  * attribute of the primitive and of its morph targets is rewritten with the
  * new vertices appended (POSITION: the midpoint of the split edge, others:
  * the first parent's value) and the indices become uint32 TRIANGLES that

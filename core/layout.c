@@ -236,15 +236,24 @@ static cm_status layout_traversal(const cm_tri *t, const double *theta, const do
             goto done;
         }
         memcpy(fit, uv, nuv * sizeof *fit);
-        st = cm_layout_least_squares(t, phi, len, fit, err);
-        double r2 = st == CM_OK ? layout_residual(t, len, fit) : NAN;
-        if (st == CM_OK && r2 < res) {
+        /* A fit that cannot be computed keeps the traversal: on crowded
+         * maps (log radii spanning 60-80) the weights 1 / l^2 span more
+         * than a double's range and CHOLMOD finds the Laplacian not
+         * positive definite. Only running out of memory is an error. */
+        cm_error fit_err;
+        cm_status fs = cm_layout_least_squares(t, phi, len, fit, &fit_err);
+        double r2 = fs == CM_OK ? layout_residual(t, len, fit) : NAN;
+        if (fs == CM_OK && r2 < res) {
             memcpy(uv, fit, nuv * sizeof *fit);
             rep->residual = r2;
             rep->least_squares = 1;
         }
         free(fit);
-        if (st != CM_OK) goto done;
+        if (fs == CM_ERR_NOMEM) {
+            if (err) *err = fit_err;
+            st = fs;
+            goto done;
+        }
     }
 
 done:

@@ -25,7 +25,8 @@ typedef struct cm_layout_report {
 } cm_layout_report;
 
 /* cm_layout, then the least-squares fit when the traversal's residual is
- * above CM_LAYOUT_LSQ_THRESHOLD (kept only if it is better). */
+ * above CM_LAYOUT_LSQ_THRESHOLD (kept only if it is better; a fit that
+ * fails numerically keeps the traversal, least_squares = 0). */
 cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
                         double *uv, cm_layout_report *rep, cm_error *err);
 

@@ -3,7 +3,8 @@
  *
  *   topology  -> validate the input as a disk (topology.c)
  *   boundary  -> rows of the angle QP per vertex (boundary.c)
- *   stage 0   -> intrinsic Delaunay triangulation (intrinsic.c), ear splits
+ *   stage 0   -> bridge splits (bridges.c, also in the output), intrinsic
+ *                Delaunay triangulation (intrinsic.c)
  *   stage 1   -> angles (angles.c, paper 2.3)
  *   stage 2   -> radii (newton.c on energy.c, paper 2.1 and 2.4)
  *   stage 3   -> layout (layout.c, paper 2.5), then the disk map (disk.c)
@@ -12,6 +13,7 @@
  */
 #include "angles.h"
 #include "boundary.h"
+#include "bridges.h"
 #include "disk.h"
 #include "distortion.h"
 #include "error.h"
@@ -68,8 +70,9 @@ typedef struct run {
     cm_topology *topo;
     cm_boundary_plan *plan;
     cm_tri *t;
-    int32_t *ear_split_vertex; /* per plan ear: the solver vertex inserted */
-    int32_t *ear_face;         /* per plan ear: its input face */
+    int32_t *out_tri;          /* 3*(nf + 2 n_splits): the input's faces with the plan's
+                                  splits, numbered as the solver's before the removal */
+    int32_t *out_src;          /* nf + 2 n_splits: input face of each */
     uint8_t *keep_two, *vrow_kind, *on_line, *in_layout, *fixed;
     double *vrow_target, *alpha, *alpha_hat, *theta, *rho, *uv_t, *pos_out;
     double *uv_nat;            /* disk: the natural map's UVs per input vertex */
@@ -81,7 +84,7 @@ static void run_free(run *R)
     cm_topology_free(R->topo);
     cm_boundary_plan_free(R->plan);
     cm_tri_free(R->t);
-    free(R->ear_split_vertex); free(R->ear_face);
+    free(R->out_tri); free(R->out_src);
     free(R->keep_two); free(R->vrow_kind); free(R->on_line); free(R->in_layout); free(R->fixed);
     free(R->vrow_target); free(R->alpha); free(R->alpha_hat); free(R->theta); free(R->rho);
     free(R->uv_t); free(R->pos_out); free(R->uv_nat);
@@ -91,14 +94,41 @@ static void run_free(run *R)
 #define NOMEM() cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory")
 #define CANCELED(stage) cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during %s", cm_stage_name(stage))
 
-/* Build the solver triangulation from the input, remove the disk's vertex,
- * split ears, flip to intrinsic Delaunay. */
+/* Row kind of a vertex the splits added to t: interior (2 pi), or on the
+ * boundary (a split of the edge opposite the disk's removed vertex) bounded
+ * like the removed vertex's other neighbours (at most pi). */
+static cm_status rows_for_new_vertices(run *R, int32_t from, cm_error *err)
+{
+    cm_tri *t = R->t;
+    uint8_t *kind = realloc(R->vrow_kind, (size_t)t->nv + 1);
+    if (kind) R->vrow_kind = kind;
+    double *target = realloc(R->vrow_target, ((size_t)t->nv + 1) * sizeof *target);
+    if (target) R->vrow_target = target;
+    uint8_t *keep = realloc(R->keep_two, (size_t)t->nv + 1);
+    if (keep) R->keep_two = keep;
+    uint8_t *on_bdy = calloc((size_t)t->nv + 1, 1);
+    if (!kind || !target || !keep || !on_bdy) { free(on_bdy); return NOMEM(); }
+    for (int32_t h = 0; h < 3 * t->nf; h++)
+        if (t->twin[h] < 0) on_bdy[t->tri[h]] = 1;
+    for (int32_t v = from; v < t->nv; v++) {
+        R->vrow_kind[v] = on_bdy[v] ? CM_VROW_AT_MOST : CM_VROW_EQUAL;
+        R->vrow_target[v] = on_bdy[v] ? M_PI : 2 * M_PI;
+        R->keep_two[v] = 0;
+    }
+    free(on_bdy);
+    return CM_OK;
+}
+
+/* Build the solver triangulation from the input, split the plan's bridges
+ * (keeping a copy of the split faces for the output), remove the disk's
+ * vertex, flip to intrinsic Delaunay, and split the bridges the flips made
+ * (solver only: they are not input edges). */
 static cm_status stage_intrinsic(run *R, cm_error *err)
 {
     const cm_mesh *m = R->mesh;
     cm_stats *st = &R->res->stats;
-    int32_t n_ears = R->plan->n_ears;
-    R->t = cm_tri_create(m->nv, m->nf, m->nv + n_ears + 1, m->nf + 2 * n_ears + 1);
+    int32_t ns = R->plan->n_splits;
+    R->t = cm_tri_create(m->nv, m->nf, m->nv + ns + 1, m->nf + 2 * ns + 1);
     if (!R->t) return NOMEM();
     cm_tri *t = R->t;
     memcpy(t->tri, m->tri, 3 * (size_t)m->nf * sizeof *t->tri);
@@ -107,61 +137,56 @@ static cm_status stage_intrinsic(run *R, cm_error *err)
         t->len[h] = cm_dist3(m->pos + 3 * (size_t)t->tri[h], m->pos + 3 * (size_t)t->tri[cm_next(h)]);
     st->nondelaunay_edges_input = cm_intrinsic_count_nondelaunay(t, 1e-12);
 
-    cm_status s;
+    /* Bridges first, so that the solver's faces and the output's are the
+     * same (same numbering; new vertex k is nv + k in both). */
+    size_t nfo = (size_t)m->nf + 2 * (size_t)ns;
+    R->out_src = malloc((nfo + 1) * sizeof *R->out_src);
+    int32_t *he = malloc(((size_t)ns + 1) * sizeof *he);
+    if (!R->out_src || !he) { free(he); return NOMEM(); }
+    for (int32_t f = 0; f < m->nf; f++) R->out_src[f] = f;
+    if (ns) memcpy(he, R->plan->splits, (size_t)ns * sizeof *he);
+    cm_status s = cm_bridges_split(t, he, ns, R->out_src, err);
+    free(he);
+    if (s != CM_OK) return s;
+    if ((size_t)t->nf != nfo || t->nv != m->nv + ns)
+        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "bridge splits made %d faces, %d vertices (expected %zu, %d)",
+                       (int)t->nf, (int)t->nv, nfo, (int)(m->nv + ns));
+    R->out_tri = malloc(3 * nfo * sizeof *R->out_tri);
+    if (!R->out_tri) return NOMEM();
+    memcpy(R->out_tri, t->tri, 3 * nfo * sizeof *R->out_tri);
+
     if (R->plan->removed_vertex >= 0 &&
         (s = cm_disk_remove_vertex(t, R->plan->removed_vertex, err)) != CM_OK)
         return s;
 
-    /* Ears on straight sides: split the edge opposite the ear at its midpoint. */
-    R->ear_split_vertex = malloc(((size_t)n_ears + 1) * sizeof *R->ear_split_vertex);
-    R->ear_face = malloc(((size_t)n_ears + 1) * sizeof *R->ear_face);
-    if (!R->ear_split_vertex || !R->ear_face) return NOMEM();
-    for (int32_t k = 0; k < n_ears; k++) {
-        int32_t v = R->plan->ears[k], h = -1;
-        for (int32_t g = 0; g < 3 * t->nf && h < 0; g++)
-            if (t->tri[cm_prev(g)] == v) h = g;
-        R->ear_face[k] = -1;
-        for (int32_t f = 0; f < m->nf && R->ear_face[k] < 0; f++)
-            if (m->tri[3 * f] == v || m->tri[3 * f + 1] == v || m->tri[3 * f + 2] == v) R->ear_face[k] = f;
-        if (h < 0 || R->ear_face[k] < 0)
-            return cm_fail(err, CM_ERR_INTERNAL, 0, v, "ear %d has no face", (int)v);
-        if ((s = cm_intrinsic_split_edge(t, h, 0.5, &R->ear_split_vertex[k], err)) != CM_OK) return s;
-    }
-    st->intrinsic_splits = n_ears;
-
-    R->keep_two = calloc((size_t)t->nv, 1);
-    if (!R->keep_two) return NOMEM();
+    R->vrow_kind = malloc((size_t)m->nv + 1);
+    R->vrow_target = malloc(((size_t)m->nv + 1) * sizeof *R->vrow_target);
+    R->keep_two = malloc((size_t)m->nv + 1);
+    if (!R->vrow_kind || !R->vrow_target || !R->keep_two) return NOMEM();
+    memcpy(R->vrow_kind, R->plan->vrow_kind, (size_t)m->nv);
+    memcpy(R->vrow_target, R->plan->vrow_target, (size_t)m->nv * sizeof *R->vrow_target);
     memcpy(R->keep_two, R->plan->keep_two, (size_t)m->nv);
+    if ((s = rows_for_new_vertices(R, m->nv, err)) != CM_OK) return s;
+
     if (R->opts.triangulation == CM_TRIANGULATION_INTRINSIC_DELAUNAY) {
         cm_intrinsic_report rep;
         memset(&rep, 0, sizeof rep);
         if ((s = cm_intrinsic_delaunay(t, R->keep_two, &R->progress, &rep, err)) != CM_OK) return s;
         st->intrinsic_flips = rep.flips;
         st->intrinsic_flips_skipped = rep.skipped;
+        /* A flip can join two boundary vertices across a straight run
+         * (keep_two only stops it from making an ear): split those too. */
+        if (R->opts.boundary != CM_BOUNDARY_NATURAL) {
+            int32_t *more = NULL, nmore = 0, nv0 = t->nv;
+            s = cm_bridges_find(t->tri, t->twin, t->nf, t->nv, R->vrow_kind, R->vrow_target, -1,
+                                R->plan->bridge_slack, &more, &nmore, err);
+            if (s == CM_OK) s = cm_bridges_split(t, more, nmore, NULL, err);
+            free(more);
+            if (s != CM_OK) return s;
+            if ((s = rows_for_new_vertices(R, nv0, err)) != CM_OK) return s;
+        }
     }
-    return CM_OK;
-}
-
-/* Rows of the QP for the solver triangulation's vertices: the plan's for
- * input vertices; split vertices are interior (2 pi), or, on a boundary edge
- * next to the disk's removed vertex, bounded like their neighbours. */
-static cm_status build_rows(run *R, cm_error *err)
-{
-    cm_tri *t = R->t;
-    R->vrow_kind = calloc((size_t)t->nv, 1);
-    R->vrow_target = calloc((size_t)t->nv, sizeof *R->vrow_target);
-    if (!R->vrow_kind || !R->vrow_target) return NOMEM();
-    memcpy(R->vrow_kind, R->plan->vrow_kind, (size_t)R->mesh->nv);
-    memcpy(R->vrow_target, R->plan->vrow_target, (size_t)R->mesh->nv * sizeof *R->vrow_target);
-    uint8_t *on_bdy = calloc((size_t)t->nv, 1);
-    if (!on_bdy) return NOMEM();
-    for (int32_t h = 0; h < 3 * t->nf; h++)
-        if (t->twin[h] < 0) on_bdy[t->tri[h]] = 1;
-    for (int32_t v = R->mesh->nv; v < t->nv; v++) {
-        R->vrow_kind[v] = on_bdy[v] ? CM_VROW_AT_MOST : CM_VROW_EQUAL;
-        R->vrow_target[v] = on_bdy[v] ? M_PI : 2 * M_PI;
-    }
-    free(on_bdy);
+    st->intrinsic_splits = t->nv - m->nv;
     return CM_OK;
 }
 
@@ -302,7 +327,9 @@ static cm_status stage_layout(run *R, cm_error *err)
         if (!R->on_line || !R->in_layout) return NOMEM();
         for (int32_t h = 0; h < 3 * t->nf; h++) R->in_layout[t->tri[h]] = 1;
         for (int32_t v = 0; v < R->mesh->nv; v++)
-            R->on_line[v] = R->topo->is_boundary[v] && R->vrow_kind[v] == CM_VROW_EQUAL;
+            /* Every original boundary vertex but r: the straight ones, and
+             * r's two boundary neighbours, which end the straight run. */
+            R->on_line[v] = R->topo->is_boundary[v] && v != R->plan->removed_vertex;
         double circle_res = 0;
         s = cm_disk_transform(R->uv_t, t->nv, R->on_line, R->in_layout, R->plan->removed_vertex,
                               R->plan->center_vertex, &circle_res, err);
@@ -311,14 +338,16 @@ static cm_status stage_layout(run *R, cm_error *err)
     return CM_OK;
 }
 
-/* Output vertices, triangles and positions; ears split in the output. */
+/* Output vertices, triangles and positions: the input's, with the plan's
+ * bridges split as in the solver (stage_intrinsic kept those faces); a split
+ * vertex sits at the 3D midpoint of its edge and takes the solver's UV. */
 static cm_status assemble(run *R, cm_error *err)
 {
     const cm_mesh *m = R->mesh;
     cm_result *res = R->res;
-    int32_t n_split = R->plan->split_in_output ? R->plan->n_ears : 0;
+    int32_t n_split = R->plan->n_splits;
     res->nv = m->nv + n_split;
-    res->nf = m->nf + n_split;
+    res->nf = m->nf + 2 * n_split;
     res->uv = calloc(2 * (size_t)res->nv, sizeof *res->uv);
     res->tri = malloc(3 * (size_t)res->nf * sizeof *res->tri);
     res->tri_src = malloc((size_t)res->nf * sizeof *res->tri_src);
@@ -335,34 +364,35 @@ static cm_status assemble(run *R, cm_error *err)
         res->uv[2 * v + 1] = R->uv_t[2 * rep + 1];
     }
     memcpy(R->pos_out, m->pos, 3 * (size_t)m->nv * sizeof *R->pos_out);
-    memcpy(res->tri, m->tri, 3 * (size_t)m->nf * sizeof *res->tri);
-    for (int32_t f = 0; f < res->nf; f++) res->tri_src[f] = f < m->nf ? f : -1;
+    memcpy(res->tri, R->out_tri, 3 * (size_t)res->nf * sizeof *res->tri);
+    memcpy(res->tri_src, R->out_src, (size_t)res->nf * sizeof *res->tri_src);
     for (int32_t k = 0; k < n_split; k++) {
-        int32_t v = R->plan->ears[k], f = R->ear_face[k], mv = m->nv + k;
-        int32_t *tr = res->tri + 3 * (size_t)f;
-        int at = tr[0] == v ? 0 : tr[1] == v ? 1 : 2;
-        int32_t p = tr[(at + 1) % 3], q = tr[(at + 2) % 3];
+        int32_t mv = m->nv + k;
+        int32_t p = R->t->split_a[mv], q = R->t->split_b[mv];
+        if (p < 0 || p >= m->nv || q < 0 || q >= m->nv)
+            return cm_fail(err, CM_ERR_INTERNAL, 0, k, "split vertex %d has parents %d, %d", (int)mv, (int)p, (int)q);
         res->split_parents[2 * k] = p;
         res->split_parents[2 * k + 1] = q;
         for (int c = 0; c < 3; c++)
             R->pos_out[3 * (size_t)mv + c] = 0.5 * (m->pos[3 * (size_t)p + c] + m->pos[3 * (size_t)q + c]);
-        int32_t sv = R->ear_split_vertex[k];
-        res->uv[2 * mv] = R->uv_t[2 * sv];
-        res->uv[2 * mv + 1] = R->uv_t[2 * sv + 1];
-        /* (v, p, q) becomes (v, p, m) in place and (v, m, q) at the end */
-        tr[0] = v; tr[1] = p; tr[2] = mv;
-        int32_t g = m->nf + k;
-        res->tri[3 * g] = v; res->tri[3 * g + 1] = mv; res->tri[3 * g + 2] = q;
-        res->tri_src[g] = f;
+        res->uv[2 * mv] = R->uv_t[2 * mv];
+        res->uv[2 * mv + 1] = R->uv_t[2 * mv + 1];
     }
     memcpy(res->boundary_loop, R->topo->boundary_loop, (size_t)R->topo->n_boundary * sizeof *res->boundary_loop);
     res->n_boundary = R->topo->n_boundary;
     /* The layout's orientation follows the input's; the disk map conjugates.
-     * Make the majority of faces positive, deterministically. */
+     * Make the majority of faces positive, deterministically: by count, not
+     * by summed area, which a few huge faces (the disk's faces at the
+     * removed vertex when the map is crowded) can dominate. */
+    int64_t pos = 0, neg = 0;
     double area = 0;
-    for (int32_t f = 0; f < res->nf; f++)
-        area += cm_uv_signed_area(res->uv, res->tri[3 * f], res->tri[3 * f + 1], res->tri[3 * f + 2]);
-    if (area < 0)
+    for (int32_t f = 0; f < res->nf; f++) {
+        double a = cm_uv_signed_area(res->uv, res->tri[3 * f], res->tri[3 * f + 1], res->tri[3 * f + 2]);
+        pos += a > 0;
+        neg += a < 0;
+        area += a;
+    }
+    if (neg > pos || (neg == pos && area < 0))
         for (int32_t v = 0; v < res->nv; v++) res->uv[2 * v] = -res->uv[2 * v];
     return CM_OK;
 }
@@ -380,9 +410,11 @@ static cm_status stage_repair(run *R, cm_error *err)
     }
     cm_repair_report rep;
     memset(&rep, 0, sizeof rep);
-    cm_status s = cm_repair_flips(R->pos_out, res->nv, res->tri, res->nf, R->fixed, res->uv, &rep, err);
+    cm_status s = cm_repair_flips_progress(R->pos_out, res->nv, res->tri, res->nf, R->fixed, res->uv,
+                                           &R->progress, &rep, err);
     st->flipped_before_repair = rep.flipped_before;
     st->repaired_vertices = rep.moved_vertices;
+    st->repair_budget_exhausted = rep.budget_exhausted;
     return s;
 }
 
@@ -447,7 +479,8 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     st->boundary_vertices = R.topo->n_boundary;
     for (int32_t i = 0; i < R.topo->n_boundary; i++)
         if (R.topo->face_count[R.topo->boundary_loop[i]] == 1) st->ears++;
-    st->ears_split = R.plan->split_in_output ? R.plan->n_ears : 0;
+    st->ears_split = R.plan->n_ear_splits;
+    st->edges_split = R.plan->n_splits;
     st->disk_center_vertex = R.plan->center_vertex;
     st->disk_removed_vertex = R.plan->removed_vertex;
     for (int j = 0; j < 4; j++) st->corner_vertices[j] = R.plan->corners[j];
@@ -468,7 +501,6 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         cm_result_free(rn);
     }
     STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
-    STAGE(CM_STAGE_ANGLES, build_rows(&R, err));
     STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));
     STAGE(CM_STAGE_ENERGY, stage_energy(&R, err));
     STAGE(CM_STAGE_LAYOUT, stage_layout(&R, err));

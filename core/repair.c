@@ -48,11 +48,21 @@
  * Faces whose three vertices are fixed cannot be repaired and stay bad.
  * No random numbers; every loop runs in index order: deterministic.
  * Cost: O(nf) when nothing is bad; otherwise O(nf) for the adjacency plus
- * the region solves (1.4M faces with 23 folds: 0.16 s).
+ * the region solves (1.4M faces with 23 folds: 0.16 s). The region solves
+ * share one budget of Gauss-Seidel work, WORK_BASE + WORK_PER_FACE * nf
+ * row entries (2e8 + 200 nf: measured 0.34 s for the whole repair of
+ * alligator's disk map, 1712 flipped faces, which used it all up; about
+ * 0.3 s more per million faces): a map with thousands of bad faces (a region
+ * crowded below round-off, where no tolerance is reachable) ran for 8
+ * minutes before, at up to 9 solves of 20000 sweeps per bad face. When the budget is spent the remaining faces
+ * go to the kernel sweeps (at most KERNEL_SWEEPS passes of O(nf + moves))
+ * and the report says so (budget_exhausted). The progress callback, when
+ * given, is asked between faces and can cancel.
  * On CM_ERR_NOMEM the UVs hold the moves accepted so far, each of which left
  * every face it touched good: never worse than the input.
  */
 #include "repair.h"
+#include "progress.h"
 #include "error.h"
 #include <math.h>
 #include <stdlib.h>
@@ -64,6 +74,8 @@
 #define GS_TOL 1e-13           /* relative to the region's UV extent */
 #define GS_MAX_SWEEPS 20000
 #define KERNEL_SWEEPS 50
+#define WORK_BASE 2e8          /* Gauss-Seidel row entries, whatever the size */
+#define WORK_PER_FACE 200.0    /* ... plus this many per face */
 
 typedef struct ctx {
     const double *pos3;
@@ -90,6 +102,8 @@ typedef struct ctx {
     int32_t *ring_wind;      /* their winding numbers before a move */
     size_t nring, cap_ring;
     cm_repair_report *rep;
+    double work_left;        /* Gauss-Seidel row entries still allowed */
+    const cm_progress *progress;
 } ctx;
 
 static double area(const ctx *c, int32_t f)
@@ -391,7 +405,10 @@ static double gauss_seidel(ctx *c, int *sweeps)
     if (!(scale > 0) || !isfinite(scale)) scale = 1;
     double delta = INFINITY;
     int it;
-    for (it = 0; it < GS_MAX_SWEEPS && !(delta <= GS_TOL); it++) {
+    double entries = (double)c->row_off[c->nS] + c->nS;
+    int max_sweeps = GS_MAX_SWEEPS;
+    if (entries * max_sweeps > c->work_left) max_sweeps = (int)(c->work_left / entries);
+    for (it = 0; it < max_sweeps && !(delta <= GS_TOL); it++) {
         delta = 0;
         for (int32_t i = 0; i < c->nS; i++) {
             double sx = 0, sy = 0, sw = 0;
@@ -418,8 +435,10 @@ static double gauss_seidel(ctx *c, int *sweeps)
             u[0] = nx;
             u[1] = ny;
         }
-        if (delta != delta || delta > 1e6) break; /* diverging: give up, validation rejects */
+        if (delta != delta || delta > 1e6) { it++; break; } /* diverging: give up, validation rejects */
     }
+    c->work_left -= entries * it;
+    if (max_sweeps < GS_MAX_SWEEPS && !(delta <= GS_TOL)) c->rep->budget_exhausted = 1;
     *sweeps = it;
     return delta;
 }
@@ -445,6 +464,7 @@ static cm_status repair_face_tutte(ctx *c, int32_t f)
 {
     int32_t prev = -1;
     for (int k = 0; k <= MAX_RINGS; k++) {
+        if (c->rep->budget_exhausted) return CM_OK;
         if (!build_region(c, f, k) || c->nS == 0 || c->nS == prev) return CM_OK;
         prev = c->nS;
         cm_status s = build_rows(c);
@@ -570,6 +590,10 @@ static cm_status kernel_sweeps(ctx *c)
     int widen = 0;
     cm_status st = CM_OK;
     for (int sweep = 0; sweep < KERNEL_SWEEPS; sweep++) {
+        if (cm_progress_tick(c->progress, CM_STAGE_REPAIR, 0.5 + 0.5 * sweep / KERNEL_SWEEPS)) {
+            st = CM_ERR_CANCELED;
+            goto out;
+        }
         ncand = 0;
         c->stamp++;
         for (int32_t f = 0; f < c->nf; f++) {
@@ -627,6 +651,13 @@ cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, in
                           const uint8_t *fixed, double *uv,
                           cm_repair_report *rep, cm_error *err)
 {
+    return cm_repair_flips_progress(pos3, nv, tri, nf, fixed, uv, NULL, rep, err);
+}
+
+cm_status cm_repair_flips_progress(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                                   const uint8_t *fixed, double *uv, const cm_progress *progress,
+                                   cm_repair_report *rep, cm_error *err)
+{
     cm_repair_report local;
     if (!rep) rep = &local;
     memset(rep, 0, sizeof *rep);
@@ -642,6 +673,8 @@ cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, in
     ctx c;
     memset(&c, 0, sizeof c);
     c.pos3 = pos3; c.tri = tri; c.nv = nv; c.nf = nf; c.user_fixed = fixed; c.uv = uv; c.rep = rep;
+    c.progress = progress;
+    c.work_left = WORK_BASE + WORK_PER_FACE * nf;
     double sum = 0;
     for (int32_t f = 0; f < nf; f++) {
         double a = fabs(area(&c, f));
@@ -667,11 +700,16 @@ cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, in
      * fixed and then, for a natural boundary, free; kernel moves only for
      * what is left, in the same order. */
     int passes = fixed ? 1 : 2;
-    for (int pass = 0; pass < passes && st == CM_OK; pass++) {
+    int canceled = 0;
+    for (int pass = 0; pass < passes && st == CM_OK && !canceled; pass++) {
         c.free_boundary = pass == 1;
-        for (int32_t f = 0; f < nf && st == CM_OK; f++)
-            if (bad(&c, f)) st = repair_face_tutte(&c, f);
+        for (int32_t f = 0; f < nf && st == CM_OK && !canceled; f++) {
+            if (!bad(&c, f)) continue;
+            st = repair_face_tutte(&c, f);
+            canceled = cm_progress_tick(progress, CM_STAGE_REPAIR, 0.5 * (pass + (double)f / nf) / passes);
+        }
     }
+    if (canceled) st = CM_ERR_CANCELED;
     for (int pass = 0; pass < passes && st == CM_OK; pass++) {
         c.free_boundary = pass == 1;
         st = kernel_sweeps(&c);
@@ -689,6 +727,8 @@ cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, in
     free(c.vf_off); free(c.vf); free(c.boundary); free(c.moved); free(c.mark);
     free(c.S); free(c.saved); free(c.row_off); free(c.simrow); free(c.col); free(c.wt); free(c.wf);
     free(c.ring); free(c.ring_wind);
+    rep->work = WORK_BASE + WORK_PER_FACE * nf - c.work_left;
+    if (st == CM_ERR_CANCELED) return cm_fail(err, st, 0, -1, "canceled during repair");
     if (st != CM_OK)
         return cm_fail(err, st, 0, -1, "out of memory repairing %lld bad faces", (long long)nbad);
     return CM_OK;

@@ -4,6 +4,7 @@
 #ifndef CM_REPAIR_H
 #define CM_REPAIR_H
 #include "circlemap.h"
+#include "progress.h"
 
 typedef struct cm_repair_report {
     int64_t flipped_before;   /* input faces with UV area <= 0 before repair */
@@ -15,6 +16,8 @@ typedef struct cm_repair_report {
     int max_rings;            /* largest ring count k of an accepted region */
     int64_t kernel_moves;     /* vertices moved by the one-ring kernel fallback */
     int64_t unrepairable_faces; /* flipped faces whose three vertices are all fixed */
+    int budget_exhausted;     /* 1: the region solves hit the work budget (repair.c) */
+    double work;              /* Gauss-Seidel row entries spent */
 } cm_repair_report;
 
 /* uv[2*nv] in/out. fixed[nv]: vertices that must not move (boundary
@@ -23,4 +26,11 @@ typedef struct cm_repair_report {
 cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
                           const uint8_t *fixed, double *uv,
                           cm_repair_report *rep, cm_error *err);
+
+/* The same with a progress callback (may be NULL), asked between faces:
+ * a cancel returns CM_ERR_CANCELED with the moves made so far kept (each
+ * left the faces it touched good). */
+cm_status cm_repair_flips_progress(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                                   const uint8_t *fixed, double *uv, const cm_progress *progress,
+                                   cm_repair_report *rep, cm_error *err);
 #endif

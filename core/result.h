@@ -5,12 +5,12 @@
 #include "circlemap.h"
 
 struct cm_result {
-    int32_t nv;             /* output vertices: input's nv + ears_split */
-    int32_t nf;             /* output triangles: input's nf + ears_split */
+    int32_t nv;             /* output vertices: input's nv + edges_split */
+    int32_t nf;             /* output triangles: input's nf + 2 edges_split */
     double *uv;             /* 2*nv, owned */
     int32_t *tri;           /* 3*nf, owned (see cm_result_triangles) */
     int32_t *tri_src;       /* nf: the input triangle each output triangle comes from */
-    int32_t *split_parents; /* 2*ears_split, owned, or NULL */
+    int32_t *split_parents; /* 2*edges_split, owned, or NULL */
     double *face_qc;        /* nf, owned */
     int32_t *boundary_loop; /* n_boundary output vertices in boundary order, owned */
     int32_t n_boundary;

@@ -83,17 +83,25 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
 
 /* Cases that do not work yet (see the README's "Known limitations" and the
  * issue note): they are listed on every run, not run, and counted, so the
- * gap stays visible. Each needs a better construction, not a looser check:
- *  - disk: the angle QP (an objective on the angles, paper 2.3) resists the
- *    large angle changes next to the removed vertex that the inversion
- *    needs, and becomes infeasible or folds (bunny-bottomcut, spot-ballcut,
- *    alligator; 2triangles has no straight side left after the removal);
- *  - rectangle: a square of two triangles needs theta = 0 on its diagonal,
- *    which the strict Delaunay margin forbids; bunny-bottomcut (15 ears
- *    split) is infeasible; spot-ballcut keeps one flipped face; alligator
- *    leaves 192 collapsed faces (layout residual 1.5e-3). */
+ * gap stays visible. Each needs a better construction, not a looser check.
+ * Their angle QPs are feasible now (the bridges of the ragged cuts are
+ * split, bridges.h); what is left is conformal crowding: a region behind a
+ * narrow neck (a chain of bridges, or the alligator's tail and legs) that
+ * a straight or circular boundary must fold onto its line shrinks
+ * exponentially with the neck's length over its width, below what double
+ * UVs can hold (4-to-1 refinement of spot-ballcut does not change it, so it
+ * is the map's, not the mesh's coarseness).
+ * Measured spans of the log circumradii (natural maps of the same meshes:
+ * 0.7 to 12):
+ *  - disk (polygon picture before the inversion): bunny-bottomcut 84 (63
+ *    flipped, 74 collapsed faces), spot-ballcut 68 (a pocket of 50 faces
+ *    behind a ladder of bridges; the least-squares layout refit then fails:
+ *    "sparse: matrix not positive definite"), alligator 64 (legs and tail;
+ *    1488 flipped, 266 collapsed);
+ *  - rectangle: spot-ballcut 35 (the pocket at corner 973: 1 flipped, 31
+ *    collapsed), bunny-bottomcut 61 and alligator 28 (the layout refit
+ *    fails as above). */
 static const struct { const char *mesh; cm_boundary_kind kind; } known_failures[] = {
-    {"2triangles.obj", CM_BOUNDARY_DISK},        {"2triangles.obj", CM_BOUNDARY_RECTANGLE},
     {"alligator.obj", CM_BOUNDARY_DISK},         {"spot-ballcut.obj", CM_BOUNDARY_DISK},
     {"spot-ballcut.obj", CM_BOUNDARY_RECTANGLE}, {"bunny-bottomcut.obj", CM_BOUNDARY_DISK},
     {"bunny-bottomcut.obj", CM_BOUNDARY_RECTANGLE}, {"alligator.obj", CM_BOUNDARY_RECTANGLE},
