@@ -744,7 +744,7 @@ cm_status mesh_world(const tinygltf::Model &m, int mesh, Mat4 *world, int *node,
     std::vector<int> chain; /* node, its parent, ..., the root */
     for (int ni = *node; ni >= 0; ni = parent[(size_t)ni]) chain.push_back(ni);
     for (size_t i = chain.size(); i-- > 0;) {
-        Mat4 local;
+        Mat4 local = identity(); /* node_local fills it; initialized for the compiler */
         st = node_local(m.nodes[(size_t)chain[i]], chain[i], &local, err);
         if (st) return st;
         *world = mul(*world, local);
