@@ -38,6 +38,7 @@ static const code_title TITLES[] = {
     {"bad_option", "Invalid option"},
     {"infeasible", "Boundary data admit no circle pattern"},
     {"not_converged", "Solver did not converge"},
+    {"folded", "The map folds"},
     {"canceled", "Job was canceled"},
     {"unsupported", "Unsupported input"},
     {"internal", "Internal error"},
@@ -112,6 +113,7 @@ int cm_http_status_for(cm_status s)
     case CM_ERR_INFEASIBLE:
     case CM_ERR_NOT_CONVERGED:
     case CM_ERR_UNSUPPORTED:
+    case CM_ERR_FOLDED:
         return 422;
     case CM_ERR_CANCELED: return 409;
     case CM_ERR_INTERNAL: return 500;

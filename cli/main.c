@@ -78,6 +78,8 @@ static const char usage_text[] =
     "                     weights 1/alpha^2, which protect small angles)\n"
     "  --angle-margin R   positivity margin of the angle QP, radians (default 1e-3)\n"
     "  --theta-margin R   Delaunay margin: every theta >= R, radians (default 1e-4)\n"
+    "  --keep-folded      write the map even if flipped or collapsed faces remain\n"
+    "                     after repair (default: exit 5, nothing written)\n"
     "  --stats FILE       write the statistics document (JSON); '-' for stdout\n"
     "  --preview FILE     write an SVG of the UV layout coloured by distortion\n"
     "  --normalize        scale UVs into the unit square, keeping the aspect ratio\n"
@@ -196,6 +198,7 @@ static int exit_code_for(cm_status s)
     case CM_ERR_INFEASIBLE: return EXIT_BOUNDARY;
     case CM_ERR_CANCELED: return EXIT_CANCELED;
     case CM_ERR_NOT_CONVERGED:
+    case CM_ERR_FOLDED:
     case CM_ERR_NOMEM:
     case CM_ERR_UNSUPPORTED:
     case CM_ERR_INTERNAL: return EXIT_SOLVER;
@@ -351,6 +354,7 @@ int main(int argc, char **argv)
                 return EXIT_USAGE;
             }
         } else if (!strcmp(a, "--unweighted")) opts.unweighted_angles = 1;
+        else if (!strcmp(a, "--keep-folded")) opts.keep_folded = 1;
         else if (!strcmp(a, "--angle-margin") && has_next) opts.angle_margin = atof(argv[++i]);
         else if (!strcmp(a, "--theta-margin") && has_next) opts.theta_margin = atof(argv[++i]);
         else if (!strcmp(a, "--boundary") && has_next) {

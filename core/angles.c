@@ -73,6 +73,13 @@
  * Reaching max_iterations otherwise is CM_ERR_NOT_CONVERGED.
  * Cost: O(nf) per iteration besides CHOLMOD; nothing is allocated inside
  * the loop (sparse.c keeps CHOLMOD's solve workspaces).
+ * Progress and cancellation: besides the report at the top of each
+ * iteration, one iteration reports (and can be canceled) before and after
+ * each factorization and before every solve (predictor, corrector and
+ * their refinements): on 1.45M faces one iteration takes seconds, and a
+ * job's time limit must stop it within about one factorization (CHOLMOD
+ * itself cannot be interrupted). The reports change nothing else; their
+ * fraction advances within an iteration but stays below the next one's.
  */
 #include "angles.h"
 #include "error.h"
@@ -124,6 +131,9 @@ typedef struct qp {
     double *u, *tmp;                /* n */
     double *r, *res, *corr;         /* nr */
     double *qd, *qo;                /* n, nh: the block factors Q */
+    const cm_progress *progress;    /* may be NULL */
+    int it;                         /* current iteration, for the reports */
+    double frac;                    /* fraction of the last report */
 } qp;
 
 static void qp_free(qp *q)
@@ -137,6 +147,18 @@ static void qp_free(qp *q)
 }
 
 static void *xalloc(size_t count, size_t size) { return malloc((count ? count : 1) * size); }
+
+/* A report inside iteration q->it (see the header): the fraction moves a
+ * step `sub` of the way into the iteration (0 <= sub < 1, never back), so
+ * that it stays below the next iteration's report. CM_ERR_CANCELED when
+ * the caller asks to stop. */
+static cm_status inner_tick(qp *q, double sub, const char *where, cm_error *err)
+{
+    double f = fmin(0.99, (q->it + sub) / EXPECTED_ITERATIONS);
+    if (f > q->frac) q->frac = f;
+    if (!cm_progress_tick(q->progress, CM_STAGE_ANGLES, q->frac)) return CM_OK;
+    return cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled in the angle QP at iteration %d (%s)", q->it, where);
+}
 
 /* Scale d_i of inequality i (see the stopping rule above). */
 static double ineq_scale(const qp *q, int32_t i)
@@ -575,6 +597,7 @@ static cm_status newton_step(qp *q, int corrector, double sigma_mu, double tol, 
         q->r[r] += q->rp[r];
         pnorm = fmax(pnorm, fabs(q->rp[r]));
     }
+    if ((st = inner_tick(q, corrector ? 0.8 : 0.6, "solve", err)) != CM_OK) return st;
     if ((st = cm_sparse_solve(q->sp, q->r, q->dy, err)) != CM_OK) return st;
     double want = 0.1 * fmax(tol, 0.01 * pnorm);
     for (int pass = 0;; pass++) {
@@ -586,6 +609,7 @@ static cm_status newton_step(qp *q, int corrector, double sigma_mu, double tol, 
             e = fmax(e, fabs(q->res[r]));
         }
         if (e <= want || pass == 3) break;
+        if ((st = inner_tick(q, corrector ? 0.8 : 0.6, "refinement", err)) != CM_OK) return st;
         if ((st = cm_sparse_solve(q->sp, q->res, q->corr, err)) != CM_OK) return st;
         for (int32_t r = 0; r < q->nr; r++) q->dy[r] += q->corr[r];
     }
@@ -707,6 +731,7 @@ static cm_status angles_solve_ipm(const cm_tri *t, const double *alpha,
     q.tm = p.theta_margin;
     q.nf = t->nf;
     q.nh = 3 * t->nf;
+    q.progress = progress;
     cm_status st = CM_OK;
     measures ms;
     memset(&ms, 0, sizeof ms);
@@ -756,18 +781,22 @@ static cm_status angles_solve_ipm(const cm_tri *t, const double *alpha,
                              "gap %.3g rad^2 (tolerance %g)", it, ms.pres, ms.dres, ms.gap, p.tolerance);
             goto out;
         }
-        if (cm_progress_tick(progress, CM_STAGE_ANGLES, fmin(0.99, it / EXPECTED_ITERATIONS))) {
+        q.it = it;
+        q.frac = fmin(0.99, it / EXPECTED_ITERATIONS);
+        if (cm_progress_tick(progress, CM_STAGE_ANGLES, q.frac)) {
             st = cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled in the angle QP at iteration %d", it);
             goto out;
         }
         double beta = assemble(&q);
         for (int tries = 0;; tries++) {
+            if ((st = inner_tick(&q, 0.2, "before a factorization", err)) != CM_OK) goto out;
             rep->factorizations++;
             st = cm_sparse_factor(q.sp, beta, err);
             if (st != CM_ERR_NOT_CONVERGED || tries == 3) break;
             beta *= 1e3;    /* numerically singular: regularize harder */
         }
         if (st != CM_OK) goto out;
+        if ((st = inner_tick(&q, 0.5, "after a factorization", err)) != CM_OK) goto out;
         /* predictor */
         if ((st = newton_step(&q, 0, 0.0, p.tolerance, err)) != CM_OK) goto out;
         double aa = fmin(1.0, max_step(&q)), mua = 0.0;

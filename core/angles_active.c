@@ -90,6 +90,14 @@
  * way); residuals above the tolerance.
  * Memory: O(nf) arrays allocated before the loop; inside it only a
  * pattern change reallocates (the pattern arrays and the cm_sparse).
+ * Progress and cancellation: besides the report at the top of each
+ * iteration, one iteration reports (and can be canceled) after a pattern
+ * analysis, before and after each factorization, before every solve and
+ * every PCG iteration: on 1.45M faces one iteration takes
+ * seconds, and a job's time limit must stop it within about one
+ * factorization (CHOLMOD itself cannot be interrupted). The reports change
+ * nothing else, so the result stays bit-reproducible; their fraction
+ * advances within an iteration but stays below the next one's.
  */
 #include "angles.h"
 #include "error.h"
@@ -141,9 +149,24 @@ typedef struct as {
     int pcg_iterations, pcg_failed, pcg_cap;
     double t_factor, t_solve;  /* seconds of the last factorization, of the fastest solve */
     double *pr, *pz, *pp, *psp;  /* n: PCG vectors */
+    const cm_progress *progress; /* may be NULL */
+    int it;                  /* current iteration, for the reports */
+    double frac;             /* fraction of the last report */
 } as;
 
 static void *xalloc(size_t count, size_t size) { return malloc((count ? count : 1) * size); }
+
+/* A report inside iteration q->it (see the header): the fraction moves a
+ * step `sub` of the way into the iteration (0 <= sub < 1, never back), so
+ * that it stays below the next iteration's report. CM_ERR_CANCELED when
+ * the caller asks to stop. */
+static cm_status inner_tick(as *q, double sub, const char *where, cm_error *err)
+{
+    double f = fmin(0.99, (q->it + sub) / EXPECTED_ITERATIONS);
+    if (f > q->frac) q->frac = f;
+    if (!cm_progress_tick(q->progress, CM_STAGE_ANGLES, q->frac)) return CM_OK;
+    return cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled in the angle QP at iteration %d (%s)", q->it, where);
+}
 
 static void as_free(as *q)
 {
@@ -385,6 +408,8 @@ static cm_status pcg(as *q, const double *b, double *x, int *ok, cm_error *err)
     if ((st = cm_sparse_solve(q->sp, r, z, err)) != CM_OK) return st;
     for (int32_t i = 0; i < n; i++) { p[i] = z[i]; rz += r[i] * z[i]; }
     for (int k = 0; k < q->pcg_cap; k++) {
+        /* one solve with the factor per iteration: 0.2-0.5 s on 1.45M faces */
+        if (k > 0 && (st = inner_tick(q, 0.2, "PCG", err)) != CM_OK) return st;
         q->pcg_iterations++;
         s_mul(q, p, sp);
         double psp = 0.0;
@@ -425,6 +450,7 @@ static cm_status solve(as *q, double *ysol, double *yfs, double *bt, cm_error *e
         if (q->redundant[r]) rhs[r] = 0.0;
     if (q->n > 0) {
         cm_status st;
+        if ((st = inner_tick(q, q->reuse ? 0.2 : 0.8, "solve", err)) != CM_OK) return st;
         if (q->reuse) {
             int ok;
             if ((st = pcg(q, rhs, ysol, &ok, err)) != CM_OK) return st;
@@ -762,6 +788,7 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
     q.dmax = M_PI - p->theta_margin;
     q.nf = t->nf;
     q.nh = 3 * t->nf;
+    q.progress = progress;
     int cap = p->max_iterations < MAX_ITERATIONS ? p->max_iterations : MAX_ITERATIONS;
     int it = 0, grow_pattern = 1;
     int64_t changes = 0, least_infeasible = INT64_MAX;
@@ -775,7 +802,9 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
             st = give_up(rep, CM_ANGLE_FALLBACK_ITERATIONS, err, "iteration cap reached", it);
             goto out;
         }
-        if (cm_progress_tick(progress, CM_STAGE_ANGLES, fmin(0.99, it / EXPECTED_ITERATIONS))) {
+        q.it = it;
+        q.frac = fmin(0.99, it / EXPECTED_ITERATIONS);
+        if (cm_progress_tick(progress, CM_STAGE_ANGLES, q.frac)) {
             st = cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled in the angle QP at iteration %d", it);
             goto out;
         }
@@ -789,6 +818,7 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
             if ((st = build_pattern(&q, err)) != CM_OK) goto out;
             rep->analyses++;
             grow_pattern = 0;
+            if ((st = inner_tick(&q, 0.1, "pattern", err)) != CM_OK) goto out;
         }
         if (assemble(&q) >= 0) {
             st = give_up(rep, CM_ANGLE_FALLBACK_SINGULAR, err, "a face with every corner fixed", it);
@@ -805,6 +835,7 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
         }
         if (eq_res == INFINITY) {
             if (q.n > 0) {
+                if ((st = inner_tick(&q, 0.4, "before a factorization", err)) != CM_OK) goto out;
                 rep->factorizations++;
                 double tf = cm_now();
                 st = cm_sparse_factor(q.sp, 0.0, err);
@@ -815,6 +846,7 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
                 }
                 if (st != CM_OK) goto out;
                 rep->factor_nnz = cm_sparse_factor_nnz(q.sp);
+                if ((st = inner_tick(&q, 0.7, "after a factorization", err)) != CM_OK) goto out;
             }
             if ((st = solve_working_set(&q, &eq_res, err)) != CM_OK) goto out;
         }

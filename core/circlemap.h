@@ -54,7 +54,9 @@ typedef enum cm_status {
     CM_ERR_NOT_CONVERGED = -17,     /* a solver stopped before its tolerance */
     CM_ERR_CANCELED = -18,          /* the progress callback asked to stop */
     CM_ERR_UNSUPPORTED = -19,       /* valid input this version cannot handle */
-    CM_ERR_INTERNAL = -20           /* a bug: please report */
+    CM_ERR_INTERNAL = -20,          /* a bug: please report */
+    CM_ERR_FOLDED = -21             /* the map still has flipped or collapsed faces after
+                                       repair (cm_options.keep_folded returns it anyway) */
 } cm_status;
 
 /* Error details, filled by the function that fails. index is the first
@@ -177,6 +179,10 @@ typedef struct cm_options {
                                           paper's plain sum of squares */
     double angle_margin;               /* radians; 0: the solver's default */
     double theta_margin;               /* radians; 0: 1e-4 (every theta >= it) */
+    int keep_folded;                   /* 0: a map with flipped or collapsed faces
+                                          left after repair is CM_ERR_FOLDED (no
+                                          result); nonzero: return it anyway, the
+                                          statistics count the defects */
 } cm_options;
 
 /* ---- results ----------------------------------------------------------- */

@@ -61,6 +61,7 @@ const char *cm_status_name(cm_status s)
     case CM_ERR_CANCELED: return "canceled";
     case CM_ERR_UNSUPPORTED: return "unsupported";
     case CM_ERR_INTERNAL: return "internal";
+    case CM_ERR_FOLDED: return "folded";
     }
     return "unknown";
 }

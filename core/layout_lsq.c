@@ -139,9 +139,11 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
     cm_status st = CM_OK;
     double *a = malloc(H * sizeof *a);              /* local direction per halfedge */
     double *psi = malloc((size_t)nf * sizeof *psi); /* rotation per face */
-    int32_t *ea = malloc(H * sizeof *ea), *eb = malloc(H * sizeof *eb);
-    double *w = malloc(H * sizeof *w);
-    double *b = malloc(2 * (H > (size_t)nv ? H : (size_t)nv) * sizeof *b);
+    /* calloc, not malloc: GCC's -Wmaybe-uninitialized cannot see that
+     * laplacian_solve reads only the m entries written */
+    int32_t *ea = calloc(H, sizeof *ea), *eb = calloc(H, sizeof *eb);
+    double *w = calloc(H, sizeof *w);
+    double *b = calloc(2 * (H > (size_t)nv ? H : (size_t)nv), sizeof *b);
     uint8_t *used = calloc((size_t)nv + 1, 1);
     if (!a || !psi || !ea || !eb || !w || !b || !used) {
         st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);

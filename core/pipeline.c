@@ -510,6 +510,22 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
                                                      R.res->face_qc, st, err));
     st->boundary_self_intersections =
         cm_boundary_self_intersections(R.res->uv, R.res->boundary_loop, R.res->n_boundary);
+    /* A folded map is not a parameterization: refuse it unless asked to
+     * keep it (on crowded disk/rectangle maps of ragged meshes, see the
+     * README's known limitations, the repair cannot always unfold). */
+    if ((st->flipped_faces > 0 || st->collapsed_faces > 0) && !R.opts.keep_folded) {
+        static const char *const kind_names[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
+        int kind = (int)R.opts.boundary;
+        double lo = INFINITY, hi = -INFINITY;
+        for (int32_t f = 0; f < R.t->nf; f++) { lo = fmin(lo, R.rho[f]); hi = fmax(hi, R.rho[f]); }
+        s = cm_fail(err, CM_ERR_FOLDED, 0, -1,
+                    "the %s map folds: %lld flipped and %lld collapsed faces of %lld remain after "
+                    "repair (log circumradii span %.3g; the natural boundary avoids this); "
+                    "keep_folded / --keep-folded returns the map anyway",
+                    kind >= 0 && kind < 5 ? kind_names[kind] : "?", (long long)st->flipped_faces,
+                    (long long)st->collapsed_faces, (long long)R.res->nf, hi - lo);
+        goto fail;
+    }
     if (R.opts.normalize) normalize_uv(R.res);
     st->time_total = cm_now() - t_start;
     *out = R.res;

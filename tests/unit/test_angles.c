@@ -7,7 +7,7 @@
  * directions of the nullspace of A and random feasible competitors), the
  * unweighted objective, infeasible data (an ear with target pi,
  * Gauss-Bonnet, boundary bounds that are too tight together), cancellation
- * and bad options. Everything goes through the dispatcher (active set, the
+ * (also inside an iteration: test_cancel_inner) and bad options. Everything goes through the dispatcher (active set, the
  * interior point as fallback); compare_methods also forces each method and
  * requires the same solution from both (sphere, saddle, square).
  */
@@ -592,11 +592,120 @@ static void test_errors(void)
     cm_tri_free(t);
 }
 
+/* Counts the reports; cancels at call `at` (0: never) and counts any call
+ * after that, which must not come. Fractions in [0, 1), never back. */
+typedef struct tick_log { int calls, at, after_cancel, backwards; double last; } tick_log;
+
+static int tick_count(void *user, cm_stage stage, double fraction)
+{
+    tick_log *l = user;
+    CHECK_EQ_INT(stage, CM_STAGE_ANGLES);
+    CHECK(fraction >= 0 && fraction < 1);
+    if (l->at > 0 && l->calls >= l->at) { l->after_cancel++; return 1; }
+    if (fraction < l->last) l->backwards++;
+    l->last = fraction;
+    return ++l->calls == l->at;
+}
+
+/* One method (force = CM_ANGLE_FORCE_*) on t: a run with a counting
+ * callback gives the same bytes as one without (the reports change
+ * nothing) and at least `per_iteration` reports per iteration plus two per
+ * factorization; then a cancel at every report k = 1, 1 + stride, ..., N
+ * returns CM_ERR_CANCELED with exactly k calls (none after the request),
+ * and a cancel at the 3rd report stops inside the first iteration. */
+static void cancel_every_tick(const char *name, const cm_tri *t, const double *alpha, const uint8_t *kind,
+                              const double *target, int force, int per_iteration, int stride)
+{
+    int32_t nh = 3 * t->nf;
+    double *a0 = malloc(nh * sizeof *a0), *a1 = malloc(nh * sizeof *a1), *th = malloc(nh * sizeof *th);
+    cm_angle_params prm = {0};
+    prm.force_method = force;
+    cm_angle_report r0, r1;
+    cm_error err;
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, a0, th, &r0, &err), CM_OK);
+    check_feasible(t, a0, th, kind, target, &r0);
+    tick_log log = {0, 0, 0, 0, 0.0};
+    cm_progress prog = {tick_count, &log};
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, &prog, a1, th, &r1, &err), CM_OK);
+    CHECK(memcmp(a0, a1, nh * sizeof *a0) == 0);
+    CHECK_EQ_INT(r1.iterations, r0.iterations);
+    CHECK_EQ_INT(r1.factorizations, r0.factorizations);
+    CHECK_EQ_INT(r1.reused_factorizations, r0.reused_factorizations);
+    CHECK_EQ_INT(log.backwards, 0);
+    int n = log.calls;
+    CHECK(r0.iterations >= 2);
+    CHECK(n >= per_iteration * r0.iterations + 2 * r0.factorizations);
+    if (force == CM_ANGLE_FORCE_ACTIVE_SET) CHECK(r0.reused_factorizations >= 1); /* PCG's reports too */
+    printf("%s (%d faces): %d iterations, %d factorizations, %d by PCG, %d progress reports "
+           "(%.1f per iteration)\n", name, (int)t->nf, r0.iterations, r0.factorizations,
+           r0.reused_factorizations, n, (double)n / r0.iterations);
+
+    int runs = 0, wrong_status = 0, wrong_count = 0, late = 0;
+    for (int k = 1; k <= n; k = (k < n && k + stride > n) ? n : k + stride) { /* 1, 1 + stride, ..., n */
+        tick_log c = {0, k, 0, 0, 0.0};
+        cm_progress pc = {tick_count, &c};
+        cm_status st = cm_angles_solve(t, alpha, kind, target, &prm, &pc, a1, th, &r1, &err);
+        runs++;
+        wrong_status += st != CM_ERR_CANCELED;
+        wrong_count += c.calls != k;
+        late += c.after_cancel;
+        if (st != CM_ERR_CANCELED || c.calls != k || c.after_cancel)
+            fprintf(stderr, "  %s: cancel at report %d: status %d, %d calls, %d after the cancel\n", name, k,
+                    (int)st, c.calls, c.after_cancel);
+    }
+    CHECK(runs >= 10);
+    CHECK_EQ_INT(wrong_status, 0);
+    CHECK_EQ_INT(wrong_count, 0);
+    CHECK_EQ_INT(late, 0);
+
+    /* the 3rd report lies inside the first iteration (the 1st is its top) */
+    tick_log c3 = {0, 3, 0, 0, 0.0};
+    cm_progress p3 = {tick_count, &c3};
+    CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, &p3, a1, th, &r1, &err), CM_ERR_CANCELED);
+    CHECK_EQ_INT(c3.calls, 3);
+    CHECK_EQ_INT(c3.after_cancel, 0);
+    CHECK_EQ_INT(force == CM_ANGLE_FORCE_ACTIVE_SET ? r1.active_set_iterations : r1.iterations, 0);
+    CHECK(strstr(err.message, "canceled") != NULL);
+    printf("  %d cancel points tried, each stopped at once; at the 3rd: %s\n", runs, err.message);
+    free(a0); free(a1); free(th);
+}
+
+/* Cancellation inside an iteration: on large meshes one iteration of
+ * either method takes seconds (a factorization and several solves), so both
+ * also report around each factorization and before each solve (the active
+ * set also per PCG iteration). A curved 40 x 40 grid (3042 faces) where the
+ * active set solves one iteration by PCG and the interior point takes ~13. */
+static void test_cancel_inner(void)
+{
+    enum { N = 40 };
+    static double p[3 * N * N];
+    cm_tri *t = planar_delaunay(N, N, 0.3, p);
+    for (int32_t v = 0; v < t->nv; v++) {
+        double x = p[3 * v] - 0.5 * (N - 1), y = p[3 * v + 1] - 0.5 * (N - 1), R = 45.0;
+        p[3 * v] = x; p[3 * v + 1] = y; p[3 * v + 2] = sqrt(R * R - x * x - y * y);
+    }
+    set_lengths(t, p);
+    int32_t nh = 3 * t->nf;
+    double *alpha = malloc(nh * sizeof *alpha);
+    uint8_t *kind = malloc((size_t)t->nv);
+    double *target = malloc((size_t)t->nv * sizeof *target);
+    cm_tri_corner_angles(t, alpha);
+    natural_rows(t, kind, target);
+    /* active set: the top, a solve, and two per factorization */
+    cancel_every_tick("active set", t, alpha, kind, target, CM_ANGLE_FORCE_ACTIVE_SET, 2, 1);
+    /* interior point: the top, the predictor and corrector solves, two per
+     * factorization; every 3rd report tried */
+    cancel_every_tick("interior point", t, alpha, kind, target, CM_ANGLE_FORCE_INTERIOR_POINT, 3, 3);
+    free(alpha); free(kind); free(target);
+    cm_tri_free(t);
+}
+
 int main(void)
 {
     test_planar();
     test_sphere(0);
     test_sphere(1);
     test_errors();
+    test_cancel_inner();
     return cm_test_finish("angles");
 }

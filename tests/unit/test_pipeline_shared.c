@@ -2,6 +2,7 @@
  * natural, disk and rectangle boundaries: zero flipped input faces, no
  * collapsed face, every theta in (0, pi), converged residuals, boundary on
  * the circle for the disk, and the same output bytes on a second run.
+ * The known failures (list below) must be refused with a clear error.
  * Skipped (77) without the shared data. */
 #include "circlemap.h"
 #include "testlib.h"
@@ -107,6 +108,35 @@ static const struct { const char *mesh; cm_boundary_kind kind; } known_failures[
     {"bunny-bottomcut.obj", CM_BOUNDARY_RECTANGLE}, {"alligator.obj", CM_BOUNDARY_RECTANGLE},
 };
 
+/* A known failure must fail cleanly: a non-OK status (the folded map is
+ * refused, CM_ERR_FOLDED, unless keep_folded), with a message, never a
+ * silent result with defects. If one starts to succeed, the check fails
+ * too: then take it off the list so that the full checks run on it. */
+static void run_known_failure(const char *dir, const char *name, cm_boundary_kind kind)
+{
+    static const char *kinds[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
+    char path[1024];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    cm_mesh *m = NULL;
+    cm_error err;
+    memset(&err, 0, sizeof err);
+    cm_status s = cm_obj_read_file(path, NULL, &m, &err);
+    CHECK_EQ_INT(s, CM_OK);
+    if (s != CM_OK) return;
+    cm_options o;
+    memset(&o, 0, sizeof o);
+    o.boundary = kind;
+    cm_result *r = NULL;
+    s = cm_parameterize(m, &o, &r, &err);
+    printf("%-20s %-9s KNOWN FAILURE: %s: %s\n", name, kinds[kind], cm_status_name(s),
+           s == CM_OK ? "succeeded: take it off the list" : err.message);
+    CHECK(s == CM_ERR_FOLDED || s == CM_ERR_INFEASIBLE || s == CM_ERR_NOT_CONVERGED);
+    CHECK(s == CM_OK || strlen(err.message) > 0);
+    CHECK(r == NULL || s == CM_OK);
+    cm_result_free(r);
+    cm_mesh_free(m);
+}
+
 static int is_known_failure(const char *mesh, cm_boundary_kind kind)
 {
     for (size_t i = 0; i < sizeof known_failures / sizeof *known_failures; i++)
@@ -122,17 +152,16 @@ int main(void)
         return CM_TEST_SKIP;
     }
     const cm_boundary_kind kinds[] = {CM_BOUNDARY_NATURAL, CM_BOUNDARY_DISK, CM_BOUNDARY_RECTANGLE};
-    static const char *kind_names[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
     int known = 0;
     for (size_t i = 0; i < sizeof disk_meshes / sizeof *disk_meshes; i++)
         for (int k = 0; k < 3; k++) {
             if (is_known_failure(disk_meshes[i], kinds[k])) {
-                printf("%-20s %-9s KNOWN FAILURE, not run (see the README)\n", disk_meshes[i], kind_names[kinds[k]]);
+                run_known_failure(dir, disk_meshes[i], kinds[k]);
                 known++;
                 continue;
             }
             run_one(dir, disk_meshes[i], kinds[k]);
         }
-    printf("pipeline_shared: %d known failures not run\n", known);
+    printf("pipeline_shared: %d known failures, each refused with a clear error\n", known);
     return cm_test_finish("pipeline_shared");
 }

@@ -79,7 +79,7 @@ static void test_new(void)
 static void test_statuses(void)
 {
     /* every library status: a 4xx/5xx, a title, and the right class */
-    for (int s = CM_ERR_INTERNAL; s <= CM_ERR_NOMEM; s++) {
+    for (int s = CM_ERR_FOLDED; s <= CM_ERR_NOMEM; s++) {
         int h = cm_http_status_for((cm_status)s);
         CHECK(h >= 400 && h <= 599);
         CHECK(cm_problem_title(cm_status_name((cm_status)s)) != NULL);

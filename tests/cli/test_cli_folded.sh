@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# test_cli_folded.sh - a map that still folds after repair is an error, not
+# a silent bad result.
+#
+# bunny-bottomcut with --boundary disk is a known crowded case (README,
+# known limitations): its disk map keeps flipped and collapsed faces after
+# the repair. Checks, with the real binary $CM_CLI:
+#   - exit 5 (solver failure), a message naming "folds", the counts and
+#     --keep-folded, and no output file written;
+#   - with --keep-folded: exit 0, the output written, and the statistics
+#     count the flipped faces (> 0), so the defect is visible;
+#   - the natural boundary on the same mesh: exit 0, zero flipped faces.
+# Needs ../shared/data/meshes (exit 77, skipped, without it).
+set -uo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
+CLI="${CM_CLI:-$ROOT/build/circlemap}"
+MESHES="${CM_SHARED_MESHES:-$ROOT/../shared/data/meshes}"
+MESH="$MESHES/bunny-bottomcut.obj"
+if [[ ! -x "$CLI" ]]; then echo "test_cli_folded: '$CLI' is not an executable" >&2; exit 1; fi
+if [[ ! -f "$MESH" ]]; then echo "test_cli_folded: $MESH not found: skipped"; exit 77; fi
+TMP="$(mktemp -d)"
+trap 'rm -rf "$TMP"' EXIT
+fails=0
+check() { if eval "$2"; then echo "ok   $1"; else echo "FAIL $1"; fails=$((fails + 1)); fi; }
+
+"$CLI" "$MESH" "$TMP/disk.obj" --boundary disk -q 2>"$TMP/err"
+rc=$?
+check "folded disk map exits 5 (got $rc)" '[[ $rc -eq 5 ]]'
+check "the message says it folds" 'grep -q "folds" "$TMP/err"'
+check "the message counts the flipped faces" 'grep -Eq "[0-9]+ flipped and [0-9]+ collapsed" "$TMP/err"'
+check "the message names --keep-folded" 'grep -q -- "--keep-folded" "$TMP/err"'
+check "no output written" '[[ ! -e "$TMP/disk.obj" ]]'
+
+"$CLI" "$MESH" "$TMP/kept.obj" --boundary disk -q --keep-folded --stats "$TMP/kept.json" 2>"$TMP/err2"
+rc=$?
+check "--keep-folded exits 0 (got $rc)" '[[ $rc -eq 0 ]]'
+check "--keep-folded writes the map" '[[ -s "$TMP/kept.obj" ]]'
+check "the statistics count the flipped faces" \
+    'python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d[\"quality\"][\"flipped_faces\"] > 0 else 1)" "$TMP/kept.json"'
+
+"$CLI" "$MESH" "$TMP/nat.obj" -q --stats "$TMP/nat.json"
+rc=$?
+check "natural boundary exits 0 (got $rc)" '[[ $rc -eq 0 ]]'
+check "natural boundary: zero flipped faces" \
+    'python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d[\"quality\"][\"flipped_faces\"] == 0 else 1)" "$TMP/nat.json"'
+
+if [[ $fails -gt 0 ]]; then echo "test_cli_folded: $fails check(s) failed"; exit 1; fi
+echo "test_cli_folded: all checks passed"
