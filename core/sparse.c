@@ -4,8 +4,8 @@
  * the dense workspaces of cholmod_solve2, so that the iteration loops of
  * stage 1 (interior point, C*C' + beta*I) and stage 2 (Newton, symmetric
  * Hessian) allocate nothing: the pattern is analysed once, later calls only
- * refresh values and refactor. CHOLMOD's own defaults choose the ordering
- * (AMD, METIS when it pays off) and supernodal vs simplicial.
+ * refresh values and refactor. Ordering: AMD (see cm_sparse_create);
+ * always supernodal LL'.
  */
 #include "sparse.h"
 #include "error.h"
@@ -42,6 +42,13 @@ cm_status cm_sparse_create(cm_sparse_kind kind, int32_t n_rows, int32_t n_cols,
     /* Always LL' (supernodal): a simplicial LDL' would factor an indefinite
      * matrix without complaint, and Newton must know when that happens. */
     s->common.supernodal = CHOLMOD_SUPERNODAL;
+    /* AMD only. CHOLMOD's default also tries METIS when AMD's factor looks
+     * expensive (flops / nnz(L) >= 500): on 1.45M faces METIS cut the
+     * flops 3x but each analysis took 8-11 s against AMD's 1-1.7 s, and
+     * with ~12 factorizations in the pipeline the METIS trials made the
+     * whole run 78 s instead of 56 s (measured). */
+    s->common.nmethods = 1;
+    s->common.method[0].ordering = CHOLMOD_AMD;
     size_t nnz = (size_t)colptr[n_cols];
     s->A = cholmod_allocate_sparse((size_t)n_rows, (size_t)n_cols, nnz, 1, 1,
                                    kind == CM_SPARSE_SYMMETRIC_UPPER ? 1 : 0,

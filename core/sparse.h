@@ -4,7 +4,7 @@
  * triangle in compressed-column form with a fixed pattern (Newton's
  * Hessian); (2) C*C' + beta*I for a rectangular C with a fixed pattern (the
  * interior-point Schur complement). In both, the pattern is analysed once
- * (AMD/METIS ordering, supernodal symbolic factorization) and every later
+ * (AMD ordering, supernodal symbolic factorization) and every later
  * factorization only refreshes the values. One cm_sparse per thread.
  */
 #ifndef CM_SPARSE_H
