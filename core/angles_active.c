@@ -91,13 +91,14 @@
  * Memory: O(nf) arrays allocated before the loop; inside it only a
  * pattern change reallocates (the pattern arrays and the cm_sparse).
  * Progress and cancellation: besides the report at the top of each
- * iteration, one iteration reports (and can be canceled) after a pattern
- * analysis, before and after each factorization, before every solve and
- * every PCG iteration: on 1.45M faces one iteration takes
- * seconds, and a job's time limit must stop it within about one
- * factorization (CHOLMOD itself cannot be interrupted). The reports change
- * nothing else, so the result stays bit-reproducible; their fraction
- * advances within an iteration but stays below the next one's.
+ * iteration, one iteration reports (and can be canceled) after building a
+ * new pattern, before and after each factorization, before every solve and
+ * at every PCG iteration after the first: on 1.45M faces one iteration
+ * takes seconds, and a job's time limit must stop it within about one
+ * factorization (CHOLMOD itself cannot be interrupted; the first one also
+ * does the symbolic analysis). The reports change nothing else, so the
+ * result stays bit-reproducible; their fraction advances within an
+ * iteration but stays below the next one's.
  */
 #include "angles.h"
 #include "error.h"

@@ -56,8 +56,13 @@
  * crowded below round-off, where no tolerance is reachable) ran for 8
  * minutes before, at up to 9 solves of 20000 sweeps per bad face. When the budget is spent the remaining faces
  * go to the kernel sweeps (at most KERNEL_SWEEPS passes of O(nf + moves))
- * and the report says so (budget_exhausted). The progress callback, when
- * given, is asked between faces and can cancel.
+ * and the report says so (budget_exhausted). cm_repair_params.work_budget
+ * replaces the default budget (tests use a small one). The progress
+ * callback, when given, is asked between faces, every TICK_WORK row entries
+ * inside a region solve (one solve can take the whole budget: ~0.5 s) and
+ * every KERNEL_TICK kernel moves, and can cancel; a region solve stopped
+ * that way is undone. The reports depend on work counts only, never on
+ * time, so the result does not depend on them.
  * On CM_ERR_NOMEM the UVs hold the moves accepted so far, each of which left
  * every face it touched good: never worse than the input.
  */
@@ -76,6 +81,9 @@
 #define KERNEL_SWEEPS 50
 #define WORK_BASE 2e8          /* Gauss-Seidel row entries, whatever the size */
 #define WORK_PER_FACE 200.0    /* ... plus this many per face */
+#define TICK_WORK 1e7          /* row entries between progress reports in a
+                                  region solve (~0.02 s) */
+#define KERNEL_TICK 16384      /* kernel moves between progress reports */
 
 typedef struct ctx {
     const double *pos3;
@@ -103,6 +111,9 @@ typedef struct ctx {
     size_t nring, cap_ring;
     cm_repair_report *rep;
     double work_left;        /* Gauss-Seidel row entries still allowed */
+    double tick_work;        /* row entries since the last report in a solve */
+    double frac;             /* progress fraction of the current face */
+    int canceled;            /* the callback asked to stop inside a solve */
     const cm_progress *progress;
 } ctx;
 
@@ -436,9 +447,14 @@ static double gauss_seidel(ctx *c, int *sweeps)
             u[1] = ny;
         }
         if (delta != delta || delta > 1e6) { it++; break; } /* diverging: give up, validation rejects */
+        c->tick_work += entries;
+        if (c->tick_work >= TICK_WORK) {
+            c->tick_work = 0;
+            if (cm_progress_tick(c->progress, CM_STAGE_REPAIR, c->frac)) { c->canceled = 1; it++; break; }
+        }
     }
     c->work_left -= entries * it;
-    if (max_sweeps < GS_MAX_SWEEPS && !(delta <= GS_TOL)) c->rep->budget_exhausted = 1;
+    if (!c->canceled && max_sweeps < GS_MAX_SWEEPS && !(delta <= GS_TOL)) c->rep->budget_exhausted = 1;
     *sweeps = it;
     return delta;
 }
@@ -475,6 +491,10 @@ static cm_status repair_face_tutte(ctx *c, int32_t f)
         double res = gauss_seidel(c, &sweeps);
         c->rep->rounds++;
         c->rep->solver_sweeps += sweeps;
+        if (c->canceled) {
+            restore_region(c);
+            return CM_ERR_CANCELED;
+        }
         int ok = 1;
         for (int32_t i = 0; i < c->nS && ok; i++) ok = vertex_ok(c, c->S[i]);
         if (ok) ok = ring_ok(c);
@@ -583,14 +603,15 @@ static int kernel_move(ctx *c, int32_t v)
 /* Sweeps of kernel moves over the non-fixed vertices of bad faces; when a
  * sweep moves nothing, one sweep over their neighbours too (moving a
  * neighbour into its own kernel can open up the kernel of a fold vertex). */
-static cm_status kernel_sweeps(ctx *c)
+static cm_status kernel_sweeps(ctx *c, int pass, int passes)
 {
     int32_t *cand = NULL;
     size_t ncand = 0, cap = 0;
     int widen = 0;
     cm_status st = CM_OK;
     for (int sweep = 0; sweep < KERNEL_SWEEPS; sweep++) {
-        if (cm_progress_tick(c->progress, CM_STAGE_REPAIR, 0.5 + 0.5 * sweep / KERNEL_SWEEPS)) {
+        double frac = 0.5 + 0.5 * (pass + (double)sweep / KERNEL_SWEEPS) / passes;
+        if (cm_progress_tick(c->progress, CM_STAGE_REPAIR, frac)) {
             st = CM_ERR_CANCELED;
             goto out;
         }
@@ -622,6 +643,10 @@ static cm_status kernel_sweeps(ctx *c)
         c->rep->rounds++;
         int any = 0;
         for (size_t i = 0; i < ncand; i++) {
+            if (i > 0 && i % KERNEL_TICK == 0 && cm_progress_tick(c->progress, CM_STAGE_REPAIR, frac)) {
+                st = CM_ERR_CANCELED;
+                goto out;
+            }
             int r = kernel_move(c, cand[i]);
             if (r < 0) { st = CM_ERR_NOMEM; goto out; }
             any |= r;
@@ -651,16 +676,27 @@ cm_status cm_repair_flips(const double *pos3, int32_t nv, const int32_t *tri, in
                           const uint8_t *fixed, double *uv,
                           cm_repair_report *rep, cm_error *err)
 {
-    return cm_repair_flips_progress(pos3, nv, tri, nf, fixed, uv, NULL, rep, err);
+    return cm_repair_flips_params(pos3, nv, tri, nf, fixed, uv, NULL, NULL, rep, err);
 }
 
 cm_status cm_repair_flips_progress(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
                                    const uint8_t *fixed, double *uv, const cm_progress *progress,
                                    cm_repair_report *rep, cm_error *err)
 {
+    return cm_repair_flips_params(pos3, nv, tri, nf, fixed, uv, NULL, progress, rep, err);
+}
+
+cm_status cm_repair_flips_params(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                                 const uint8_t *fixed, double *uv, const cm_repair_params *params,
+                                 const cm_progress *progress, cm_repair_report *rep, cm_error *err)
+{
     cm_repair_report local;
     if (!rep) rep = &local;
     memset(rep, 0, sizeof *rep);
+    double budget = params ? params->work_budget : 0;
+    if (!(budget >= 0) || !isfinite(budget))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_repair_flips: work budget %g must be >= 0 (0: default)",
+                       budget);
     if (!pos3 || !tri || !uv)
         return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "cm_repair_flips: NULL argument");
     if (nv <= 0 || nf <= 0)
@@ -674,7 +710,9 @@ cm_status cm_repair_flips_progress(const double *pos3, int32_t nv, const int32_t
     memset(&c, 0, sizeof c);
     c.pos3 = pos3; c.tri = tri; c.nv = nv; c.nf = nf; c.user_fixed = fixed; c.uv = uv; c.rep = rep;
     c.progress = progress;
-    c.work_left = WORK_BASE + WORK_PER_FACE * nf;
+    if (budget == 0) budget = WORK_BASE + WORK_PER_FACE * nf;
+    c.work_left = budget;
+    rep->work_budget = budget;
     double sum = 0;
     for (int32_t f = 0; f < nf; f++) {
         double a = fabs(area(&c, f));
@@ -705,14 +743,15 @@ cm_status cm_repair_flips_progress(const double *pos3, int32_t nv, const int32_t
         c.free_boundary = pass == 1;
         for (int32_t f = 0; f < nf && st == CM_OK && !canceled; f++) {
             if (!bad(&c, f)) continue;
-            st = repair_face_tutte(&c, f);
-            canceled = cm_progress_tick(progress, CM_STAGE_REPAIR, 0.5 * (pass + (double)f / nf) / passes);
+            c.frac = 0.5 * (pass + (double)f / nf) / passes;
+            st = repair_face_tutte(&c, f);   /* CM_ERR_CANCELED from inside a solve */
+            if (st == CM_OK) canceled = cm_progress_tick(progress, CM_STAGE_REPAIR, c.frac);
         }
     }
     if (canceled) st = CM_ERR_CANCELED;
     for (int pass = 0; pass < passes && st == CM_OK; pass++) {
         c.free_boundary = pass == 1;
-        st = kernel_sweeps(&c);
+        st = kernel_sweeps(&c, pass, passes);
     }
 
     if (st == CM_OK) {
@@ -727,7 +766,7 @@ cm_status cm_repair_flips_progress(const double *pos3, int32_t nv, const int32_t
     free(c.vf_off); free(c.vf); free(c.boundary); free(c.moved); free(c.mark);
     free(c.S); free(c.saved); free(c.row_off); free(c.simrow); free(c.col); free(c.wt); free(c.wf);
     free(c.ring); free(c.ring_wind);
-    rep->work = WORK_BASE + WORK_PER_FACE * nf - c.work_left;
+    rep->work = budget - c.work_left;
     if (st == CM_ERR_CANCELED) return cm_fail(err, st, 0, -1, "canceled during repair");
     if (st != CM_OK)
         return cm_fail(err, st, 0, -1, "out of memory repairing %lld bad faces", (long long)nbad);

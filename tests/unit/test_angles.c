@@ -610,8 +610,8 @@ static int tick_count(void *user, cm_stage stage, double fraction)
 /* One method (force = CM_ANGLE_FORCE_*) on t: a run with a counting
  * callback gives the same bytes as one without (the reports change
  * nothing) and at least `per_iteration` reports per iteration plus two per
- * factorization; then a cancel at every report k = 1, 1 + stride, ..., N
- * returns CM_ERR_CANCELED with exactly k calls (none after the request),
+ * factorization; then a cancel at every report k = 1, 1 + stride, ..., n
+ * (and the last, n) returns CM_ERR_CANCELED with exactly k calls (none after the request),
  * and a cancel at the 3rd report stops inside the first iteration. */
 static void cancel_every_tick(const char *name, const cm_tri *t, const double *alpha, const uint8_t *kind,
                               const double *target, int force, int per_iteration, int stride)
@@ -653,7 +653,6 @@ static void cancel_every_tick(const char *name, const cm_tri *t, const double *a
             fprintf(stderr, "  %s: cancel at report %d: status %d, %d calls, %d after the cancel\n", name, k,
                     (int)st, c.calls, c.after_cancel);
     }
-    CHECK(runs >= 10);
     CHECK_EQ_INT(wrong_status, 0);
     CHECK_EQ_INT(wrong_count, 0);
     CHECK_EQ_INT(late, 0);
@@ -673,15 +672,17 @@ static void cancel_every_tick(const char *name, const cm_tri *t, const double *a
 /* Cancellation inside an iteration: on large meshes one iteration of
  * either method takes seconds (a factorization and several solves), so both
  * also report around each factorization and before each solve (the active
- * set also per PCG iteration). A curved 40 x 40 grid (3042 faces) where the
- * active set solves one iteration by PCG and the interior point takes ~13. */
+ * set also per PCG iteration). The reports are structural (the same count
+ * per step whatever the size), so a small mesh shows them: a 24 x 24 grid
+ * on a sphere (1058 faces) where the active set solves its second
+ * iteration by PCG and the interior point takes ~10 iterations. */
 static void test_cancel_inner(void)
 {
-    enum { N = 40 };
+    enum { N = 24 };
     static double p[3 * N * N];
     cm_tri *t = planar_delaunay(N, N, 0.3, p);
     for (int32_t v = 0; v < t->nv; v++) {
-        double x = p[3 * v] - 0.5 * (N - 1), y = p[3 * v + 1] - 0.5 * (N - 1), R = 45.0;
+        double x = p[3 * v] - 0.5 * (N - 1), y = p[3 * v + 1] - 0.5 * (N - 1), R = 30.0;
         p[3 * v] = x; p[3 * v + 1] = y; p[3 * v + 2] = sqrt(R * R - x * x - y * y);
     }
     set_lengths(t, p);

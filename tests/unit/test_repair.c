@@ -1,6 +1,9 @@
 /* test_repair.c - tests of core/repair.c: folds made by hand on planar and
  * curved grids are repaired with few moved vertices; faces with only fixed
- * vertices are reported, not touched; the result is deterministic. */
+ * vertices are reported, not touched; the result is deterministic. The work
+ * budget of the region solves (cm_repair_params.work_budget) and
+ * cancellation through the progress callback, on a grid whose interior UVs
+ * are scrambled (test_budget, test_cancel). */
 #include "repair.h"
 #include "distortion.h"
 #include "testlib.h"
@@ -407,6 +410,242 @@ static void test_natural_boundary(void)
     free_grid(&g);
 }
 
+/* Interior UVs replaced by uniform random points in the grid's square
+ * (fixed seed): nearly every interior face folds. The boundary stays. */
+static void scramble(grid *g, uint64_t seed)
+{
+    uint64_t s = seed;
+    for (int32_t v = 0; v < g->nv; v++) {
+        if (g->boundary[v]) continue;
+        for (int k = 0; k < 2; k++) {
+            s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+            g->uv[2 * v + k] = (g->n - 1) * ((double)(s >> 11) / 9007199254740992.0);
+        }
+    }
+}
+
+static int64_t count_nonfinite(const grid *g)
+{
+    int64_t n = 0;
+    for (int32_t i = 0; i < 2 * g->nv; i++) n += !isfinite(g->uv[i]);
+    return n;
+}
+
+/* Largest row count of one region's system: a region is at most every
+ * vertex, its rows have one entry per vertex and two per incident face. */
+static double max_region_entries(const grid *g) { return (double)g->nv + 6.0 * g->nf; }
+
+/* The budget: by default (2e8 + 200 nf) a 30 x 30 scrambled grid is
+ * repaired without exhausting it; with exactly the work that took, the
+ * same bytes come out and the flag stays 0; one row entry less and the
+ * flag is set; a budget of a twentieth leaves the rest to the kernel
+ * sweeps, spends the budget to within one sweep, and still ends finite
+ * with no more flips than before. */
+static void test_budget(void)
+{
+    grid g = make_grid(30, 1.0);
+    scramble(&g, 12345);
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    int64_t before = flipped(&g);
+    CHECK(before > g.nf / 4);
+    size_t bytes = 2 * sizeof(double) * (size_t)g.nv;
+    double *ref = malloc(bytes);
+    cm_repair_report rep, r2;
+    cm_error err;
+
+    /* default budget, through the old entry point and the new one */
+    double t0 = cm_now_test();
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, &err), CM_OK);
+    double dt = cm_now_test() - t0;
+    printf("scrambled 30x30, default budget (%.3f s): flipped %lld -> %lld, rounds %d, sweeps %lld, kernel %lld, "
+           "work %.4g of %.4g, exhausted %d\n", dt, (long long)rep.flipped_before, (long long)rep.flipped_after,
+           rep.rounds, (long long)rep.solver_sweeps, (long long)rep.kernel_moves, rep.work, rep.work_budget,
+           rep.budget_exhausted);
+    CHECK_EQ_INT(rep.flipped_before, before);
+    CHECK_EQ_INT(rep.flipped_after, 0);
+    CHECK_EQ_INT(flipped(&g), 0);
+    CHECK_EQ_INT(count_nonfinite(&g), 0);
+    CHECK_EQ_INT(rep.budget_exhausted, 0);
+    CHECK(rep.work_budget == 2e8 + 200.0 * g.nf);
+    CHECK(rep.work > 0);
+    CHECK_LE(rep.work, rep.work_budget);
+    /* each sweep costs at least one entry per region vertex */
+    CHECK(rep.work >= (double)rep.solver_sweeps);
+    memcpy(ref, g.uv, bytes);
+    memcpy(g.uv, g.uv0, bytes);
+    cm_repair_params prm = {0};
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &r2, &err), CM_OK);
+    CHECK(memcmp(ref, g.uv, bytes) == 0);
+    CHECK(r2.work == rep.work);
+
+    /* exactly the work spent: the same solves, the same result */
+    memcpy(g.uv, g.uv0, bytes);
+    prm.work_budget = rep.work;
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &r2, &err), CM_OK);
+    CHECK_EQ_INT(r2.budget_exhausted, 0);
+    CHECK(r2.work == rep.work);
+    CHECK(r2.work_budget == rep.work);
+    CHECK(memcmp(ref, g.uv, bytes) == 0);
+    /* one entry less: the last solve stops a sweep short */
+    memcpy(g.uv, g.uv0, bytes);
+    prm.work_budget = rep.work - 1;
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &r2, &err), CM_OK);
+    CHECK_EQ_INT(r2.budget_exhausted, 1);
+    CHECK_LE(r2.work, prm.work_budget);
+    CHECK_EQ_INT(count_nonfinite(&g), 0);
+    CHECK_EQ_INT(r2.flipped_after, flipped(&g));
+
+    /* a twentieth */
+    memcpy(g.uv, g.uv0, bytes);
+    prm.work_budget = floor(rep.work / 20);
+    t0 = cm_now_test();
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &r2, &err), CM_OK);
+    dt = cm_now_test() - t0;
+    printf("scrambled 30x30, budget %.4g (%.3f s): flipped %lld -> %lld, rounds %d, sweeps %lld, kernel %lld, "
+           "work %.4g, exhausted %d\n", prm.work_budget, dt, (long long)r2.flipped_before,
+           (long long)r2.flipped_after, r2.rounds, (long long)r2.solver_sweeps, (long long)r2.kernel_moves, r2.work,
+           r2.budget_exhausted);
+    CHECK_EQ_INT(r2.budget_exhausted, 1);
+    CHECK_LE(r2.work, prm.work_budget);
+    CHECK(prm.work_budget - r2.work < max_region_entries(&g));
+    /* the first region solve spends it all (a twentieth of what the default
+     * run's needed); after it only kernel sweeps, at most 50 */
+    CHECK(r2.solver_sweeps > 0);
+    CHECK(r2.kernel_moves > 0);
+    CHECK_LE(r2.rounds, 1 + 50);
+    CHECK_EQ_INT(count_nonfinite(&g), 0);
+    CHECK_EQ_INT(r2.flipped_after, flipped(&g));
+    CHECK_LE(r2.flipped_after, before);
+    /* boundary untouched */
+    int moved_fixed = 0;
+    for (int32_t v = 0; v < g.nv; v++)
+        moved_fixed += g.boundary[v] && (g.uv[2 * v] != g.uv0[2 * v] || g.uv[2 * v + 1] != g.uv0[2 * v + 1]);
+    CHECK_EQ_INT(moved_fixed, 0);
+    /* deterministic under a budget too */
+    memcpy(ref, g.uv, bytes);
+    memcpy(g.uv, g.uv0, bytes);
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &rep, &err), CM_OK);
+    CHECK(memcmp(ref, g.uv, bytes) == 0);
+    CHECK(rep.work == r2.work);
+
+    /* bad budgets */
+    prm.work_budget = -1;
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &rep, &err),
+                 CM_ERR_BAD_OPTION);
+    prm.work_budget = NAN;
+    CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &prm, NULL, &rep, &err),
+                 CM_ERR_BAD_OPTION);
+    free(ref);
+    free_grid(&g);
+}
+
+/* Cancels at call `at` (0: never), snapshots the UVs there and counts
+ * calls after it, which must not come. Fractions in [0, 1], never back. */
+typedef struct cancel_log {
+    int calls, at, after, backwards;
+    double last;
+    const grid *g;
+    double *snap;
+} cancel_log;
+
+static int cancel_cb(void *user, cm_stage stage, double fraction)
+{
+    cancel_log *l = user;
+    CHECK_EQ_INT(stage, CM_STAGE_REPAIR);
+    CHECK(fraction >= 0 && fraction <= 1);
+    if (l->at > 0 && l->calls >= l->at) { l->after++; return 1; }
+    if (fraction < l->last) l->backwards++;
+    l->last = fraction;
+    if (++l->calls != l->at) return 0;
+    memcpy(l->snap, l->g->uv, 2 * sizeof(double) * (size_t)l->g->nv);
+    return 1;
+}
+
+/* Cancel at call k: CM_ERR_CANCELED, exactly k calls, finite UVs with no
+ * more flips than the input, and the UVs as they were when the cancel was
+ * asked (nothing moves afterwards) - or, with in_solve, as they were before
+ * the solve that was running then (the input's: it is undone), which
+ * differ from the snapshot since that solve had moved vertices. */
+static void cancel_run(grid *g, const cm_repair_params *prm, int k, int in_solve, const char *what)
+{
+    size_t bytes = 2 * sizeof(double) * (size_t)g->nv;
+    memcpy(g->uv, g->uv0, bytes);
+    int64_t before = flipped(g);
+    cancel_log l = {0, k, 0, 0, 0.0, g, malloc(bytes)};
+    cm_progress pr = {cancel_cb, &l};
+    cm_repair_report rep;
+    cm_error err;
+    double t0 = cm_now_test();
+    cm_status st = cm_repair_flips_params(g->pos, g->nv, g->tri, g->nf, g->boundary, g->uv, prm, &pr, &rep, &err);
+    double dt = cm_now_test() - t0;
+    CHECK_EQ_INT(st, CM_ERR_CANCELED);
+    CHECK_EQ_INT(l.calls, k);
+    CHECK_EQ_INT(l.after, 0);
+    if (in_solve) {
+        CHECK(memcmp(g->uv0, g->uv, bytes) == 0);
+        CHECK(memcmp(l.snap, g->uv, bytes) != 0);
+    } else {
+        CHECK(memcmp(l.snap, g->uv, bytes) == 0);
+    }
+    CHECK_EQ_INT(count_nonfinite(g), 0);
+    CHECK_LE(flipped(g), before);
+    CHECK_LE(rep.work, rep.work_budget);
+    printf("  %s: canceled at call %d after %.3f s, work %.4g, flipped %lld -> %lld\n", what, k, dt, rep.work,
+           (long long)before, (long long)flipped(g));
+    free(l.snap);
+}
+
+/* Cancellation: with the default budget the one big region solve of the
+ * scrambled grid reports from inside (every 1e7 row entries), so a cancel
+ * at the first call stops it and undoes it (the UVs are the input's);
+ * with a small budget the calls come between faces and from the kernel
+ * sweeps, and a cancel at any of them stops at once. */
+static void test_cancel(void)
+{
+    grid g = make_grid(30, 1.0);
+    scramble(&g, 12345);
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    size_t bytes = 2 * sizeof(double) * (size_t)g.nv;
+    double *ref = malloc(bytes);
+    cm_repair_report rep, r2;
+    cm_error err;
+    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, &err), CM_OK);
+    memcpy(ref, g.uv, bytes);
+    CHECK(rep.work >= 2e7);   /* precondition: at least two reports inside the solve */
+
+    cm_repair_params def = {0}, small = {0};
+    small.work_budget = floor(rep.work / 20);
+    const cm_repair_params *sets[2] = {&def, &small};
+    const char *names[2] = {"default budget", "small budget"};
+    for (int s = 0; s < 2; s++) {
+        /* never canceled: same bytes as without a callback */
+        memcpy(g.uv, g.uv0, bytes);
+        cancel_log l = {0, 0, 0, 0, 0.0, &g, NULL};
+        cm_progress pr = {cancel_cb, &l};
+        CHECK_EQ_INT(cm_repair_flips_params(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, sets[s], &pr, &r2, &err),
+                     CM_OK);
+        if (s == 0) {
+            CHECK(memcmp(ref, g.uv, bytes) == 0);
+            CHECK(r2.work == rep.work);
+        }
+        CHECK_EQ_INT(l.backwards, 0);
+        int n = l.calls;
+        printf("scrambled 30x30, %s: %d progress calls, work %.4g\n", names[s], n, r2.work);
+        if (s == 0) {
+            /* inside the solve: one call per 1e7 entries, before any face is done */
+            CHECK(n >= 2);
+            cancel_run(&g, sets[s], 1, 1, names[s]);
+            cancel_run(&g, sets[s], 2, 1, names[s]);
+        } else {
+            CHECK(n >= 10);
+            int ks[5] = {1, 3, n / 2, n - 1, n};
+            for (int i = 0; i < 5; i++) cancel_run(&g, sets[s], ks[i], 0, names[s]);
+        }
+    }
+    free(ref);
+    free_grid(&g);
+}
+
 static void test_errors(void)
 {
     grid g = make_grid(4, 0);
@@ -429,6 +668,8 @@ int main(void)
     test_kernel_fallback();
     test_fixed_only();
     test_natural_boundary();
+    test_budget();
+    test_cancel();
     test_errors();
     return cm_test_finish("repair");
 }
