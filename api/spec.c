@@ -3,7 +3,8 @@
  *
  * The spec carries the same choices as the CLI (boundary kind, corners with
  * turning angles, curvatures, disk centre, triangulation, normalisation,
- * welding, glTF primitive, output format). Boundary kinds follow the paper:
+ * welding, glTF primitive, output format, keeping a folded map, and the
+ * angle solver's weights and margins under "solver"). Boundary kinds follow the paper:
  * natural and prescribed curvature are section 2.3, the polygon is the
  * curvature case with the turning angle kappa_i = pi - (angle sum) at a few
  * corners and 0 elsewhere, the disk is section 2.3.1. Turning angles are in
@@ -37,6 +38,10 @@
 #define SPEC_MAX_INDEX 2147483647LL /* vertex and glTF indices are int32 */
 #define SPEC_PATH_MAX 256           /* longer paths stop at an ancestor */
 #define SPEC_KEY_MAX 64             /* longer member names stop the path too */
+/* The margins core/angles.c accepts (it refuses others with
+ * CM_ERR_BAD_OPTION when the job runs; here the client hears at submit). */
+#define SPEC_ANGLE_MARGIN_MAX (M_PI / 6)
+#define SPEC_THETA_MARGIN_MAX (M_PI / 2)
 
 /* ---- JSON paths ---------------------------------------------------------- */
 
@@ -491,6 +496,49 @@ static cm_status parse_gltf(const json_t *v, spec_path *p, cm_spec *s, cm_error 
     return CM_OK;
 }
 
+/* A margin in radians: finite, > 0 and < max. 0 (cm_options' "default")
+ * is refused: omitting the member is how a spec asks for the default. */
+static cm_status get_margin(const json_t *v, const spec_path *p, double max, const char *max_name,
+                            double *out, cm_error *err)
+{
+    double x = 0;
+    cm_status st = get_number(v, p, -1, &x, err);
+    if (st != CM_OK) return st;
+    if (!(x > 0 && x < max))
+        return bad(err, p, -1, "margin %.17g is not in (0, %s) radians (omit it for the default)", x,
+                   max_name);
+    *out = x;
+    return CM_OK;
+}
+
+/* "solver": {"unweighted": b, "angle_margin": r, "theta_margin": r}, the
+ * CLI's --unweighted, --angle-margin and --theta-margin. */
+static cm_status parse_solver(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
+{
+    if (!json_is_object(v))
+        return bad(err, p, -1, "expected an object {\"unweighted\": B, \"angle_margin\": R, "
+                   "\"theta_margin\": R}, got %s", type_name(v));
+    const char *key;
+    size_t klen;
+    json_t *x;
+    json_object_keylen_foreach((json_t *)v, key, klen, x) {
+        path_mark m = path_save(p);
+        path_push_key(p, key, klen);
+        cm_status st;
+        if (klen == 10 && !memcmp(key, "unweighted", 10))
+            st = get_bool(x, p, &s->options.unweighted_angles, err);
+        else if (klen == 12 && !memcmp(key, "angle_margin", 12))
+            st = get_margin(x, p, SPEC_ANGLE_MARGIN_MAX, "pi/6", &s->options.angle_margin, err);
+        else if (klen == 12 && !memcmp(key, "theta_margin", 12))
+            st = get_margin(x, p, SPEC_THETA_MARGIN_MAX, "pi/2", &s->options.theta_margin, err);
+        else
+            st = bad(err, p, -1, "unknown field (expected unweighted, angle_margin, theta_margin)");
+        if (st != CM_OK) return st;
+        path_restore(p, m);
+    }
+    return CM_OK;
+}
+
 /* Which boundary kinds use a member. */
 static cm_status check_allowed(const char *member, cm_boundary_kind kind, spec_path *p, cm_error *err)
 {
@@ -632,12 +680,16 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
             st = get_bool(v, &path, &s->weld, err);
         } else if (!strcmp(key, "gltf")) {
             st = parse_gltf(v, &path, s, err);
+        } else if (!strcmp(key, "keep_folded")) {
+            st = get_bool(v, &path, &s->options.keep_folded, err);
+        } else if (!strcmp(key, "solver")) {
+            st = parse_solver(v, &path, s, err);
         } else if (!strcmp(key, "output")) {
             if ((st = get_enum(v, &path, OUTPUT_NAMES, 3, &k, err)) == CM_OK)
                 snprintf(s->output, sizeof s->output, "%s", OUTPUT_NAMES[k]);
         } else {
             st = bad(err, &path, -1, "unknown field (expected boundary, corners, kappa, center, "
-                     "triangulation, normalize, weld, gltf, output)");
+                     "triangulation, normalize, weld, gltf, output, keep_folded, solver)");
         }
         if (st != CM_OK) goto done;
     }
@@ -700,8 +752,22 @@ json_t *cm_spec_to_json(const cm_spec *s)
         fail |= json_object_set_new(j, "gltf", json_pack("{s:i,s:i}", "mesh", s->mesh_index,
                                                          "primitive", s->primitive_index));
     if (curv) fail |= json_object_set_new(j, "kappa", list);
+    /* keep_folded and solver only when they differ from the defaults: a spec
+     * written before they existed keeps its canonical text, so job records
+     * and Idempotency-Key hashes made then still match. */
+    if (o->keep_folded) fail |= json_object_set_new(j, "keep_folded", json_true());
     fail |= json_object_set_new(j, "normalize", json_boolean(o->normalize));
     if (s->output[0]) fail |= json_object_set_new(j, "output", json_string(s->output));
+    if (o->unweighted_angles || o->angle_margin > 0 || o->theta_margin > 0) {
+        json_t *sv = json_object();
+        if (!sv) fail = 1;
+        else {
+            if (o->angle_margin > 0) fail |= json_object_set_new(sv, "angle_margin", json_real(o->angle_margin));
+            if (o->theta_margin > 0) fail |= json_object_set_new(sv, "theta_margin", json_real(o->theta_margin));
+            if (o->unweighted_angles) fail |= json_object_set_new(sv, "unweighted", json_true());
+            fail |= json_object_set_new(j, "solver", sv);
+        }
+    }
     fail |= json_object_set_new(j, "triangulation",
         json_string(TRIANGULATION_NAMES[o->triangulation == CM_TRIANGULATION_INPUT]));
     if (s->weld >= 0) fail |= json_object_set_new(j, "weld", json_boolean(s->weld));
@@ -758,6 +824,20 @@ json_t *cm_spec_schema(void)
     json_t *corner = ref_schema("a boundary corner", "turning", turning, 0);
     json_t *kappa = ref_schema("a boundary vertex with its curvature", "value", kvalue, 1);
     json_t *center = ref_schema("the vertex mapped to the centre of the disk", NULL, NULL, 0);
+    json_t *solver = json_pack(
+        "{s:s,s:b,s:s,s:{s:{s:s,s:b,s:s},s:{s:s,s:i,s:f,s:s},s:{s:s,s:i,s:f,s:s}}}",
+        "type", "object", "additionalProperties", 0,
+        "description", "the angle solver's choices, as the CLI's --unweighted, --angle-margin and "
+                       "--theta-margin; each member omitted means the default",
+        "properties",
+        "unweighted", "type", "boolean", "default", 0,
+            "description", "angle QP with the paper's plain sum of squares (default: weights "
+                           "1/alpha^2, which protect small angles)",
+        "angle_margin", "type", "number", "exclusiveMinimum", 0, "exclusiveMaximum", SPEC_ANGLE_MARGIN_MAX,
+            "description", "positivity margin of the angle QP: every corner angle >= it, radians "
+                           "(default 1e-3)",
+        "theta_margin", "type", "number", "exclusiveMinimum", 0, "exclusiveMaximum", SPEC_THETA_MARGIN_MAX,
+            "description", "Delaunay margin: every intersection angle theta >= it, radians (default 1e-4)");
     json_t *props = json_pack(
         "{s:{s:s,s:[s,s,s,s,s],s:s,s:s},"
         " s:{s:s,s:o,s:s},"
@@ -767,7 +847,9 @@ json_t *cm_spec_schema(void)
         " s:{s:s,s:b,s:s},"
         " s:{s:s,s:s},"
         " s:{s:s,s:b,s:[s],s:{s:{s:s,s:i,s:I},s:{s:s,s:i,s:I,s:i}},s:s},"
-        " s:{s:s,s:[s,s,s],s:s}}",
+        " s:{s:s,s:[s,s,s],s:s},"
+        " s:{s:s,s:b,s:s},"
+        " s:o}",
         "boundary", "type", "string", "enum", "natural", "curvature", "polygon", "rectangle", "disk",
             "default", "natural",
             "description", "natural: free boundary; curvature: kappa per boundary vertex (others 0, "
@@ -794,7 +876,11 @@ json_t *cm_spec_schema(void)
                 "default", 0,
             "description", "which glTF primitive to map (default: the only triangle primitive)",
         "output", "type", "string", "enum", "glb", "gltf", "obj",
-            "description", "format of the result (default: the input's format)");
+            "description", "format of the result (default: the input's format)",
+        "keep_folded", "type", "boolean", "default", 0,
+            "description", "return the map even if flipped or collapsed faces remain after repair "
+                           "(the statistics count them); false: such a job fails with code \"folded\"",
+        "solver", solver);
     json_t *rules = json_pack("[o,o,o,o,o]",
         when("natural", json_pack("{s:{s:b,s:b,s:b}}", "properties", "corners", 0, "kappa", 0, "center", 0)),
         when("curvature", json_pack("{s:[s],s:{s:b,s:b,s:{s:i}}}", "required", "kappa",

@@ -9,7 +9,11 @@
  *    "normalize": true,
  *    "weld": true,                       (OBJ: default false; glTF: default true)
  *    "gltf": {"mesh": 0, "primitive": 0},
- *    "output": "glb" | "gltf" | "obj"}   (default: the input's format)
+ *    "output": "glb" | "gltf" | "obj",   (default: the input's format)
+ *    "keep_folded": false,               (true: a folded map is returned, not CM_ERR_FOLDED)
+ *    "solver": {"unweighted": false,     (CLI --unweighted)
+ *               "angle_margin": 1e-3,    (radians, in (0, pi/6); omitted: the solver's default)
+ *               "theta_margin": 1e-4}}   (radians, in (0, pi/2); omitted: the solver's default)
  *
  * No spec, or {}, means natural boundary with the defaults. Unknown fields
  * and wrong types are refused with the field's JSON path ("$.corners[2].turning").
@@ -36,15 +40,19 @@ typedef struct cm_spec {
  * is the position in "corners"/"kappa" for errors inside one, else -1.
  * Checked here besides types: polygon turning angles sum to 360 degrees,
  * curvatures to 2 pi (1e-9 rad, as core/boundary.c), a rectangle has 0 or
- * 4 corners, a vertex index is named once. Caller frees with cm_spec_free. */
+ * 4 corners, a vertex index is named once, the margins are in the ranges
+ * core/angles.c accepts. Caller frees with cm_spec_free. */
 cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *err);
 void cm_spec_free(cm_spec *s); /* accepts NULL */
 
 /* The spec as canonical JSON (for job records and idempotency checks):
  * members in sorted order, defaults explicit ("boundary", "normalize",
  * "triangulation" always; a rectangle corner's "turning": 90), members the
- * boundary kind does not use left out, and "weld", "gltf", "output" only
- * when given (their defaults depend on the upload's format). Two specs that
+ * boundary kind does not use left out, "weld", "gltf", "output" only
+ * when given (their defaults depend on the upload's format), "keep_folded"
+ * and the "solver" members only when not the default (so canonical texts
+ * from before they existed stay the same; a margin given equal to the
+ * solver's default still differs from none). Two specs that
  * mean the same give the same document, and the document parses back to
  * itself. Caller owns the reference; NULL on allocation failure. */
 json_t *cm_spec_to_json(const cm_spec *s);

@@ -62,6 +62,9 @@ static void test_defaults(void)
         CHECK_EQ_INT(s->weld, -1);
         CHECK_EQ_INT(s->has_primitive, 0);
         CHECK_EQ_INT(s->output[0], 0);
+        CHECK_EQ_INT(s->options.keep_folded, 0);
+        CHECK_EQ_INT(s->options.unweighted_angles, 0);
+        CHECK(s->options.angle_margin == 0 && s->options.theta_margin == 0);
         char *t = cm_spec_canonical_text(s);
         CHECK(t && !strcmp(t, "{\"boundary\":\"natural\",\"normalize\":false,\"triangulation\":\"intrinsic\"}"));
         free(t);
@@ -215,6 +218,122 @@ static void test_canonical(void)
     free(x); free(y);
 }
 
+/* keep_folded and solver (the CLI's --keep-folded, --unweighted,
+ * --angle-margin, --theta-margin): into cm_options, and into the canonical
+ * text only when not the default. */
+static void test_solver(void)
+{
+    cm_error err;
+    cm_spec *s = parse("{\"boundary\":\"disk\",\"keep_folded\":true,"
+                       "\"solver\":{\"unweighted\":true,\"angle_margin\":0.002,\"theta_margin\":5e-5}}", &err);
+    CHECK(s != NULL);
+    if (!s) { fprintf(stderr, "%s\n", err.message); return; }
+    CHECK_EQ_INT(s->options.boundary, CM_BOUNDARY_DISK);
+    CHECK_EQ_INT(s->options.keep_folded, 1);
+    CHECK_EQ_INT(s->options.unweighted_angles, 1);
+    CHECK(s->options.angle_margin == 0.002);
+    CHECK(s->options.theta_margin == 5e-5);
+    char *t = cm_spec_canonical_text(s);
+    CHECK(t && !strcmp(t, "{\"boundary\":\"disk\",\"keep_folded\":true,\"normalize\":false,"
+                          "\"solver\":{\"angle_margin\":0.002,\"theta_margin\":5.0000000000000002e-5,"
+                          "\"unweighted\":true},\"triangulation\":\"intrinsic\"}"));
+    if (t) fprintf(stderr, "canonical: %s\n", t);
+    /* the canonical text parses back to the same options */
+    cm_spec *s2 = t ? parse(t, &err) : NULL;
+    CHECK(s2 && s2->options.keep_folded == 1 && s2->options.unweighted_angles == 1 &&
+          s2->options.angle_margin == 0.002 && s2->options.theta_margin == 5e-5);
+    cm_spec_free(s2);
+    free(t);
+    cm_spec_free(s);
+
+    /* one member at a time; the others stay at their defaults */
+    s = parse("{\"solver\":{\"theta_margin\":0.01}}", &err);
+    CHECK(s && s->options.theta_margin == 0.01 && s->options.angle_margin == 0 &&
+          !s->options.unweighted_angles && !s->options.keep_folded);
+    cm_spec_free(s);
+    s = parse("{\"solver\":{\"unweighted\":false,\"angle_margin\":0.5}}", &err); /* 0.5 < pi/6 */
+    CHECK(s && s->options.angle_margin == 0.5 && !s->options.unweighted_angles);
+    cm_spec_free(s);
+
+    /* defaults spelt out mean the same as nothing; each choice differs */
+    const char *same[] = {"{\"keep_folded\":false}", "{\"solver\":{}}", "{\"solver\":{\"unweighted\":false}}",
+                          "{\"keep_folded\":false,\"solver\":{\"unweighted\":false}}"};
+    char *none = canon("{}");
+    for (size_t i = 0; i < sizeof same / sizeof same[0]; i++) {
+        char *a = canon(same[i]);
+        CHECK(a && none && !strcmp(a, none));
+        free(a);
+    }
+    const char *differ[] = {"{\"keep_folded\":true}", "{\"solver\":{\"unweighted\":true}}",
+                            "{\"solver\":{\"angle_margin\":0.001}}", "{\"solver\":{\"theta_margin\":0.001}}",
+                            "{\"solver\":{\"angle_margin\":0.0011}}"};
+    char *seen[sizeof differ / sizeof differ[0]];
+    for (size_t i = 0; i < sizeof differ / sizeof differ[0]; i++) {
+        seen[i] = canon(differ[i]);
+        CHECK(seen[i] && none && strcmp(seen[i], none) != 0);
+        for (size_t k = 0; k < i; k++) CHECK(seen[i] && seen[k] && strcmp(seen[i], seen[k]) != 0);
+        char *back = seen[i] ? canon(seen[i]) : NULL;
+        CHECK(back && !strcmp(back, seen[i]));
+        free(back);
+    }
+    for (size_t i = 0; i < sizeof differ / sizeof differ[0]; i++) free(seen[i]);
+    free(none);
+    /* member order inside "solver" does not matter */
+    char *a = canon("{\"solver\":{\"theta_margin\":0.01,\"unweighted\":true}}");
+    char *b = canon("{\"solver\":{\"unweighted\":true,\"theta_margin\":1e-2}}");
+    CHECK(a && b && !strcmp(a, b));
+    free(a); free(b);
+
+    /* wrong types and unknown members, at their paths */
+    EXPECT_ERROR("{\"keep_folded\": 1}", CM_ERR_BAD_OPTION, "$.keep_folded: expected true or false, got an integer");
+    EXPECT_ERROR("{\"keep_folded\": \"true\"}", CM_ERR_BAD_OPTION, "$.keep_folded: expected true or false, got a string");
+    EXPECT_ERROR("{\"solver\": true}", CM_ERR_BAD_OPTION, "$.solver: expected an object");
+    EXPECT_ERROR("{\"solver\": []}", CM_ERR_BAD_OPTION, "$.solver: expected an object");
+    EXPECT_ERROR("{\"solver\": {\"unweighted\": 1}}", CM_ERR_BAD_OPTION,
+                 "$.solver.unweighted: expected true or false, got an integer");
+    EXPECT_ERROR("{\"solver\": {\"angle_margin\": \"1e-3\"}}", CM_ERR_BAD_OPTION,
+                 "$.solver.angle_margin: expected a number, got a string");
+    EXPECT_ERROR("{\"solver\": {\"theta_margin\": null}}", CM_ERR_BAD_OPTION,
+                 "$.solver.theta_margin: expected a number, got null");
+    EXPECT_ERROR("{\"solver\": {\"margin\": 0.1}}", CM_ERR_BAD_OPTION,
+                 "$.solver.margin: unknown field (expected unweighted, angle_margin, theta_margin)");
+    EXPECT_ERROR("{\"solver\": {\"unweighted\": true, \"keep_folded\": true}}", CM_ERR_BAD_OPTION,
+                 "$.solver.keep_folded: unknown field");
+    EXPECT_ERROR("{\"unweighted\": true}", CM_ERR_BAD_OPTION, "$.unweighted: unknown field");
+    EXPECT_ERROR("{\"angle_margin\": 0.001}", CM_ERR_BAD_OPTION, "$.angle_margin: unknown field");
+    EXPECT_ERROR("{\"solver\": {\"unweighted\": true, \"unweighted\": false}}", CM_ERR_PARSE,
+                 "$.solver.unweighted: malformed JSON");
+    /* out-of-range margins: the ranges core/angles.c accepts, (0, pi/6) and (0, pi/2) */
+    char text[160];
+    const char *bad_angle[] = {"0", "-1e-3", "0.0", "-0.0", "2", "1e300"};
+    for (size_t i = 0; i < sizeof bad_angle / sizeof bad_angle[0]; i++) {
+        snprintf(text, sizeof text, "{\"solver\":{\"angle_margin\":%s}}", bad_angle[i]);
+        EXPECT_ERROR(text, CM_ERR_BAD_OPTION, "$.solver.angle_margin: margin ");
+        snprintf(text, sizeof text, "{\"solver\":{\"theta_margin\":%s}}", bad_angle[i]);
+        EXPECT_ERROR(text, CM_ERR_BAD_OPTION, "$.solver.theta_margin: margin ");
+    }
+    snprintf(text, sizeof text, "{\"solver\":{\"angle_margin\":%.17g}}", M_PI / 6);
+    EXPECT_ERROR(text, CM_ERR_BAD_OPTION, "$.solver.angle_margin: margin ");
+    snprintf(text, sizeof text, "{\"solver\":{\"angle_margin\":%.17g}}", nextafter(M_PI / 6, 0));
+    s = parse(text, &err);
+    CHECK(s && s->options.angle_margin == nextafter(M_PI / 6, 0));
+    cm_spec_free(s);
+    /* pi/6 < 0.6 < pi/2: a theta margin, not an angle margin */
+    EXPECT_ERROR("{\"solver\":{\"angle_margin\":0.6}}", CM_ERR_BAD_OPTION,
+                 "$.solver.angle_margin: margin 0.59999999999999998 is not in (0, pi/6) radians");
+    s = parse("{\"solver\":{\"theta_margin\":0.6}}", &err);
+    CHECK(s && s->options.theta_margin == 0.6);
+    cm_spec_free(s);
+    snprintf(text, sizeof text, "{\"solver\":{\"theta_margin\":%.17g}}", M_PI / 2);
+    EXPECT_ERROR(text, CM_ERR_BAD_OPTION, "$.solver.theta_margin: margin ");
+    /* the first offending member in document order, inside solver too */
+    EXPECT_ERROR("{\"solver\":{\"theta_margin\":2,\"angle_margin\":-1}}", CM_ERR_BAD_OPTION,
+                 "$.solver.theta_margin: ");
+    /* err->index is -1 outside the lists */
+    CHECK(parse("{\"solver\":{\"angle_margin\":-1}}", &err) == NULL);
+    CHECK_EQ_INT(err.index, -1);
+}
+
 static void test_errors(void)
 {
     /* malformed JSON: CM_ERR_PARSE, line and column, path of the place */
@@ -345,7 +464,7 @@ static void test_schema(void)
     CHECK(json_is_false(json_object_get(sc, "additionalProperties")));
     json_t *props = json_object_get(sc, "properties");
     const char *members[] = {"boundary", "corners", "kappa", "center", "triangulation", "normalize",
-                             "weld", "gltf", "output"};
+                             "weld", "gltf", "output", "keep_folded", "solver"};
     CHECK_EQ_INT(json_object_size(props), sizeof members / sizeof members[0]);
     for (size_t i = 0; i < sizeof members / sizeof members[0]; i++)
         CHECK(json_object_get(props, members[i]) != NULL);
@@ -370,6 +489,32 @@ static void test_schema(void)
     CHECK(json_is_false(json_object_get(corner, "additionalProperties")));
     CHECK_EQ_INT(json_array_size(json_object_get(corner, "oneOf")), 2);
     CHECK_EQ_INT(json_array_size(json_object_get(sc, "allOf")), 5);
+    /* solver: closed, and its margin bounds are the parser's */
+    json_t *solver = json_object_get(props, "solver");
+    CHECK(json_is_false(json_object_get(solver, "additionalProperties")));
+    json_t *sp = json_object_get(solver, "properties");
+    CHECK_EQ_INT(json_object_size(sp), 3);
+    CHECK(json_is_string(json_object_get(json_object_get(sp, "unweighted"), "type")));
+    CHECK(json_is_string(json_object_get(json_object_get(props, "keep_folded"), "type")));
+    const char *margins[] = {"angle_margin", "theta_margin"};
+    for (int i = 0; i < 2; i++) {
+        json_t *m = json_object_get(sp, margins[i]);
+        double lo = json_number_value(json_object_get(m, "exclusiveMinimum"));
+        double hi = json_number_value(json_object_get(m, "exclusiveMaximum"));
+        CHECK(json_is_number(json_object_get(m, "exclusiveMaximum")) && hi > 0);
+        char text[128];
+        cm_spec *s = NULL;
+        cm_error err;
+        /* the bounds are refused, just inside them is accepted */
+        double probe[] = {lo, hi, nextafter(lo, 1), nextafter(hi, 0)};
+        for (int k = 0; k < 4; k++) {
+            snprintf(text, sizeof text, "{\"solver\":{\"%s\":%.17g}}", margins[i], probe[k]);
+            cm_status st = cm_spec_parse(text, strlen(text), &s, &err);
+            CHECK_EQ_INT(st, k < 2 ? CM_ERR_BAD_OPTION : CM_OK);
+            cm_spec_free(s);
+            s = NULL;
+        }
+    }
     json_decref(sc);
 }
 
@@ -379,6 +524,7 @@ int main(void)
     test_polygon();
     test_curvature_rectangle_disk();
     test_canonical();
+    test_solver();
     test_errors();
     test_schema();
     return cm_test_finish("spec");
