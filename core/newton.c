@@ -435,8 +435,24 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
  * (Residual merit instead of S: spot-ballcut took 78, the step cut to 1e-4
  * for dozens of iterations; starting from phase 1's merged point instead of
  * circumradii: 90.8k stalled.) */
-static double mixed_eval(work *w, const double *rho, const double *phi, const uint8_t *mixed,
-                         double *G, double *R, int hess, double *worst)
+/* The mixed edge's Hessian weight w_e = 2 / |g'(phi)| and x = g(phi), the
+ * inverse of phi = f(x) (also used by relax_merged). */
+static double mixed_weight(double phi, const cm_edge_consts *c)
+{
+    return 2.0 * sin(phi) * sin(c->theta + phi) / c->sin_theta;
+}
+
+static double x_of_phi(double phi, double theta, double sin_theta)
+{
+    double s = sin(0.5 * theta);
+    return log1p(sin_theta / tan(phi) - 2.0 * s * s);
+}
+
+/* G per variable, R per edge, the merit M (returned) and the largest of
+ * |G| and |R_e| / theta_e (*worst); with hess != 0 also the Hessian values
+ * with the mixed weights. */
+static double mixed_eval(work *w, const double *rho, const double *phi, double *G, double *R,
+                         int hess, double *worst)
 {
     double *gf = w->gface, *vals = hess ? cm_sparse_values(w->sp) : NULL;
     const int32_t *var = w->var;
@@ -447,24 +463,17 @@ static double mixed_eval(work *w, const double *rho, const double *phi, const ui
     for (int32_t e = 0; e < w->ne; e++) {
         int32_t k = w->ek[e], l = w->el[e];
         const cm_edge_consts *c = &w->ec[e];
-        double pk, pl, we;
-        if (mixed[e]) {
-            double p = phi[e], s = sin(0.5 * c->theta);
-            pk = p;
-            pl = c->eps - p;
-            we = 2.0 * sin(p) * sin(c->theta + p) / c->sin_theta;
-            R[e] = (rho[k] - rho[l]) - log1p(c->sin_theta / tan(p) - 2.0 * s * s);
-            double r = R[e] / c->theta;
-            M += r * r;
-            wr = fmax(wr, fabs(r));
-        } else {
-            cm_edge_eval(rho[k] - rho[l], c, &pk, &pl, &we);
-        }
-        gf[k] -= 2.0 * pk;
-        gf[l] -= 2.0 * pl;
+        double p = phi[e];
+        R[e] = (rho[k] - rho[l]) - x_of_phi(p, c->theta, c->sin_theta);
+        double r = R[e] / c->theta;
+        M += r * r;
+        wr = fmax(wr, fabs(r));
+        gf[k] -= 2.0 * p;
+        gf[l] -= 2.0 * (c->eps - p);
         if (!hess) continue;
         int32_t a = var[k], b = var[l];
         if (a == b) continue;
+        double we = mixed_weight(p, c);
         if (a >= 0) vals[w->diag[a]] += we;
         if (b >= 0) vals[w->diag[b]] += we;
         if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
@@ -486,27 +495,26 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
     int32_t n = w->n, ne = w->ne;
     *iterations = 0;
     if (n == 0 || ne == 0) return CM_OK;
-    uint8_t *mixed = calloc((size_t)ne, 1);
     double *phi = malloc((size_t)ne * sizeof *phi), *pt = malloc((size_t)ne * sizeof *pt);
-    double *R = malloc((size_t)ne * sizeof *R), *Rt = malloc((size_t)ne * sizeof *Rt);
+    double *R = malloc((size_t)ne * sizeof *R), *dphi = malloc((size_t)ne * sizeof *dphi);
     double *Rs = malloc((size_t)ne * sizeof *Rs);
     cm_status s = CM_OK;
-    if (!mixed || !phi || !pt || !R || !Rt || !Rs) {
+    if (!phi || !pt || !R || !dphi || !Rs) {
         s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton mixed phase)");
         goto out;
     }
-    int any = 0;
     for (int32_t e = 0; e < ne; e++) {
         double pk, pl, we;
         cm_edge_eval(w->rho[w->ek[e]] - w->rho[w->el[e]], &w->ec[e], &pk, &pl, &we);
         /* start at f(x), kept off the bounds where g is infinite */
         double eps = w->ec[e].eps;
         phi[e] = fmin(fmax(pk, 1e-3 * eps), (1.0 - 1e-3) * eps);
-        mixed[e] = 1;
-        any = 1;
     }
-    if (!any) goto out;
-    double worst, M = mixed_eval(w, w->rho, phi, mixed, w->g, R, 1, &worst), w0 = worst;
+    double worst, M = mixed_eval(w, w->rho, phi, w->g, R, 1, &worst), w0 = worst;
+    /* S and the magnitude of its terms at w->rho, carried from the line
+     * search's accepted trial when it computed them */
+    double S = 0, mag = 0;
+    int have_S = 0;
     for (int it = 0;; it++) {
         *iterations = it;
         if (worst <= tol || it >= max_iterations) break; /* newton_phase finishes */
@@ -519,65 +527,57 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
         /* right-hand side -(G + sum_e w_e R_e (e_k - e_l)) */
         for (int32_t v = 0; v < n; v++) w->gtrial[v] = -w->g[v];
         for (int32_t e = 0; e < ne; e++) {
-            if (!mixed[e]) continue;
-            const cm_edge_consts *c = &w->ec[e];
-            double we = 2.0 * sin(phi[e]) * sin(c->theta + phi[e]) / c->sin_theta;
             int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
             if (a == b) continue;
+            double we = mixed_weight(phi[e], &w->ec[e]);
             if (a >= 0) w->gtrial[a] -= we * R[e];
             if (b >= 0) w->gtrial[b] += we * R[e];
         }
         if ((s = cm_sparse_solve(w->sp, w->gtrial, w->d, err)) != CM_OK) goto out;
-        /* dphi_e (kept in Rt until the step is taken) and the longest step
-         * that keeps every phi inside its interval */
+        /* dphi_e and the longest step that keeps every phi inside its interval */
         double amax = 1.0;
         for (int32_t e = 0; e < ne; e++) {
-            if (!mixed[e]) continue;
             const cm_edge_consts *c = &w->ec[e];
             int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
             double dx = (a >= 0 ? w->d[a] : 0.0) - (b >= 0 ? w->d[b] : 0.0);
-            double we = 2.0 * sin(phi[e]) * sin(c->theta + phi[e]) / c->sin_theta;
-            double dp = -0.5 * we * (R[e] + dx);
-            Rt[e] = dp;
+            double dp = -0.5 * mixed_weight(phi[e], c) * (R[e] + dx);
+            dphi[e] = dp;
             if (dp < 0) amax = fmin(amax, 0.995 * phi[e] / -dp);
             else if (dp > 0) amax = fmin(amax, 0.995 * (c->eps - phi[e]) / dp);
         }
-        double *dphi = Rt;
-        double alpha = amax, Mt, wt;
-        /* energy merit: slope of S along d from the true gradient */
-        double slope = 0, mag0 = 0, S0 = 0;
-        int use_S = 1;
-        if (use_S) {
-            double gm = gradient(w, w->rho, w->fl, 0, NULL);
-            (void)gm;
-            for (int32_t v = 0; v < n; v++) slope += w->fl[v] * w->d[v];
-            S0 = energy(w, w->rho, &mag0);
-            if (!(slope < 0)) use_S = 0;
-        }
+        /* energy merit: slope of S along d from the true gradient (w->fl is
+         * scratch here); the residual merit M if d does not descend on S */
+        double slope = 0;
+        gradient(w, w->rho, w->fl, 0, NULL);
+        for (int32_t v = 0; v < n; v++) slope += w->fl[v] * w->d[v];
+        if (!have_S) S = energy(w, w->rho, &mag);
+        int use_S = slope < 0;
+        double alpha = amax, St = 0, magt = 0, wt;
         int accepted = 0;
         for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++, alpha *= 0.5) {
             for (int32_t f = 0; f < w->nf; f++)
                 w->rtrial[f] = w->var[f] >= 0 ? w->rho[f] + alpha * w->d[w->var[f]] : w->rho[f];
-            for (int32_t e = 0; e < ne; e++) pt[e] = mixed[e] ? phi[e] + alpha * dphi[e] : 0.0;
-            /* trial residuals: G into w->fl (scratch), R into R only when accepted */
+            for (int32_t e = 0; e < ne; e++) pt[e] = phi[e] + alpha * dphi[e];
             if (use_S) {
-                double mt, St = energy(w, w->rtrial, &mt);
-                if (St <= S0 + ARMIJO_C1 * alpha * slope) accepted = 1;
-                else if (-alpha * slope <= NOISE_FACTOR * mag0) accepted = 1;
-                continue;
+                St = energy(w, w->rtrial, &magt);
+                if (St <= S + ARMIJO_C1 * alpha * slope) accepted = 1;
+                else if (-alpha * slope <= NOISE_FACTOR * mag) accepted = 1;
+            } else if (mixed_eval(w, w->rtrial, pt, w->fl, Rs, 0, &wt) <= (1.0 - 2e-4 * alpha) * M) {
+                accepted = 1;
             }
-            Mt = mixed_eval(w, w->rtrial, pt, mixed, w->fl, Rs, 0, &wt);
-            if (Mt <= (1.0 - 2e-4 * alpha) * M) accepted = 1;
         }
         if (!accepted) break; /* leave the rest to newton_phase */
         double *tmp = w->rho;
         w->rho = w->rtrial;
         w->rtrial = tmp;
-        for (int32_t e = 0; e < ne; e++) if (mixed[e]) phi[e] = pt[e];
-        M = mixed_eval(w, w->rho, phi, mixed, w->g, R, 1, &worst);
+        memcpy(phi, pt, (size_t)ne * sizeof *phi);
+        have_S = use_S;
+        S = St;
+        mag = magt;
+        M = mixed_eval(w, w->rho, phi, w->g, R, 1, &worst);
     }
 out:
-    free(mixed); free(phi); free(pt); free(R); free(Rt); free(Rs);
+    free(phi); free(pt); free(R); free(dphi); free(Rs);
     return s;
 }
 
@@ -665,8 +665,7 @@ static void relax_merged(work *w, const cm_tri *t, const double *theta, const in
             double phi = 0.25 * (ak - al + 2.0 * eps);
             /* keep phi inside (0, pi - theta), where f is invertible */
             phi = fmin(fmax(phi, 1e-3 * eps), (1.0 - 1e-3) * eps);
-            double s = sin(0.5 * th);
-            double xn = log1p(sin(th) / tan(phi) - 2.0 * s * s), dx = xn - x;
+            double xn = x_of_phi(phi, th, sin(th)), dx = xn - x;
             if (w->var[k] < 0) rho[l] -= dx;
             else if (w->var[l] < 0) rho[k] += dx;
             else { rho[k] += 0.5 * dx; rho[l] -= 0.5 * dx; }
