@@ -150,6 +150,7 @@ typedef enum cm_stage {
 } cm_stage;
 
 const char *cm_stage_name(cm_stage s); /* "angles", ...; never NULL */
+const char *cm_boundary_name(cm_boundary_kind k); /* "natural", ...; never NULL */
 
 /* Progress: called between iterations with the stage and a fraction in
  * [0,1] (a best estimate). Return nonzero to cancel: cm_parameterize then

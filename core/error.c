@@ -72,3 +72,9 @@ const char *cm_stage_name(cm_stage s)
         "topology", "intrinsic", "angles", "energy", "layout", "repair", "statistics"};
     return (s >= 0 && s < CM_STAGE_COUNT) ? names[s] : "unknown";
 }
+
+const char *cm_boundary_name(cm_boundary_kind k)
+{
+    static const char *names[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
+    return ((int)k >= 0 && (int)k < (int)(sizeof names / sizeof *names)) ? names[k] : "unknown";
+}

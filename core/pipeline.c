@@ -514,15 +514,13 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
      * keep it (on crowded disk/rectangle maps of ragged meshes, see the
      * README's known limitations, the repair cannot always unfold). */
     if ((st->flipped_faces > 0 || st->collapsed_faces > 0) && !R.opts.keep_folded) {
-        static const char *const kind_names[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
-        int kind = (int)R.opts.boundary;
         double lo = INFINITY, hi = -INFINITY;
         for (int32_t f = 0; f < R.t->nf; f++) { lo = fmin(lo, R.rho[f]); hi = fmax(hi, R.rho[f]); }
         s = cm_fail(err, CM_ERR_FOLDED, 0, -1,
                     "the %s map folds: %lld flipped and %lld collapsed faces of %lld remain after "
                     "repair (log circumradii span %.3g; the natural boundary avoids this); "
                     "keep_folded / --keep-folded returns the map anyway",
-                    kind >= 0 && kind < 5 ? kind_names[kind] : "?", (long long)st->flipped_faces,
+                    cm_boundary_name(R.opts.boundary), (long long)st->flipped_faces,
                     (long long)st->collapsed_faces, (long long)R.res->nf, hi - lo);
         goto fail;
     }

@@ -13,16 +13,25 @@ static const char *disk_meshes[] = {
     "spot-ballcut.obj", "lilium.obj", "bunny-bottomcut.obj", "bump-domain.obj", "camelhead.obj",
 };
 
-static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
+/* The shared mesh dir/name, or NULL (a failed check, the reason printed). */
+static cm_mesh *read_mesh(const char *dir, const char *name)
 {
-    static const char *kinds[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
     char path[1024];
     snprintf(path, sizeof path, "%s/%s", dir, name);
     cm_mesh *m = NULL;
     cm_error err;
     cm_status s = cm_obj_read_file(path, NULL, &m, &err);
     CHECK_EQ_INT(s, CM_OK);
-    if (s != CM_OK) { fprintf(stderr, "%s: %s\n", name, err.message); return; }
+    if (s != CM_OK) { fprintf(stderr, "%s: %s\n", name, err.message); return NULL; }
+    return m;
+}
+
+static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
+{
+    cm_mesh *m = read_mesh(dir, name);
+    if (!m) return;
+    cm_error err;
+    cm_status s;
     cm_options o;
     memset(&o, 0, sizeof o);
     o.boundary = kind;
@@ -32,7 +41,7 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
         cm_result *r = NULL;
         s = cm_parameterize(m, &o, &r, &err);
         if (s != CM_OK) {
-            fprintf(stderr, "%s %s: %s: %s\n", name, kinds[kind], cm_status_name(s), err.message);
+            fprintf(stderr, "%s %s: %s: %s\n", name, cm_boundary_name(kind), cm_status_name(s), err.message);
             CHECK_EQ_INT(s, CM_OK);
             break;
         }
@@ -41,7 +50,7 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
             printf("%-20s %-9s F=%-6lld QC mean %.4f p99 %.4f max %.4g | flips %lld (before repair %lld, "
                    "moved %lld) crossings %lld | minangle %.3g deg | QP %d it res %.1e active %lld/%lld | "
                    "Newton %d(+%d) it grad %.1e | layout %.1e | %.2f s\n",
-                   name, kinds[kind], (long long)st->triangles, st->qc_mean, st->qc_p99, st->qc_max,
+                   name, cm_boundary_name(kind), (long long)st->triangles, st->qc_mean, st->qc_p99, st->qc_max,
                    (long long)st->flipped_faces, (long long)st->flipped_before_repair,
                    (long long)st->repaired_vertices, (long long)st->boundary_self_intersections,
                    st->min_uv_angle * 180 / M_PI, st->qp_iterations, st->qp_primal_residual,
@@ -114,21 +123,16 @@ static const struct { const char *mesh; cm_boundary_kind kind; } known_failures[
  * too: then take it off the list so that the full checks run on it. */
 static void run_known_failure(const char *dir, const char *name, cm_boundary_kind kind)
 {
-    static const char *kinds[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
-    char path[1024];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    cm_mesh *m = NULL;
+    cm_mesh *m = read_mesh(dir, name);
+    if (!m) return;
     cm_error err;
     memset(&err, 0, sizeof err);
-    cm_status s = cm_obj_read_file(path, NULL, &m, &err);
-    CHECK_EQ_INT(s, CM_OK);
-    if (s != CM_OK) return;
     cm_options o;
     memset(&o, 0, sizeof o);
     o.boundary = kind;
     cm_result *r = NULL;
-    s = cm_parameterize(m, &o, &r, &err);
-    printf("%-20s %-9s KNOWN FAILURE: %s: %s\n", name, kinds[kind], cm_status_name(s),
+    cm_status s = cm_parameterize(m, &o, &r, &err);
+    printf("%-20s %-9s KNOWN FAILURE: %s: %s\n", name, cm_boundary_name(kind), cm_status_name(s),
            s == CM_OK ? "succeeded: take it off the list" : err.message);
     CHECK(s == CM_ERR_FOLDED || s == CM_ERR_INFEASIBLE || s == CM_ERR_NOT_CONVERGED);
     CHECK(s == CM_OK || strlen(err.message) > 0);
