@@ -132,6 +132,7 @@ static const member ST_ANGLES[] = {
 };
 static const member ST_ENERGY[] = {
     {"iterations", 'c', "Newton iterations minimising the circle pattern energy (stage 2), both phases"},
+    {"factorizations", 'c', "sparse Cholesky factorizations (an iteration near the optimum reuses the previous factor)"},
     {"phase1_iterations", 'c', "iterations with merged faces (0 if not used)"},
     {"merged_faces", 'c', "faces merged in phase 1"},
     {"gradient_norm", 'n', "max |dS/drho| at the end, radians"},

@@ -40,8 +40,9 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "active_boundary", (json_int_t)s->qp_active_boundary,
         "angle_margin", num(s->qp_angle_margin), "theta_margin", num(s->qp_theta_margin),
         "theta_min", num(s->theta_min), "theta_max", num(s->theta_max));
-    json_t *en = json_pack("{s:i,s:i,s:I,s:o,s:o}",
+    json_t *en = json_pack("{s:i,s:i,s:i,s:I,s:o,s:o}",
         "iterations", s->newton_iterations,
+        "factorizations", s->newton_factorizations,
         "phase1_iterations", s->newton_phase1_iterations,
         "merged_faces", (json_int_t)s->newton_merged_faces,
         "gradient_norm", num(s->newton_gradient_norm),

@@ -391,6 +391,7 @@ static int is_dir(const char *p)
 int main(int argc, char **argv)
 {
     cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
+    cm_openmp_serialize();
     bench_config cfg = {CM_BOUNDARY_NATURAL, "natural", NULL};
     const char *dir = NULL, *markdown = NULL;
     const char *extra[MAX_MESHES], *files[MAX_MESHES];

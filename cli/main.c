@@ -321,6 +321,7 @@ static int write_file(const char *path, const char *buf, size_t len)
 int main(int argc, char **argv)
 {
     cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
+    cm_openmp_serialize();
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;
     cm_options opts;

@@ -47,6 +47,25 @@ void cm_blas_select_kernels(char **argv)
 #endif
 }
 
+/* CHOLMOD's supernodal factorization (SuiteSparse 5.12) opens an OpenMP
+ * parallel region of 4 threads, fixed at its compile time, around the
+ * zeroing and assembly of every supernode above 1024 entries. On meshes
+ * those supernodes are small and many: the team's wake-ups and barriers
+ * cost more than the work they share (measured, 1 BLAS thread: camelhead
+ * 22.7K faces 0.50 -> 0.40 s end to end, energy stage 0.27 -> 0.21 s;
+ * 363K faces with 2 BLAS threads 9.25 -> 8.21 s), and circlemapd's
+ * workers, each factoring, would multiply the threads on two cores. The
+ * BLAS keeps its own threads (OPENBLAS_NUM_THREADS). A user who sets any
+ * of the OpenMP variables that bound the team keeps the choice. */
+void cm_openmp_serialize(void)
+{
+    if (getenv("OMP_MAX_ACTIVE_LEVELS") || getenv("OMP_THREAD_LIMIT") || getenv("OMP_NUM_THREADS") ||
+        getenv("CM_BLAS_KEEP"))
+        return;
+    void (*set_levels)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "omp_set_max_active_levels");
+    if (set_levels) set_levels(0); /* no active parallel region: teams of one */
+}
+
 const char *cm_blas_core_name(void)
 {
     const char *(*corename)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "openblas_get_corename");

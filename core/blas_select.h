@@ -13,6 +13,13 @@
  * runs with the kernels it has). CM_BLAS_KEEP=1 disables it. */
 void cm_blas_select_kernels(char **argv);
 
+/* Makes every OpenMP parallel region run with one thread (CHOLMOD's,
+ * whose fixed 4-thread teams cost more than they gain on mesh matrices;
+ * see blas_select.c), unless OMP_NUM_THREADS, OMP_THREAD_LIMIT,
+ * OMP_MAX_ACTIVE_LEVELS or CM_BLAS_KEEP is set. Process-wide: for the
+ * programs' main(), after cm_blas_select_kernels, before threads start. */
+void cm_openmp_serialize(void);
+
 /* OpenBLAS's kernel set (e.g. "SkylakeX"), or "not OpenBLAS"; static. */
 const char *cm_blas_core_name(void);
 #endif

@@ -227,6 +227,9 @@ typedef struct cm_stats {
     int64_t newton_merged_faces;
     double newton_gradient_norm;        /* max |dS/drho| at the end, radians */
     double newton_floor;                /* the round-off floor it was judged at */
+    int newton_factorizations;          /* sparse Cholesky factorizations (fewer
+                                           than iterations when one reused an
+                                           earlier factor) */
     /* stage 3 */
     double layout_residual;             /* max relative edge length mismatch */
     double layout_traversal_residual;   /* the same for the traversal alone */

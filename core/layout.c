@@ -37,7 +37,8 @@
 #include <string.h>
 
 static cm_status layout_traversal(const cm_tri *t, const double *theta, const double *rho,
-                                  double *uv, cm_layout_report *rep, int refit, cm_error *err);
+                                  cm_sparse **hessian, double *uv, cm_layout_report *rep, int refit,
+                                  cm_error *err);
 
 /* The face across halfedge h, or -1. */
 static int32_t across(const cm_tri *t, int32_t h)
@@ -136,22 +137,23 @@ cm_status cm_layout(const cm_tri *t, const double *theta, const double *rho,
                     double *uv, double *residual, cm_error *err)
 {
     cm_layout_report rep;
-    cm_status s = layout_traversal(t, theta, rho, uv, &rep, 0, err);
+    cm_status s = layout_traversal(t, theta, rho, NULL, uv, &rep, 0, err);
     if (residual) *residual = s == CM_OK ? rep.residual : 0.0;
     return s;
 }
 
 cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
-                        double *uv, cm_layout_report *rep, cm_error *err)
+                        cm_sparse **hessian, double *uv, cm_layout_report *rep, cm_error *err)
 {
     cm_layout_report r;
-    cm_status s = layout_traversal(t, theta, rho, uv, &r, 1, err);
+    cm_status s = layout_traversal(t, theta, rho, hessian, uv, &r, 1, err);
     if (rep) *rep = r;
     return s;
 }
 
 static cm_status layout_traversal(const cm_tri *t, const double *theta, const double *rho,
-                                  double *uv, cm_layout_report *rep, int refit, cm_error *err)
+                                  cm_sparse **hessian, double *uv, cm_layout_report *rep, int refit,
+                                  cm_error *err)
 {
     int32_t nf = t->nf;
     memset(rep, 0, sizeof *rep);
@@ -241,12 +243,14 @@ static cm_status layout_traversal(const cm_tri *t, const double *theta, const do
          * than a double's range and CHOLMOD finds the Laplacian not
          * positive definite. Only running out of memory is an error. */
         cm_error fit_err;
-        cm_status fs = cm_layout_least_squares(t, phi, len, fit, &fit_err);
+        int reused = 0;
+        cm_status fs = cm_layout_least_squares(t, phi, len, hessian, theta, rho, fit, &reused, &fit_err);
         double r2 = fs == CM_OK ? layout_residual(t, len, fit) : NAN;
         if (fs == CM_OK && r2 < res) {
             memcpy(uv, fit, nuv * sizeof *fit);
             rep->residual = r2;
             rep->least_squares = 1;
+            rep->fit_reused_hessian = reused;
         }
         free(fit);
         if (fs == CM_ERR_NOMEM) {
@@ -257,6 +261,10 @@ static cm_status layout_traversal(const cm_tri *t, const double *theta, const do
     }
 
 done:
+    if (hessian) { /* not needed by a traversal alone */
+        cm_sparse_free(*hessian);
+        *hessian = NULL;
+    }
     free(phi);
     free(len);
     free(dir);

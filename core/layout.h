@@ -5,6 +5,7 @@
 #ifndef CM_LAYOUT_H
 #define CM_LAYOUT_H
 #include "tri.h"
+#include "sparse.h"
 
 /* uv[2*nv]: out; vertices in no face are left untouched. *residual: the
  * largest relative mismatch |  |p_i - p_j| - l_ij | / l_ij over all edges,
@@ -22,17 +23,30 @@ typedef struct cm_layout_report {
     double residual;           /* of the returned layout (as above) */
     double traversal_residual; /* of the traversal alone */
     int least_squares;         /* 1 if the least-squares fit was used */
+    int fit_reused_hessian;    /* 1 if its rotation step solved with Newton's factor */
 } cm_layout_report;
 
 /* cm_layout, then the least-squares fit when the traversal's residual is
  * above CM_LAYOUT_LSQ_THRESHOLD (kept only if it is better; a fit that
- * fails numerically keeps the traversal, least_squares = 0). */
+ * fails numerically keeps the traversal, least_squares = 0). hessian:
+ * NULL, or Newton's final Hessian at this rho (newton.h, keep_hessian),
+ * which the fit's rotation step then uses instead of a factorization of
+ * its own. The call takes it over: it is freed (*hessian = NULL) as soon
+ * as the rotation step is done, before the position fit allocates its
+ * factor (the two factors together raised the peak memory by a third:
+ * 338 -> 462 MiB at 363K faces). */
 cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
-                        double *uv, cm_layout_report *rep, cm_error *err);
+                        cm_sparse **hessian, double *uv, cm_layout_report *rep, cm_error *err);
 
 /* layout_lsq.c: the global least-squares layout. phi and len per halfedge
  * (as in cm_layout), uv in: a layout (two of its vertices stay pinned),
- * out: the fit. */
+ * out: the fit. hessian, theta, rho: as for cm_layout_run (theta and rho
+ * are read only with a hessian; all three may be NULL; *hessian is freed
+ * and set to NULL). *reused_hessian
+ * (may be NULL): 1 if the rotation step used the hessian's factor (0: no
+ * hessian, or its refinement did not converge and a factorization of the
+ * unit-weight Laplacian was made). */
 cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const double *len,
-                                  double *uv, cm_error *err);
+                                  cm_sparse **hessian, const double *theta, const double *rho,
+                                  double *uv, int *reused_hessian, cm_error *err);
 #endif

@@ -34,6 +34,7 @@
  * times cheaper.
  */
 #include "layout.h"
+#include "energy.h"
 #include "error.h"
 #include "sparse.h"
 #include <complex.h>
@@ -130,10 +131,51 @@ done:
     return st;
 }
 
+/* Step 1 with Newton's final Hessian (see the file comment): the
+ * rotation fit weighted by the Hessian weights w_e instead of 1, so that
+ * its matrix is that Hessian and Newton's last factor (stale by one
+ * iterate) with iterative refinement solves it without a factorization of
+ * its own. Fills dpsi[nf] (dpsi[0] = 0) and sets *ok; *ok = 0 (refinement
+ * did not reach FIT_RTOL) leaves the unit-weight fit to the caller. */
+#define FIT_RTOL 1e-8
+#define FIT_REFINEMENTS 4
+static cm_status rotations_by_hessian(const cm_tri *t, const double *theta, const double *rho,
+                                      const double *a, const double *psi, cm_sparse *hessian,
+                                      double *dpsi, int *ok, cm_error *err)
+{
+    int32_t nf = t->nf;
+    double *b = calloc((size_t)nf, sizeof *b), *res = malloc((size_t)nf * sizeof *res);
+    cm_status st = CM_OK;
+    *ok = 0;
+    if (!b || !res) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);
+        goto done;
+    }
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t g = t->twin[h];
+        if (g <= h) continue;
+        int32_t k = h / 3, l = g / 3;
+        double c = a[h] - a[g] + M_PI, r = psi[l] - psi[k] - c;
+        r -= 2.0 * M_PI * nearbyint(r / (2.0 * M_PI));
+        double w = cm_edge_weight(rho[k] - rho[l], theta[h]);
+        b[k] += w * r;
+        b[l] -= w * r;
+    }
+    /* row f - 1 is face f; face 0 held */
+    st = cm_sparse_solve_refined(hessian, b + 1, dpsi + 1, FIT_RTOL, FIT_REFINEMENTS, res, ok, err);
+    dpsi[0] = 0.0;
+done:
+    free(b);
+    free(res);
+    return st;
+}
+
 cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const double *len,
-                                  double *uv, cm_error *err)
+                                  cm_sparse **hessian, const double *theta, const double *rho,
+                                  double *uv, int *reused_hessian, cm_error *err)
 {
     int32_t nv = t->nv, nf = t->nf;
+    if (reused_hessian) *reused_hessian = 0;
     if (nf == 0) return CM_OK;
     size_t H = 3 * (size_t)nf;
     cm_status st = CM_OK;
@@ -161,8 +203,17 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
 
     /* 1. rotations: psi_l - psi_k = a_h - a_g + pi (mod 2 pi) per interior edge */
     int64_t m = 0;
-    for (int32_t f = 0; f < nf; f++) b[f] = 0.0;
-    for (int32_t h = 0; h < 3 * nf; h++) {
+    int by_hessian = 0;
+    if (hessian && *hessian && nf > 1 && cm_sparse_has_factor(*hessian)) {
+        if ((st = rotations_by_hessian(t, theta, rho, a, psi, *hessian, b, &by_hessian, err)) != CM_OK)
+            goto done;
+    }
+    if (hessian) { /* not needed again; its factor is as large as the next one */
+        cm_sparse_free(*hessian);
+        *hessian = NULL;
+    }
+    for (int32_t f = 0; f < nf && !by_hessian; f++) b[f] = 0.0;
+    for (int32_t h = 0; h < 3 * nf && !by_hessian; h++) {
         int32_t g = t->twin[h];
         if (g <= h) continue;
         int32_t k = h / 3, l = g / 3;
@@ -174,8 +225,10 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
         b[l] -= r;
     }
     double *dpsi = b; /* solved in place */
-    if ((st = laplacian_solve(nf, m, ea, eb, w, 0, NULL, 1, b, dpsi, err)) != CM_OK) goto done;
+    if (!by_hessian && (st = laplacian_solve(nf, m, ea, eb, w, 0, NULL, 1, b, dpsi, err)) != CM_OK)
+        goto done;
     for (int32_t f = 0; f < nf; f++) psi[f] += dpsi[f];
+    if (reused_hessian) *reused_hessian = by_hessian;
 
     /* 2. positions: u_head - u_tail = t_h, weight 1 / l_h^2, vertex of
      * face 0 held; b holds the x then the y right-hand side */

@@ -39,7 +39,8 @@
  * 2 / theta for tiny theta):
  *   floor_v = 16 eps sum_{terms} |term| + 4 eps sum_e w_e (|rho_k| + |rho_l|),
  *   floor = max_v floor_v  (eps = DBL_EPSILON).
- * Line search: Armijo (c1 = 1e-4) on S. Near the optimum the decrease
+ * Line search: Armijo (c1 = 1e-4) on S, backtracking by quadratic
+ * interpolation (see backtrack). Near the optimum the decrease
  * -g.d sinks below the round-off of S itself (about eps times the sum of
  * the magnitudes of its terms); when the predicted decrease is below
  * 1e-14 times that sum, a step is also accepted if it reduces max |grad|.
@@ -48,10 +49,13 @@
  * CHOLMOD numeric factorization (the symbolic analysis is done once per
  * phase) and one solve; no allocation inside the loop. On a 980k-face grid
  * the O(nf) part (energy, gradient, Hessian values) took ~0.45 s of a
- * ~4-6 s iteration, the rest being CHOLMOD.
+ * ~4-6 s iteration, the rest being CHOLMOD. Near the optimum an iteration
+ * reuses the previous factor instead (newton_direction), and the caller
+ * may keep the final Hessian with that factor (keep_hessian: the layout's
+ * least-squares rotation fit solves with it).
  *
  * Report: iterations counts the mixed and the plain phase, phase1_iterations
- * phase 1;
+ * phase 1; factorizations the numeric factorizations of all phases;
  * merged_faces is the number of faces in phase-1 groups of two or more;
  * gradient_norm and floor are those of the free variables at the end (the
  * derivative of the fixed face 0 is not reduced by Newton: it equals minus
@@ -103,6 +107,8 @@ typedef struct work {
     int32_t *colptr, *rowidx, *diag; /* Hessian pattern (upper), diag[v] */
     double *g, *gtrial, *d, *fl; /* per variable: gradient, trial gradient,
                                     step, floor accumulator */
+    double *res;             /* per variable: residual of a stale-factor solve */
+    int factorizations;      /* numeric factorizations, all phases */
     cm_sparse *sp;
 } work;
 
@@ -111,7 +117,7 @@ static void work_free(work *w)
     free(w->ek); free(w->el); free(w->ec); free(w->clin); free(w->cmag);
     free(w->rho); free(w->rtrial); free(w->gface); free(w->var); free(w->slot);
     free(w->colptr); free(w->rowidx); free(w->diag);
-    free(w->g); free(w->gtrial); free(w->d); free(w->fl);
+    free(w->g); free(w->gtrial); free(w->d); free(w->fl); free(w->res);
     cm_sparse_free(w->sp);
     memset(w, 0, sizeof *w);
 }
@@ -142,9 +148,10 @@ static cm_status work_alloc(work *w, const cm_tri *t, const double *theta, cm_er
     w->gtrial = malloc(F * sizeof *w->gtrial);
     w->d = malloc(F * sizeof *w->d);
     w->fl = malloc(F * sizeof *w->fl);
+    w->res = malloc(F * sizeof *w->res);
     if (!w->ek || !w->el || !w->ec || !w->slot || !w->clin || !w->cmag || !w->rho ||
         !w->rtrial || !w->gface || !w->var || !w->colptr || !w->rowidx || !w->diag ||
-        !w->g || !w->gtrial || !w->d || !w->fl) {
+        !w->g || !w->gtrial || !w->d || !w->fl || !w->res) {
         work_free(w);
         return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton workspace, %d faces)",
                        (int)nf);
@@ -311,6 +318,55 @@ done:
 
 /* ---- one phase of Newton's method --------------------------------------- */
 
+/* The next trial step after alpha failed the Armijo test: the minimizer of
+ * the quadratic through S(0), S'(0) = slope < 0 and S(alpha) = St, kept in
+ * [0.1, 0.5] alpha (Nocedal & Wright, Numerical Optimization, 3.5). Plain
+ * halving took 6 energy evaluations for the first step on camelhead (the
+ * step from circumradii is cut to 0.03); the quadratic lands there in 2-3.
+ * A non-finite St only halves. */
+static double backtrack(double alpha, double slope, double S, double St)
+{
+    double curv = St - S - slope * alpha; /* > 0 when Armijo failed */
+    if (!isfinite(St) || !(curv > 0)) return 0.5 * alpha;
+    double a = -slope * alpha * alpha / (2.0 * curv);
+    return fmin(0.5 * alpha, fmax(0.1 * alpha, a));
+}
+
+/* Stale factors. Near the optimum the Hessian hardly changes from one
+ * iterate to the next, and a solve with the previous iterate's factor,
+ * refined with the current Hessian (cm_sparse_solve_refined) until
+ * |H d - b| <= STALE_RESIDUAL |b| (max norms, at most STALE_REFINEMENTS
+ * refinements), costs two or three solves and products instead of a
+ * factorization. An inexact Newton step with forcing term 1e-2 still gains
+ * two digits on top of the quadratic term. It is tried in plain Newton
+ * from max |grad| <= STALE_GMAX and in the mixed phase from its residual
+ * <= MIXED_STALE_BELOW; a refinement that does not converge falls back to
+ * a factorization. Measured (iterations / factorizations, before -> after):
+ * camelhead 6/6 -> 7/4, bunny-bottomcut 6/6 -> 6/4, spot-ballcut 5/5 ->
+ * 6/3, camelhead x16 (363K) 5/5 -> 5/3; results unchanged (QC to all
+ * printed digits, final gradients 1.7e-11 .. 3e-11). */
+#define STALE_GMAX 1e-6
+#define MIXED_STALE_BELOW 1e-3
+#define STALE_RESIDUAL 1e-2
+#define STALE_REFINEMENTS 2
+
+/* d = H^-1 b (b = w->gtrial, kept), from a stale factor when
+ * worst <= stale_below and it is accurate enough, else from a new
+ * factorization. */
+static cm_status newton_direction(work *w, double worst, double stale_below, cm_error *err)
+{
+    cm_status s;
+    if (worst <= stale_below && cm_sparse_has_factor(w->sp)) {
+        int ok;
+        s = cm_sparse_solve_refined(w->sp, w->gtrial, w->d, STALE_RESIDUAL, STALE_REFINEMENTS, w->res,
+                                    &ok, err);
+        if (s != CM_OK || ok) return s;
+    }
+    if ((s = cm_sparse_factor(w->sp, 0.0, err)) != CM_OK) return s;
+    w->factorizations++;
+    return cm_sparse_solve(w->sp, w->gtrial, w->d, err);
+}
+
 typedef struct phase_out {
     int iterations;
     double gmax, floor, energy;
@@ -349,11 +405,8 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
         if (cm_progress_tick(progress, CM_STAGE_ENERGY, frac0 + (frac1 - frac0) * p))
             return cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during Newton iteration %d", it);
 
-        s = cm_sparse_factor(w->sp, 0.0, err);
-        if (s != CM_OK) return s;
         for (int32_t v = 0; v < n; v++) w->gtrial[v] = -w->g[v];
-        s = cm_sparse_solve(w->sp, w->gtrial, w->d, err);
-        if (s != CM_OK) return s;
+        if ((s = newton_direction(w, gmax, STALE_GMAX, err)) != CM_OK) return s;
         double slope = 0; /* g . d < 0 for a positive definite H */
         for (int32_t v = 0; v < n; v++) slope += w->g[v] * w->d[v];
         if (!(slope < 0)) {
@@ -364,7 +417,7 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
         }
         double alpha = 1.0, St = S, magt = mag;
         int accepted = 0;
-        for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++, alpha *= 0.5) {
+        for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++) {
             for (int32_t f = 0; f < w->nf; f++)
                 w->rtrial[f] = w->var[f] >= 0 ? w->rho[f] + alpha * w->d[w->var[f]] : w->rho[f];
             St = energy(w, w->rtrial, &magt);
@@ -374,6 +427,7 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
                 /* S cannot resolve this step: judge it by the gradient */
                 if (gradient(w, w->rtrial, w->gtrial, 0, NULL) < gmax) accepted = 1;
             }
+            if (!accepted) alpha = backtrack(alpha, slope, S, St);
         }
         if (!accepted) {
             if (gmax <= fl) return CM_OK;
@@ -523,7 +577,6 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
             s = cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during Newton iteration %d", it);
             goto out;
         }
-        if ((s = cm_sparse_factor(w->sp, 0.0, err)) != CM_OK) goto out;
         /* right-hand side -(G + sum_e w_e R_e (e_k - e_l)) */
         for (int32_t v = 0; v < n; v++) w->gtrial[v] = -w->g[v];
         for (int32_t e = 0; e < ne; e++) {
@@ -533,7 +586,7 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
             if (a >= 0) w->gtrial[a] -= we * R[e];
             if (b >= 0) w->gtrial[b] += we * R[e];
         }
-        if ((s = cm_sparse_solve(w->sp, w->gtrial, w->d, err)) != CM_OK) goto out;
+        if ((s = newton_direction(w, worst, MIXED_STALE_BELOW, err)) != CM_OK) goto out;
         /* dphi_e and the longest step that keeps every phi inside its interval */
         double amax = 1.0;
         for (int32_t e = 0; e < ne; e++) {
@@ -554,7 +607,7 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
         int use_S = slope < 0;
         double alpha = amax, St = 0, magt = 0, wt;
         int accepted = 0;
-        for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++, alpha *= 0.5) {
+        for (int bt = 0; bt < MAX_BACKTRACKS && !accepted; bt++) {
             for (int32_t f = 0; f < w->nf; f++)
                 w->rtrial[f] = w->var[f] >= 0 ? w->rho[f] + alpha * w->d[w->var[f]] : w->rho[f];
             for (int32_t e = 0; e < ne; e++) pt[e] = phi[e] + alpha * dphi[e];
@@ -562,8 +615,11 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
                 St = energy(w, w->rtrial, &magt);
                 if (St <= S + ARMIJO_C1 * alpha * slope) accepted = 1;
                 else if (-alpha * slope <= NOISE_FACTOR * mag) accepted = 1;
+                else alpha = backtrack(alpha, slope, S, St);
             } else if (mixed_eval(w, w->rtrial, pt, w->fl, Rs, 0, &wt) <= (1.0 - 2e-4 * alpha) * M) {
                 accepted = 1;
+            } else {
+                alpha *= 0.5;
             }
         }
         if (!accepted) break; /* leave the rest to newton_phase */
@@ -779,6 +835,12 @@ done:
         rep->gradient_norm = o2.gmax;
         rep->floor = o2.floor;
         rep->energy = o2.energy;
+        rep->factorizations = w.factorizations;
+        rep->hessian = NULL;
+        if (s == CM_OK && p.keep_hessian && w.sp && cm_sparse_has_factor(w.sp)) {
+            rep->hessian = w.sp; /* identity_vars: variable f - 1, see newton.h */
+            w.sp = NULL;
+        }
     }
     free(mh);
     work_free(&w);

@@ -5,6 +5,7 @@
 #define CM_NEWTON_H
 #include "tri.h"
 #include "progress.h"
+#include "sparse.h"
 
 typedef struct cm_newton_params {
     int max_iterations;       /* 0: 200 per phase */
@@ -12,6 +13,8 @@ typedef struct cm_newton_params {
     double merge_theta;       /* > 0: first a phase 1 that merges faces across edges
                                  with theta below this (see newton.c); <= 0 (the
                                  default): none, the mixed phase handles them */
+    int keep_hessian;         /* 1: hand the final Hessian to the caller
+                                 (cm_newton_report.hessian) */
 } cm_newton_params;
 
 typedef struct cm_newton_report {
@@ -20,6 +23,16 @@ typedef struct cm_newton_report {
     double gradient_norm;     /* max |dS/drho_t| at the end */
     double floor;             /* round-off floor used to judge convergence */
     double energy;
+    int factorizations;       /* numeric Cholesky factorizations (the other
+                                 iterations reused an earlier factor) */
+    cm_sparse *hessian;       /* with keep_hessian, on CM_OK, if a factorization
+                                 was made: the Hessian of Eq. 10 at the returned
+                                 rho, a weighted Laplacian of the dual graph over
+                                 faces 1 .. nf-1 (face f is row f - 1; face 0 is
+                                 held) with weights cm_edge_weight(rho_k - rho_l,
+                                 theta), and the factor of the last iteration's
+                                 Hessian (stale: use cm_sparse_solve_refined).
+                                 Owned by the caller (cm_sparse_free); else NULL. */
 } cm_newton_report;
 
 /* rho[nf]: in, a starting point (e.g. log circumradii); out, the minimizer.

@@ -75,6 +75,7 @@ typedef struct run {
     int32_t *out_src;          /* nf + 2 n_splits: input face of each */
     uint8_t *keep_two, *vrow_kind, *on_line, *in_layout, *fixed;
     double *vrow_target, *alpha, *alpha_hat, *theta, *rho, *uv_t, *pos_out;
+    cm_sparse *hessian;   /* Newton's final Hessian, for the layout fit; freed after it */
     double *uv_nat;            /* disk: the natural map's UVs per input vertex */
     cm_result *res;
 } run;
@@ -88,6 +89,7 @@ static void run_free(run *R)
     free(R->keep_two); free(R->vrow_kind); free(R->on_line); free(R->in_layout); free(R->fixed);
     free(R->vrow_target); free(R->alpha); free(R->alpha_hat); free(R->theta); free(R->rho);
     free(R->uv_t); free(R->pos_out); free(R->uv_nat);
+    cm_sparse_free(R->hessian);
     cm_result_free(R->res);
 }
 
@@ -298,6 +300,7 @@ static cm_status stage_energy(run *R, cm_error *err)
     cm_newton_params np;
     memset(&np, 0, sizeof np);
     np.max_iterations = R->opts.max_newton_iterations;
+    np.keep_hessian = 1; /* the layout's least-squares fit reuses its factor */
     cm_newton_report rep;
     memset(&rep, 0, sizeof rep);
     cm_status s = cm_newton_solve(t, R->theta, R->rho, &np, &R->progress, &rep, err);
@@ -306,6 +309,8 @@ static cm_status stage_energy(run *R, cm_error *err)
     st->newton_merged_faces = rep.merged_faces;
     st->newton_gradient_norm = rep.gradient_norm;
     st->newton_floor = rep.floor;
+    st->newton_factorizations = rep.factorizations;
+    R->hessian = rep.hessian;
     return s;
 }
 
@@ -316,7 +321,7 @@ static cm_status stage_layout(run *R, cm_error *err)
     R->uv_t = calloc(2 * (size_t)t->nv, sizeof *R->uv_t);
     if (!R->uv_t) return NOMEM();
     cm_layout_report lrep;
-    cm_status s = cm_layout_run(t, R->theta, R->rho, R->uv_t, &lrep, err);
+    cm_status s = cm_layout_run(t, R->theta, R->rho, &R->hessian, R->uv_t, &lrep, err); /* frees it */
     st->layout_residual = lrep.residual;
     st->layout_traversal_residual = lrep.traversal_residual;
     st->layout_least_squares = lrep.least_squares;

@@ -10,6 +10,7 @@
 #include "sparse.h"
 #include "error.h"
 #include <cholmod.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -22,6 +23,7 @@ struct cm_sparse {
     cholmod_dense *b, *x;   /* right-hand side and solution, factor dimension */
     cholmod_dense *Y, *E;   /* solve2 workspaces, allocated by CHOLMOD once */
     int32_t dim;            /* factor dimension */
+    int factored;           /* L holds a successful numeric factorization */
 };
 
 cm_status cm_sparse_create(cm_sparse_kind kind, int32_t n_rows, int32_t n_cols,
@@ -94,6 +96,7 @@ cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err)
                            s->common.status);
     }
     double b[2] = {beta, 0.0};
+    s->factored = 0;
     int ok = cholmod_factorize_p(s->A, b, NULL, 0, s->L, &s->common);
     if (s->common.status == CHOLMOD_NOT_POSDEF)
         return cm_fail(err, CM_ERR_NOT_CONVERGED, 0, (int64_t)s->L->minor,
@@ -102,18 +105,61 @@ cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err)
     if (!ok || s->common.status < 0)
         return cm_fail(err, s->common.status == CHOLMOD_OUT_OF_MEMORY ? CM_ERR_NOMEM : CM_ERR_INTERNAL,
                        0, -1, "sparse: factorization failed (CHOLMOD status %d)", s->common.status);
+    s->factored = 1;
     return CM_OK;
+}
+
+int cm_sparse_has_factor(const cm_sparse *s) { return s->factored; }
+
+void cm_sparse_multiply(const cm_sparse *s, const double *x, double *y)
+{
+    const int32_t *p = s->A->p, *i = s->A->i;
+    const double *v = s->A->x;
+    int32_t n = (int32_t)s->A->ncol;
+    for (int32_t r = 0; r < n; r++) y[r] = 0.0;
+    for (int32_t c = 0; c < n; c++) {
+        double xc = x[c], acc = 0.0;
+        for (int32_t k = p[c]; k < p[c + 1]; k++) {
+            int32_t r = i[k];
+            acc += v[k] * x[r];
+            if (r != c) y[r] += v[k] * xc; /* the mirrored lower entry */
+        }
+        y[c] += acc;
+    }
 }
 
 cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *err)
 {
-    if (!s->L) return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "sparse: solve before factor");
+    if (!s->factored) return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "sparse: solve before factor");
     memcpy(s->b->x, b, (size_t)s->dim * sizeof(double));
     if (!cholmod_solve2(CHOLMOD_A, s->L, s->b, NULL, &s->x, NULL, &s->Y, &s->E, &s->common))
         return cm_fail(err, CM_ERR_NOMEM, 0, -1, "sparse: solve failed (CHOLMOD status %d)",
                        s->common.status);
     memcpy(x, s->x->x, (size_t)s->dim * sizeof(double));
     return CM_OK;
+}
+
+cm_status cm_sparse_solve_refined(cm_sparse *s, const double *b, double *x, double rtol,
+                                  int max_refinements, double *res, int *ok, cm_error *err)
+{
+    int32_t n = s->dim;
+    double bm = 0;
+    *ok = 0;
+    for (int32_t v = 0; v < n; v++) bm = fmax(bm, fabs(b[v]));
+    cm_status st = cm_sparse_solve(s, b, x, err);
+    for (int k = 0; st == CM_OK; k++) {
+        cm_sparse_multiply(s, x, res);
+        double rm = 0;
+        for (int32_t v = 0; v < n; v++) {
+            res[v] = b[v] - res[v];
+            rm = fmax(rm, fabs(res[v]));
+        }
+        if (rm <= rtol * bm) { *ok = 1; break; }
+        if (k == max_refinements) break;
+        if ((st = cm_sparse_solve(s, res, res, err)) != CM_OK) break;
+        for (int32_t v = 0; v < n; v++) x[v] += res[v];
+    }
+    return st;
 }
 
 double cm_sparse_factor_nnz(const cm_sparse *s)

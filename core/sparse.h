@@ -40,6 +40,23 @@ cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err);
  * (n_cols for symmetric, n_rows for AAT); x may alias b. */
 cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *err);
 
+/* 1 if the last cm_sparse_factor succeeded (a solve may use its factor
+ * after the values changed: a stale factor, e.g. as a preconditioner). */
+int cm_sparse_has_factor(const cm_sparse *s);
+
+/* y = A x for the symmetric kind with the current values (both triangles
+ * of the stored upper one); x and y have n_cols entries, must not alias. */
+void cm_sparse_multiply(const cm_sparse *s, const double *x, double *y);
+
+/* x = A^-1 b from the last factor, which may be of other values than the
+ * current ones (stale): solve, then up to max_refinements steps of
+ * iterative refinement x += L^-1 (b - A x) with the current values, until
+ * max |b - A x| <= rtol max |b|. *ok = 1 if that was reached (else x is
+ * the last iterate, to be discarded). res: scratch of n_cols doubles; b,
+ * x, res must not alias. Symmetric kind only. */
+cm_status cm_sparse_solve_refined(cm_sparse *s, const double *b, double *x, double rtol,
+                                  int max_refinements, double *res, int *ok, cm_error *err);
+
 /* Nonzeros in the factor L (after the first factorization), for reports. */
 double cm_sparse_factor_nnz(const cm_sparse *s);
 #endif

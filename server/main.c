@@ -189,6 +189,7 @@ static void release_queued(void *user, srv_job *job)
 int main(int argc, char **argv)
 {
     cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
+    cm_openmp_serialize();
     /* OpenBLAS and libgomp read their thread counts in constructors that
      * run when the libraries are loaded, before main: a setenv here would
      * come too late, so the daemon sets them and starts itself again once

@@ -7,6 +7,7 @@
  * round-off does not grow with the depth of the traversal; perturbing rho
  * checks that the residual measures something. */
 #include "layout.h"
+#include "newton.h"
 #include "intrinsic.h"
 #include "testlib.h"
 #include <complex.h>
@@ -411,7 +412,7 @@ static void test_least_squares(void)
     cm_layout_report rep;
 
     /* exact data: traversal kept (below the threshold), no fit */
-    CHECK_EQ_INT(cm_layout_run(t, theta, rho, uv, &rep, &err), CM_OK);
+    CHECK_EQ_INT(cm_layout_run(t, theta, rho, NULL, uv, &rep, &err), CM_OK);
     CHECK_EQ_INT(rep.least_squares, 0);
     CHECK_LE(rep.residual, CM_LAYOUT_LSQ_THRESHOLD);
     /* the fit itself on exact data changes nothing beyond round-off */
@@ -426,7 +427,7 @@ static void test_least_squares(void)
      * ~1e-13 (closure defect of this disk, whose smallest theta is ~1e-4),
      * and the fit, pinned at two vertices, amplifies that ~100-fold (measured
      * 6e-12 of the diameter); the traversal reaches 1e-13 here. */
-    CHECK_EQ_INT(cm_layout_least_squares(t, phi, len, uv2, &err), CM_OK);
+    CHECK_EQ_INT(cm_layout_least_squares(t, phi, len, NULL, NULL, NULL, uv2, NULL, &err), CM_OK);
     CHECK_LE(similarity_error(p, uv2, nv), 1e-10);
     double moved = 0;
     for (int32_t i = 0; i < 2 * nv; i++) moved = fmax(moved, fabs(uv2[i] - uv[i]));
@@ -436,15 +437,39 @@ static void test_least_squares(void)
     for (int32_t f = 0; f < nf; f++) rho2[f] = rho[f] + 2e-7 * (rnd() - 0.5);
     double trav;
     CHECK_EQ_INT(cm_layout(t, theta, rho2, uv, &trav, &err), CM_OK);
-    CHECK_EQ_INT(cm_layout_run(t, theta, rho2, uv2, &rep, &err), CM_OK);
+    CHECK_EQ_INT(cm_layout_run(t, theta, rho2, NULL, uv2, &rep, &err), CM_OK);
     CHECK(rep.traversal_residual == trav);
     CHECK_EQ_INT(rep.least_squares, 1);
     CHECK(rep.residual < 0.5 * trav);
     CHECK_EQ_INT(count_inverted(uv2, t), 0);
     /* the fit stays close to the traversal (it only spreads the mismatch) */
     CHECK_LE(similarity_error(uv, uv2, nv), 10 * trav);
-    printf("least squares: %d faces, exact data moved %.2e; rho noise 2e-7: traversal %.2e -> fit %.2e\n",
-           (int)nf, moved, trav, rep.residual);
+    CHECK_EQ_INT(rep.fit_reused_hessian, 0);
+
+    /* With Newton's final Hessian (keep_hessian, started from the noisy
+     * rho) the rotation step reuses its factor; the fit is as good. The
+     * Hessian is that of the converged rho, the layout's data the noisy
+     * rho2: the weights differ by ~1e-7, which the fit does not notice. */
+    cm_newton_params np = {0, 0, 0, 1};
+    cm_newton_report nrep;
+    double *rho3 = malloc((size_t)nf * sizeof *rho3), *uv3 = malloc(2 * (size_t)nv * sizeof *uv3);
+    memcpy(rho3, rho2, (size_t)nf * sizeof *rho3);
+    CHECK_EQ_INT(cm_newton_solve(t, theta, rho3, &np, NULL, &nrep, &err), CM_OK);
+    CHECK(nrep.hessian != NULL);
+    CHECK(nrep.factorizations >= 1 && nrep.factorizations <= nrep.iterations);
+    cm_layout_report rep3;
+    CHECK_EQ_INT(cm_layout_run(t, theta, rho2, &nrep.hessian, uv3, &rep3, &err), CM_OK);
+    CHECK(nrep.hessian == NULL); /* taken over and freed */
+    CHECK_EQ_INT(rep3.least_squares, 1);
+    CHECK_EQ_INT(rep3.fit_reused_hessian, 1);
+    CHECK(rep3.residual < 0.5 * trav);
+    CHECK_LE(rep3.residual, 2.0 * rep.residual);
+    CHECK_EQ_INT(count_inverted(uv3, t), 0);
+    CHECK_LE(similarity_error(uv2, uv3, nv), 10 * trav);
+    printf("least squares: %d faces, exact data moved %.2e; rho noise 2e-7: traversal %.2e -> fit %.2e, "
+           "with Newton's factor %.2e (%d factorizations, %d iterations)\n",
+           (int)nf, moved, trav, rep.residual, rep3.residual, nrep.factorizations, nrep.iterations);
+    free(rho3); free(uv3);
     free(phi); free(len); free(theta); free(rho); free(rho2); free(uv); free(uv2); free(p);
     cm_tri_free(t);
 }

@@ -159,7 +159,7 @@ static cm_status solve_identity(const char *name, int n, double jit, double nois
         rho[f] = lr[f] + noise * urange(-1, 1);
     }
     double rho0_start = rho[0];
-    cm_newton_params par = {0, 0, merge_theta};
+    cm_newton_params par = {0, 0, merge_theta, 0};
     prog_state ps = {0, 0, 0, 1};
     cm_progress prog = {prog_fn, &ps};
     cm_error err;
@@ -253,7 +253,7 @@ static void test_small(void)
     double tmin = delaunay_theta(&p, theta);
     CHECK(tmin > 0 && tmin < 1e-5);
     for (int f = 0; f < 2; f++) { lr[f] = log_circumradius(&p, f); rho[f] = lr[f] + 0.2 * (f + 1); }
-    cm_newton_params merge = {0, 0, 5e-2};
+    cm_newton_params merge = {0, 0, 5e-2, 0};
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &merge, NULL, &rep, &err), CM_OK);
     CHECK_EQ_INT(rep.merged_faces, 2);
     CHECK_EQ_INT(rep.phase1_iterations, 0);
@@ -300,14 +300,14 @@ static void test_cancel_and_limits(void)
     CHECK(memcmp(rho, keep, (size_t)nf * sizeof *rho) == 0);
 
     /* one iteration is not enough from a 0.3 perturbation */
-    cm_newton_params one = {1, 0, 0};
+    cm_newton_params one = {1, 0, 0, 0};
     s = cm_newton_solve(p.t, theta, rho, &one, NULL, &rep, &err);
     CHECK_EQ_INT(s, CM_ERR_NOT_CONVERGED);
     CHECK(rep.gradient_norm > 1e-10);
     CHECK_EQ_INT(rep.iterations, 1);
 
     /* bad options and bad theta are refused, naming the first halfedge */
-    cm_newton_params bad = {-1, 0, 0};
+    cm_newton_params bad = {-1, 0, 0, 0};
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &bad, NULL, &rep, &err), CM_ERR_BAD_OPTION);
     double save = theta[7];
     theta[7] = 0.0;

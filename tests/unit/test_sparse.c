@@ -35,6 +35,35 @@ static void test_symmetric(void)
             res = fmax(res, fabs(ax - b[i]));
         }
         CHECK_LE(res, 1e-12);
+        /* the product with both triangles of the stored upper one */
+        double y[N];
+        cm_sparse_multiply(s, x, y);
+        double pr = 0;
+        for (int i = 0; i < N; i++) pr = fmax(pr, fabs(y[i] - b[i]));
+        CHECK_LE(pr, 1e-12);
+    }
+    /* a stale factor (of diagonal 3.5) for new values (diagonal 3.3):
+     * refinement converges (contraction |0.2| / (3.5 - 2) per step), one
+     * solve alone does not reach 1e-10; a failed factorization leaves no
+     * factor to solve with */
+    {
+        double *v = cm_sparse_values(s);
+        for (int32_t j = 0, p = 0; j < N; j++) {
+            if (j > 0) v[p++] = -1.0;
+            v[p++] = 3.3;
+        }
+        double b[N], x[N], res[N], y[N];
+        for (int i = 0; i < N; i++) b[i] = cos(0.7 * i);
+        int ok = -1;
+        CHECK_EQ_INT(cm_sparse_solve_refined(s, b, x, 1e-10, 0, res, &ok, &err), CM_OK);
+        CHECK_EQ_INT(ok, 0);
+        CHECK_EQ_INT(cm_sparse_solve_refined(s, b, x, 1e-10, 30, res, &ok, &err), CM_OK);
+        CHECK_EQ_INT(ok, 1);
+        cm_sparse_multiply(s, x, y);
+        double r = 0;
+        for (int i = 0; i < N; i++) r = fmax(r, fabs(y[i] - b[i]));
+        CHECK_LE(r, 1e-10);
+        CHECK_EQ_INT(cm_sparse_has_factor(s), 1);
     }
     /* not positive definite: diagonal 0.5 */
     double *v = cm_sparse_values(s);
@@ -43,6 +72,10 @@ static void test_symmetric(void)
         v[p++] = 0.5;
     }
     CHECK_EQ_INT(cm_sparse_factor(s, 0.0, &err), CM_ERR_NOT_CONVERGED);
+    CHECK_EQ_INT(cm_sparse_has_factor(s), 0);
+    double b0[N], x0[N];
+    for (int i = 0; i < N; i++) b0[i] = 1.0;
+    CHECK_EQ_INT(cm_sparse_solve(s, b0, x0, &err), CM_ERR_INTERNAL);
     cm_sparse_free(s);
 }
 
