@@ -141,6 +141,9 @@ static const member ST_ENERGY[] = {
 static const member ST_LAYOUT[] = {
     {"residual", 'n', "max relative edge length mismatch of the planar layout (stage 3)"},
     {"traversal_residual", 'n', "the same for the traversal alone, before any least-squares fit"},
+    {"roundoff_floor", 'n', "eps D / l_min (D the layout's diameter, l_min its shortest edge): the "
+                            "relative length error that rounding the positions alone causes; above "
+                            "1e-9 only on crowded maps, whose residual it bounds"},
     {"method", 'l', "traversal, or least_squares when the traversal was above 1e-9"},
 };
 static const member ST_REPAIR[] = {
@@ -171,7 +174,7 @@ static const member ST_TIMES[] = {
 static json_t *stats_schema(doc *d)
 {
     json_t *quality = json_pack("{s:s,s:s,s:{s:o,s:o,s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
-                                "s:{s:s,s:i,s:s},s:{s:[s,s],s:s}},s:[s,s,s,s,s,s]}",
+                                "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:[s,s],s:s}},s:[s,s,s,s,s,s,s]}",
         "type", "object",
         "description", "quality of the map on the input's own faces",
         "properties",
@@ -180,11 +183,17 @@ static json_t *stats_schema(doc *d)
         "area", GROUP(d, "area distortion", ST_AREA),
         "flipped_faces", "type", "integer", "minimum", 0, "description", "UV faces with negative orientation",
         "collapsed_faces", "type", "integer", "minimum", 0,
-            "description", "UV faces with area <= 1e-14 of the mean",
+            "description", "UV faces whose area is within the rounding error of their coordinates "
+                           "(8 eps M P: M the largest |UV coordinate|, P the face's perimeter): "
+                           "orientation undetermined",
+        "tiny_faces", "type", "integer", "minimum", 0,
+            "description", "valid UV faces with area <= 1e-14 of the mean (conformal crowding: "
+                           "correctly oriented and shaped, but too small to receive texels)",
         "boundary_self_intersections", "type", "integer", "minimum", 0,
             "description", "pairs of UV boundary edges that cross",
         "min_uv_angle_deg", "type", "number", "null", "description", "smallest UV triangle angle, degrees",
-        "required", "qc", "area", "flipped_faces", "collapsed_faces", "boundary_self_intersections",
+        "required", "qc", "area", "flipped_faces", "collapsed_faces", "tiny_faces",
+        "boundary_self_intersections",
         "min_uv_angle_deg");
     json_t *choices = json_pack("{s:s,s:s,s:{s:{s:s,s:s},s:{s:s,s:s},s:{s:s,s:{s:s,s:i},s:i,s:s}}}",
         "type", "object",

@@ -47,8 +47,9 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "merged_faces", (json_int_t)s->newton_merged_faces,
         "gradient_norm", num(s->newton_gradient_norm),
         "roundoff_floor", num(s->newton_floor));
-    json_t *lay = json_pack("{s:o,s:o,s:s}", "residual", num(s->layout_residual),
+    json_t *lay = json_pack("{s:o,s:o,s:o,s:s}", "residual", num(s->layout_residual),
         "traversal_residual", num(s->layout_traversal_residual),
+        "roundoff_floor", num(s->layout_roundoff_floor),
         "method", s->layout_least_squares ? "least_squares" : "traversal");
     json_t *rep = json_pack("{s:I,s:I,s:b}",
         "flipped_before", (json_int_t)s->flipped_before_repair,
@@ -60,10 +61,11 @@ json_t *cm_stats_to_json(const cm_stats *s)
     json_t *area = json_pack("{s:o,s:o,s:o}",
         "log_mean", num(s->area_log_mean), "ratio_min", num(s->area_ratio_min),
         "ratio_max", num(s->area_ratio_max));
-    json_t *q = json_pack("{s:o,s:o,s:I,s:I,s:I,s:o}",
+    json_t *q = json_pack("{s:o,s:o,s:I,s:I,s:I,s:I,s:o}",
         "qc", qc, "area", area,
         "flipped_faces", (json_int_t)s->flipped_faces,
         "collapsed_faces", (json_int_t)s->collapsed_faces,
+        "tiny_faces", (json_int_t)s->tiny_faces,
         "boundary_self_intersections", (json_int_t)s->boundary_self_intersections,
         "min_uv_angle_deg", num(s->min_uv_angle * 180.0 / M_PI));
     json_t *times = json_object();

@@ -233,13 +233,18 @@ typedef struct cm_stats {
     /* stage 3 */
     double layout_residual;             /* max relative edge length mismatch */
     double layout_traversal_residual;   /* the same for the traversal alone */
+    double layout_roundoff_floor;       /* eps D / l_min: what rounding the positions
+                                           alone causes (crowded maps: > 1e-9) */
     int layout_least_squares;           /* 1: refitted by least squares (traversal > 1e-9) */
     /* repair */
     int64_t flipped_before_repair;
     int64_t repaired_vertices;
     /* output quality (on the input's own faces) */
     int64_t flipped_faces;
-    int64_t collapsed_faces;            /* UV area <= 1e-14 of the mean */
+    int64_t collapsed_faces;            /* |UV area| within the rounding error of
+                                           its coordinates (distortion.c) */
+    int64_t tiny_faces;                 /* valid, UV area <= 1e-14 of the mean
+                                           (conformal crowding; not a failure) */
     int64_t boundary_self_intersections;
     double min_uv_angle;                /* radians, smallest UV triangle angle */
     double qc_mean, qc_max, qc_p50, qc_p95, qc_p99; /* area-weighted */

@@ -9,9 +9,20 @@
  * area distortion, area-weighted percentiles, and the number of
  * self-intersections of the UV boundary polygon.
  *
- * Thresholds (stated once):
- *   flipped:   signed UV area <= 0                      -> face_qc = +inf
- *   collapsed: 0 < UV area <= 1e-14 * mean |UV area|    -> face_qc = +inf
+ * Thresholds (stated once), with M the largest |UV coordinate| and P a
+ * face's UV perimeter:
+ *   collapsed: |UV area| <= 8 eps M P                   -> face_qc = +inf
+ *   flipped:   signed UV area < -8 eps M P (or NaN)     -> face_qc = +inf
+ *   tiny:      valid, UV area <= 1e-14 * mean |UV area| (counted only)
+ * 8 eps M P bounds the rounding error of the area computed from double
+ * coordinates of magnitude M (each edge vector is off by ~eps M): below it
+ * the face's orientation is not determined by its numbers, so it is
+ * neither valid nor flipped. Conformal crowding makes faces much smaller
+ * than that can still be valid: a rectangle map of the alligator has faces
+ * of 1e-23 of their 3D area share, correctly shaped (QC <= 8.3); they are
+ * counted as tiny (a texture gives them no texels) but not as failures.
+ * (Until 2026-12-14 "collapsed" was the tiny criterion, which refused such
+ * maps.)
  * Faces that are neither are "valid"; every mean, percentile, maximum and
  * area ratio is taken over valid faces only. Flipped and collapsed faces
  * already fail the hard requirement and are reported by count; letting an
@@ -25,11 +36,13 @@
  */
 #include "distortion.h"
 #include "error.h"
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define CM_COLLAPSE_REL 1e-14
+#define CM_TINY_REL 1e-14
+#define CM_ROUNDING_FACTOR 8.0
 
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c)
 {
@@ -176,10 +189,15 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
                        "%lld faces have zero or non-finite 3D area (first: face %lld)",
                        (long long)degenerate3, (long long)first_degenerate3);
     }
-    double collapse_tol = CM_COLLAPSE_REL * (sum_abs_uv / (double)nf);
+    double tiny_tol = CM_TINY_REL * (sum_abs_uv / (double)nf);
+    double umax = 0; /* M of the thresholds */
+    for (int64_t c = 0; c < 3 * (int64_t)nf; c++) {
+        umax = fmax(umax, fabs(uv[2 * (size_t)tri[c]]));
+        umax = fmax(umax, fabs(uv[2 * (size_t)tri[c] + 1]));
+    }
 
     /* Pass 2: per-face QC and the sums over valid faces. */
-    int64_t flipped = 0, collapsed = 0;
+    int64_t flipped = 0, collapsed = 0, tiny = 0;
     double best_cross = 1, best_dot = 0; /* ratio +inf: no face seen yet */
     int any_flipped = 0;
     size_t nvalid = 0;
@@ -188,20 +206,30 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
         const int32_t *t = tri + 3 * (size_t)f;
         const double *u0 = uv + 2 * (size_t)t[0], *u1 = uv + 2 * (size_t)t[1], *u2 = uv + 2 * (size_t)t[2];
         double A = auv[f];
-        if (!(A > 0)) { /* also catches NaN */
+        double P = hypot(u1[0] - u0[0], u1[1] - u0[1]) + hypot(u2[0] - u1[0], u2[1] - u1[1]) +
+                   hypot(u0[0] - u2[0], u0[1] - u2[1]);
+        int resolved = fabs(A) > CM_ROUNDING_FACTOR * DBL_EPSILON * umax * P;
+        if (!(A > 0) && !(resolved == 0 && A == A)) { /* flipped, or NaN */
             flipped++;
             face_qc[f] = INFINITY;
             any_flipped = 1; /* a flipped face counts as angle 0 */
             continue;
         }
+        if (!(A > 0)) { /* unresolved, non-positive: collapsed, angle 0 */
+            collapsed++;
+            face_qc[f] = INFINITY;
+            any_flipped = 1;
+            continue;
+        }
         double cr, dt;
         min_corner(u0, u1, u2, &cr, &dt);
         if (cr * best_dot < best_cross * dt) { best_cross = cr; best_dot = dt; } /* cr/dt < best */
-        if (A <= collapse_tol) {
+        if (!resolved) {
             collapsed++;
             face_qc[f] = INFINITY;
             continue;
         }
+        if (A <= tiny_tol) tiny++;
         /* J = U P^-1 with P = [[a, b], [0, c]] the local 3D frame and U the
          * UV edge vectors as columns. */
         double a, b, c, area2;
@@ -237,6 +265,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
 
     st->flipped_faces = flipped;
     st->collapsed_faces = collapsed;
+    st->tiny_faces = tiny;
     st->min_uv_angle = any_flipped ? 0 : (best_dot > 0 || best_cross == 0 ? atan2(best_cross, best_dot) : M_PI);
     if (nvalid == 0) {
         st->qc_mean = st->qc_max = st->qc_p50 = st->qc_p95 = st->qc_p99 = INFINITY;

@@ -32,6 +32,7 @@
 #include "layout.h"
 #include "energy.h"
 #include "error.h"
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -133,6 +134,19 @@ static double layout_residual(const cm_tri *t, const double *len, const double *
     return res;
 }
 
+/* eps D / l_min, see cm_layout_report. */
+static double roundoff_floor(const cm_tri *t, const double *len, const double *uv)
+{
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY}, lmin = INFINITY;
+    for (int32_t h = 0; h < 3 * t->nf; h++) {
+        const double *p = uv + 2 * (size_t)t->tri[h];
+        for (int i = 0; i < 2; i++) { lo[i] = fmin(lo[i], p[i]); hi[i] = fmax(hi[i], p[i]); }
+        lmin = fmin(lmin, len[h]);
+    }
+    double D = hypot(hi[0] - lo[0], hi[1] - lo[1]);
+    return lmin > 0 ? DBL_EPSILON * D / lmin : INFINITY;
+}
+
 cm_status cm_layout(const cm_tri *t, const double *theta, const double *rho,
                     double *uv, double *residual, cm_error *err)
 {
@@ -230,6 +244,7 @@ static cm_status layout_traversal(const cm_tri *t, const double *theta, const do
         goto done;
     }
     rep->residual = rep->traversal_residual = res;
+    rep->roundoff_floor = roundoff_floor(t, len, uv);
     if (refit && res > CM_LAYOUT_LSQ_THRESHOLD) {
         size_t nuv = 2 * (size_t)t->nv;
         double *fit = malloc((nuv ? nuv : 1) * sizeof *fit);

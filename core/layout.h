@@ -24,6 +24,12 @@ typedef struct cm_layout_report {
     double traversal_residual; /* of the traversal alone */
     int least_squares;         /* 1 if the least-squares fit was used */
     int fit_reused_hessian;    /* 1 if its rotation step solved with Newton's factor */
+    double roundoff_floor;     /* eps D / l_min (D the layout's bounding-box
+                                  diagonal, l_min its shortest edge): the
+                                  relative length error that rounding the
+                                  positions alone can cause; above 1e-9 only
+                                  on crowded maps (faces below ~1e-7 of the
+                                  chart), whose residual it bounds instead */
 } cm_layout_report;
 
 /* cm_layout, then the least-squares fit when the traversal's residual is

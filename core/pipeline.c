@@ -324,6 +324,7 @@ static cm_status stage_layout(run *R, cm_error *err)
     cm_status s = cm_layout_run(t, R->theta, R->rho, &R->hessian, R->uv_t, &lrep, err); /* frees it */
     st->layout_residual = lrep.residual;
     st->layout_traversal_residual = lrep.traversal_residual;
+    st->layout_roundoff_floor = lrep.roundoff_floor;
     st->layout_least_squares = lrep.least_squares;
     if (s != CM_OK) return s;
     if (R->plan->removed_vertex >= 0) {

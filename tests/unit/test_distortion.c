@@ -172,6 +172,29 @@ static void test_percentiles(void)
     CHECK(isinf(qc[2]));
     CHECK_NEAR(st.qc_max, 3.0, 1e-12);
     CHECK(st.min_uv_angle > 0 && st.min_uv_angle < 1e-17);
+    CHECK_EQ_INT(st.tiny_faces, 0);
+
+    /* The same face shrunk by 1e-10 towards the origin, well shaped:
+     * area 1e-20 of the others but far above the rounding error of its
+     * coordinates (8 eps M P ~ 1e-24 here): valid and tiny, with its own
+     * QC (a similarity of the original triangle: QC 5). The sliver's
+     * orientation reversed within the rounding error stays collapsed, not
+     * flipped. */
+    u[0] = 0; u[1] = 0; u[2] = 5e-10; u[3] = 0; u[4] = 0; u[5] = 1e-10;
+    CHECK_EQ_INT(cm_distortion_compute(pos, tri, N, uv, qc, &st, NULL), CM_OK);
+    CHECK_EQ_INT(st.collapsed_faces, 0);
+    CHECK_EQ_INT(st.flipped_faces, 0);
+    CHECK_EQ_INT(st.tiny_faces, 1);
+    CHECK_NEAR(qc[2], 5.0, 1e-6);
+    u[0] = 0; u[1] = 0; u[2] = 1; u[3] = 0; u[4] = 0.5; u[5] = -1e-18;
+    CHECK_EQ_INT(cm_distortion_compute(pos, tri, N, uv, qc, &st, NULL), CM_OK);
+    CHECK_EQ_INT(st.collapsed_faces, 1);
+    CHECK_EQ_INT(st.flipped_faces, 0);
+    CHECK(st.min_uv_angle == 0);
+    u[5] = -1e-3; /* resolved: flipped */
+    CHECK_EQ_INT(cm_distortion_compute(pos, tri, N, uv, qc, &st, NULL), CM_OK);
+    CHECK_EQ_INT(st.collapsed_faces, 0);
+    CHECK_EQ_INT(st.flipped_faces, 1);
 
     /* A zero-area 3D face is refused and named. */
     pos[9 * 3 + 3] = 0; /* face 3: p1 onto p0 */
