@@ -24,12 +24,17 @@
 # It runs as uid/gid 10001 (user "circlemap"), numeric so that Kubernetes'
 # runAsNonRoot can check it. A named volume takes /data's ownership from the
 # image; a bind-mounted host directory must be writable by uid 10001
-# (`chown 10001:10001 DIR`), else /readyz answers 503 and POSTs fail.
+# (`chown 10001:10001 DIR`), else circlemapd exits at once with status 1
+# ("store: cannot create /data/lock: Permission denied").
 #
 # Stopping: SIGTERM drains (no new jobs; running ones get
 # CIRCLEMAPD_DRAIN_SECONDS to finish, the rest stay queued on disk and run
 # again at the next start). `docker stop` waits 10 s by default before it
-# kills, so the image sets an 8 s drain; give --stop-timeout 45 and
+# kills, so the image sets a 5 s drain: after it, cancelling the jobs still
+# running waits for their current iteration (one sparse factorization, up
+# to ~3 s on a 1M-face mesh), and an 8 s drain was measured to overrun the
+# 10 s (podman stop, two 960K-face jobs: exit 137 after SIGKILL; the jobs
+# were re-queued, nothing lost). Give --stop-timeout 45 and
 # -e CIRCLEMAPD_DRAIN_SECONDS=30 to let long jobs finish instead of re-running.
 
 # Package versions are not pinned: bookworm's point and security updates
@@ -75,7 +80,7 @@ RUN apt-get update \
  && chmod 0750 /data
 COPY --from=build /build/circlemapd /build/circlemap /build/make_sample /usr/local/bin/
 # Fits docker stop's default 10 s (see the top of this file).
-ENV CIRCLEMAPD_DRAIN_SECONDS=8
+ENV CIRCLEMAPD_DRAIN_SECONDS=5
 USER 10001:10001
 WORKDIR /data
 VOLUME ["/data"]
