@@ -154,9 +154,19 @@ static double imli2_nonpositive(double x, const cm_edge_consts *c)
      * which is f(-x) (so dF/dx = f(-x) is visible here). For x <= 0,
      * 1 - r cos th = -expm1(x) + 2 r sin^2(th/2) > 0, so omega in [0, pi/2],
      * and beta = pi/2 - omega = atan2(1 - r cos th, r sin th) exactly. */
-    double r = exp(x);
-    double a = -expm1(x) + r * c->h2, b = r * st;
-    double omega = atan2(b, a), beta = atan2(a, b);
+    /* r = e^x from expm1 (x >= -1 here, so 1 + em keeps r's relative
+     * accuracy); one atan2: the smaller of omega and beta comes from it
+     * (relative accuracy where it is tiny), the other, >= pi/4, as pi/2
+     * minus it with pi/2 in two parts (no cancellation). */
+    double em = expm1(x), r = 1.0 + em;
+    double a = -em + r * c->h2, b = r * st, omega, beta;
+    if (b <= a) {
+        omega = atan2(b, a);
+        beta = (PIO2_HI - omega) + PIO2_LO;
+    } else {
+        beta = atan2(a, b);
+        omega = (PIO2_HI - beta) + PIO2_LO;
+    }
     double A = omega <= M_PI / 3.0 ? cl2_near0(2.0 * omega) : cl2_nearpi(2.0 * beta), C;
     /* 2 omega + 2 theta reduced by the nearest multiple of pi among 0, pi, 2pi
      * with the offset formed from omega, beta, theta, eps directly. */
