@@ -85,6 +85,7 @@
 #define RELAX_SWEEPS 3
 #define MIXED_TOLERANCE 1e-8
 #define MIXED_MAX_ITERATIONS 100
+#define SINE_START_ABOVE 1e-6
 
 /* pi - theta without the 1.2e-16 error of M_PI (matters for theta near pi). */
 static double pi_minus(double theta) { return (PI_HI - theta) + PI_LO; }
@@ -489,6 +490,12 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
  * (Residual merit instead of S: spot-ballcut took 78, the step cut to 1e-4
  * for dozens of iterations; starting from phase 1's merged point instead of
  * circumradii: 90.8k stalled.) */
+/* An edge angle kept off the bounds of (0, pi - theta), where g is infinite. */
+static double phi_inside(double phi, const cm_edge_consts *c)
+{
+    return fmin(fmax(phi, 1e-3 * c->eps), (1.0 - 1e-3) * c->eps);
+}
+
 /* The mixed edge's Hessian weight w_e = 2 / |g'(phi)| and x = g(phi), the
  * inverse of phi = f(x) (also used by relax_merged). */
 static double mixed_weight(double phi, const cm_edge_consts *c)
@@ -503,11 +510,12 @@ static double x_of_phi(double phi, double theta, double sin_theta)
 }
 
 /* G per variable, R per edge, the merit M (returned) and the largest of
- * |G| and |R_e| / theta_e (*worst); with hess != 0 also the Hessian values
- * with the mixed weights. */
+ * |G| and |R_e| / theta_e (*worst); with wm != NULL also the mixed weights
+ * per edge into wm and the Hessian values with them. */
 static double mixed_eval(work *w, const double *rho, const double *phi, double *G, double *R,
-                         int hess, double *worst)
+                         double *wm, double *worst)
 {
+    int hess = wm != NULL;
     double *gf = w->gface, *vals = hess ? cm_sparse_values(w->sp) : NULL;
     const int32_t *var = w->var;
     int32_t n = w->n;
@@ -525,9 +533,9 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
         gf[k] -= 2.0 * p;
         gf[l] -= 2.0 * (c->eps - p);
         if (!hess) continue;
+        double we = wm[e] = mixed_weight(p, c);
         int32_t a = var[k], b = var[l];
         if (a == b) continue;
-        double we = mixed_weight(p, c);
         if (a >= 0) vals[w->diag[a]] += we;
         if (b >= 0) vals[w->diag[b]] += we;
         if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
@@ -543,28 +551,28 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
     return M;
 }
 
-static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_progress *progress,
-                             double frac0, double frac1, int *iterations, cm_error *err)
+static cm_status mixed_phase(work *w, const double *phi_start, int max_iterations, double tol,
+                             const cm_progress *progress, double frac0, double frac1,
+                             int *iterations, cm_error *err)
 {
     int32_t n = w->n, ne = w->ne;
     *iterations = 0;
     if (n == 0 || ne == 0) return CM_OK;
     double *phi = malloc((size_t)ne * sizeof *phi), *pt = malloc((size_t)ne * sizeof *pt);
     double *R = malloc((size_t)ne * sizeof *R), *dphi = malloc((size_t)ne * sizeof *dphi);
-    double *Rs = malloc((size_t)ne * sizeof *Rs);
+    double *Rs = malloc((size_t)ne * sizeof *Rs), *wm = malloc((size_t)ne * sizeof *wm);
     cm_status s = CM_OK;
-    if (!phi || !pt || !R || !dphi || !Rs) {
+    if (!phi || !pt || !R || !dphi || !Rs || !wm) {
         s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton mixed phase)");
         goto out;
     }
     for (int32_t e = 0; e < ne; e++) {
         double pk, pl, we;
-        cm_edge_eval(w->rho[w->ek[e]] - w->rho[w->el[e]], &w->ec[e], &pk, &pl, &we);
-        /* start at f(x), kept off the bounds where g is infinite */
-        double eps = w->ec[e].eps;
-        phi[e] = fmin(fmax(pk, 1e-3 * eps), (1.0 - 1e-3) * eps);
+        if (phi_start) pk = phi_start[e];
+        else cm_edge_eval(w->rho[w->ek[e]] - w->rho[w->el[e]], &w->ec[e], &pk, &pl, &we);
+        phi[e] = phi_inside(pk, &w->ec[e]); /* start at f(x) or the given angle */
     }
-    double worst, M = mixed_eval(w, w->rho, phi, w->g, R, 1, &worst), w0 = worst;
+    double worst, M = mixed_eval(w, w->rho, phi, w->g, R, wm, &worst), w0 = worst;
     /* S and the magnitude of its terms at w->rho, carried from the line
      * search's accepted trial when it computed them */
     double S = 0, mag = 0;
@@ -582,18 +590,19 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
         for (int32_t e = 0; e < ne; e++) {
             int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
             if (a == b) continue;
-            double we = mixed_weight(phi[e], &w->ec[e]);
-            if (a >= 0) w->gtrial[a] -= we * R[e];
-            if (b >= 0) w->gtrial[b] += we * R[e];
+            if (a >= 0) w->gtrial[a] -= wm[e] * R[e];
+            if (b >= 0) w->gtrial[b] += wm[e] * R[e];
         }
-        if ((s = newton_direction(w, worst, MIXED_STALE_BELOW, err)) != CM_OK) goto out;
+        /* iteration 0 after the sine start: its factor is of this very
+         * matrix (sine_start), the refined solve is exact at once */
+        if ((s = newton_direction(w, worst, it == 0 && phi_start ? INFINITY : MIXED_STALE_BELOW, err)) != CM_OK) goto out;
         /* dphi_e and the longest step that keeps every phi inside its interval */
         double amax = 1.0;
         for (int32_t e = 0; e < ne; e++) {
             const cm_edge_consts *c = &w->ec[e];
             int32_t a = w->var[w->ek[e]], b = w->var[w->el[e]];
             double dx = (a >= 0 ? w->d[a] : 0.0) - (b >= 0 ? w->d[b] : 0.0);
-            double dp = -0.5 * mixed_weight(phi[e], c) * (R[e] + dx);
+            double dp = -0.5 * wm[e] * (R[e] + dx);
             dphi[e] = dp;
             if (dp < 0) amax = fmin(amax, 0.995 * phi[e] / -dp);
             else if (dp > 0) amax = fmin(amax, 0.995 * (c->eps - phi[e]) / dp);
@@ -616,7 +625,7 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
                 if (St <= S + ARMIJO_C1 * alpha * slope) accepted = 1;
                 else if (-alpha * slope <= NOISE_FACTOR * mag) accepted = 1;
                 else alpha = backtrack(alpha, slope, S, St);
-            } else if (mixed_eval(w, w->rtrial, pt, w->fl, Rs, 0, &wt) <= (1.0 - 2e-4 * alpha) * M) {
+            } else if (mixed_eval(w, w->rtrial, pt, w->fl, Rs, NULL, &wt) <= (1.0 - 2e-4 * alpha) * M) {
                 accepted = 1;
             } else {
                 alpha *= 0.5;
@@ -630,10 +639,10 @@ static cm_status mixed_phase(work *w, int max_iterations, double tol, const cm_p
         have_S = use_S;
         S = St;
         mag = magt;
-        M = mixed_eval(w, w->rho, phi, w->g, R, 1, &worst);
+        M = mixed_eval(w, w->rho, phi, w->g, R, wm, &worst);
     }
 out:
-    free(phi); free(pt); free(R); free(dphi); free(Rs);
+    free(phi); free(pt); free(R); free(dphi); free(Rs); free(wm);
     return s;
 }
 
@@ -729,6 +738,50 @@ static void relax_merged(work *w, const cm_tri *t, const double *theta, const in
     }
 }
 
+/* The sine-law start: with angles phi_h given per halfedge (phi_h +
+ * phi_twin = pi - theta), an exact circle pattern with those angles has
+ * x_e = rho_k - rho_l = g(phi_h) = log(sin phi_twin / sin phi_h) on every
+ * interior edge (x = g(phi) is the inverse of Eq. 6, and sin(theta + phi_h)
+ * = sin phi_twin). The alpha-hat of the angle QP satisfy the face and
+ * vertex sums but not the sine conditions around vertices, so no rho fits
+ * all edges; the least-squares rho, min sum_e (rho_k - rho_l - x_e)^2 with
+ * face 0 held, is one Laplacian solve on the Hessian's own pattern. With
+ * the mixed phase started at phi = alpha-hat (where every face sum of Eq. 9
+ * already holds) only the sine inconsistency is left to remove. The fit is
+ * weighted by the mixed weights w_e(phi) (Newton's own metric), so its
+ * matrix is the mixed phase's first Hessian and that iteration reuses this
+ * factor (measured: camelhead 7 iterations / 4 factorizations from the
+ * circumradii -> 4 / 2, bunny-bottomcut 6 / 4 -> 4 / 2, spot-ballcut
+ * 6 / 3 -> 4 / 2). Fills phi_e[ne] (face k's angle per interior edge,
+ * kept inside its interval) and w->rho. */
+static cm_status sine_start(work *w, const cm_tri *t, const double *ang, double *phi_e, cm_error *err)
+{
+    int32_t e = 0, n = w->n;
+    double *vals = cm_sparse_values(w->sp), *b = w->gtrial, rho0 = w->rho[0];
+    memset(vals, 0, (size_t)w->colptr[n] * sizeof *vals);
+    for (int32_t v = 0; v < n; v++) b[v] = 0.0;
+    for (int32_t h = 0; h < 3 * t->nf; h++) {
+        int32_t g = t->twin[h];
+        if (g <= h) continue;
+        int32_t a = w->var[w->ek[e]], c = w->var[w->el[e]];
+        const cm_edge_consts *ce = &w->ec[e];
+        double ph = phi_e[e] = phi_inside(ang[h], ce);
+        double x = x_of_phi(ph, ce->theta, ce->sin_theta), we = mixed_weight(ph, ce);
+        e++;
+        if (a == c) continue; /* both fixed */
+        if (a >= 0) { vals[w->diag[a]] += we; b[a] += we * (x + (c < 0 ? rho0 : 0.0)); }
+        if (c >= 0) { vals[w->diag[c]] += we; b[c] += we * (-x + (a < 0 ? rho0 : 0.0)); }
+        if (w->slot[e - 1] >= 0) vals[w->slot[e - 1]] -= we;
+    }
+    cm_status s = cm_sparse_factor(w->sp, 0.0, err);
+    if (s != CM_OK) return s;
+    w->factorizations++;
+    if ((s = cm_sparse_solve(w->sp, b, w->d, err)) != CM_OK) return s;
+    for (int32_t f = 0; f < w->nf; f++)
+        if (w->var[f] >= 0) w->rho[f] = w->d[w->var[f]];
+    return CM_OK;
+}
+
 static void identity_vars(work *w)
 {
     for (int32_t f = 0; f < w->nf; f++) w->var[f] = f - 1; /* face 0 -> -1 */
@@ -817,9 +870,25 @@ cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
     s = build_pattern(&w, err);
     if (s != CM_OK) goto done;
     int mixed_it = 0;
+    double *phi_start = NULL;
+    /* A start already near the optimum (a planar Delaunay mesh's circumradii
+     * are the solution) gains nothing from the sine-law fit, which costs a
+     * factorization: it is used when max |grad| at the given rho is above
+     * SINE_START_ABOVE. */
+    if (p.start_angles && !nm && gradient(&w, w.rho, w.g, 0, NULL) > SINE_START_ABOVE) {
+        if (!(phi_start = malloc((size_t)(w.ne ? w.ne : 1) * sizeof *phi_start))) {
+            s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton start)");
+            goto done;
+        }
+        if ((s = sine_start(&w, t, p.start_angles, phi_start, err)) != CM_OK) {
+            free(phi_start);
+            goto done;
+        }
+    }
     /* max_iterations bounds the mixed and the plain phase together */
-    s = mixed_phase(&w, maxit < MIXED_MAX_ITERATIONS ? maxit : MIXED_MAX_ITERATIONS,
+    s = mixed_phase(&w, phi_start, maxit < MIXED_MAX_ITERATIONS ? maxit : MIXED_MAX_ITERATIONS,
                     MIXED_TOLERANCE, progress, split, split + 0.5 * (1.0 - split), &mixed_it, err);
+    free(phi_start);
     if (s != CM_OK) goto done;
     split += 0.5 * (1.0 - split);
     s = newton_phase(&w, maxit - mixed_it, tol, progress, split, 1.0, &o2, err);

@@ -15,6 +15,14 @@ typedef struct cm_newton_params {
                                  default): none, the mixed phase handles them */
     int keep_hessian;         /* 1: hand the final Hessian to the caller
                                  (cm_newton_report.hessian) */
+    const double *start_angles; /* NULL, or per halfedge the angle opposite it in
+                                 its face, with start_angles[h] +
+                                 start_angles[twin h] = pi - theta[h] (the angle
+                                 QP's alpha-hat): then Newton starts from the
+                                 least-squares fit of the sine law to these angles
+                                 (newton.c, "Start") instead of the given rho
+                                 (rho of face 0 is kept); ignored with
+                                 merge_theta > 0 */
 } cm_newton_params;
 
 typedef struct cm_newton_report {

@@ -301,6 +301,7 @@ static cm_status stage_energy(run *R, cm_error *err)
     memset(&np, 0, sizeof np);
     np.max_iterations = R->opts.max_newton_iterations;
     np.keep_hessian = 1; /* the layout's least-squares fit reuses its factor */
+    np.start_angles = R->alpha_hat; /* theta came from them: the sine-law start */
     cm_newton_report rep;
     memset(&rep, 0, sizeof rep);
     cm_status s = cm_newton_solve(t, R->theta, R->rho, &np, &R->progress, &rep, err);

@@ -159,7 +159,7 @@ static cm_status solve_identity(const char *name, int n, double jit, double nois
         rho[f] = lr[f] + noise * urange(-1, 1);
     }
     double rho0_start = rho[0];
-    cm_newton_params par = {0, 0, merge_theta, 0};
+    cm_newton_params par = {0, 0, merge_theta, 0, NULL};
     prog_state ps = {0, 0, 0, 1};
     cm_progress prog = {prog_fn, &ps};
     cm_error err;
@@ -253,7 +253,7 @@ static void test_small(void)
     double tmin = delaunay_theta(&p, theta);
     CHECK(tmin > 0 && tmin < 1e-5);
     for (int f = 0; f < 2; f++) { lr[f] = log_circumradius(&p, f); rho[f] = lr[f] + 0.2 * (f + 1); }
-    cm_newton_params merge = {0, 0, 5e-2, 0};
+    cm_newton_params merge = {0, 0, 5e-2, 0, NULL};
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &merge, NULL, &rep, &err), CM_OK);
     CHECK_EQ_INT(rep.merged_faces, 2);
     CHECK_EQ_INT(rep.phase1_iterations, 0);
@@ -274,6 +274,45 @@ static void test_small(void)
     CHECK_EQ_INT(rep.iterations, 0);
     CHECK_NEAR(r1[0], 0.25, 0.0);
     cm_tri_free(t);
+}
+
+/* The sine-law start (start_angles): given the planar triangulation's own
+ * angles, which satisfy the sine conditions, the weighted least-squares
+ * fit of rho is the exact pattern whatever rho held (only rho[0] is kept),
+ * so the solve converges at once; the fit's factor is reused by the first
+ * iteration (factorizations <= iterations, at most one). */
+static void test_sine_start(void)
+{
+    planar p = {0, 0};
+    CHECK(make_delaunay(&p, 12, 0.3));
+    if (!p.t) { planar_free(&p); return; }
+    int32_t nf = p.t->nf;
+    double *theta = malloc(3 * (size_t)nf * sizeof *theta), *ang = malloc(3 * (size_t)nf * sizeof *ang);
+    double *rho = malloc((size_t)nf * sizeof *rho), *lr = malloc((size_t)nf * sizeof *lr);
+    if (!theta || !ang || !rho || !lr) goto done;
+    delaunay_theta(&p, theta);
+    for (int32_t h = 0; h < 3 * nf; h++) ang[h] = corner(&p, h);
+    for (int32_t f = 0; f < nf; f++) {
+        lr[f] = log_circumradius(&p, f);
+        rho[f] = lr[f] + 0.5 * urange(-1, 1); /* far off: the fit ignores it */
+    }
+    double rho0 = rho[0];
+    cm_newton_params par = {0, 0, 0, 0, ang};
+    cm_newton_report rep;
+    cm_error err;
+    CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &par, NULL, &rep, &err), CM_OK);
+    double worst = 0;
+    for (int32_t f = 0; f < nf; f++) worst = fmax(worst, fabs((rho[f] - rho[0]) - (lr[f] - lr[0])));
+    CHECK_NEAR(rho[0], rho0, 0.0);
+    CHECK_LE(worst, 1e-10);
+    CHECK_LE(rep.iterations, 1);
+    CHECK(rep.factorizations >= 1 && rep.factorizations <= 1 + rep.iterations);
+    CHECK_LE(rep.factorizations, 1);
+    printf("sine start: %d faces from rho off by 0.5: %d iterations, %d factorizations, max rho error %.2e\n",
+           (int)nf, rep.iterations, rep.factorizations, worst);
+done:
+    free(theta); free(ang); free(rho); free(lr);
+    planar_free(&p);
 }
 
 static void test_cancel_and_limits(void)
@@ -300,14 +339,14 @@ static void test_cancel_and_limits(void)
     CHECK(memcmp(rho, keep, (size_t)nf * sizeof *rho) == 0);
 
     /* one iteration is not enough from a 0.3 perturbation */
-    cm_newton_params one = {1, 0, 0, 0};
+    cm_newton_params one = {1, 0, 0, 0, NULL};
     s = cm_newton_solve(p.t, theta, rho, &one, NULL, &rep, &err);
     CHECK_EQ_INT(s, CM_ERR_NOT_CONVERGED);
     CHECK(rep.gradient_norm > 1e-10);
     CHECK_EQ_INT(rep.iterations, 1);
 
     /* bad options and bad theta are refused, naming the first halfedge */
-    cm_newton_params bad = {-1, 0, 0, 0};
+    cm_newton_params bad = {-1, 0, 0, 0, NULL};
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &bad, NULL, &rep, &err), CM_ERR_BAD_OPTION);
     double save = theta[7];
     theta[7] = 0.0;
@@ -328,6 +367,7 @@ int main(void)
     test_identity();
     test_tiny_theta();
     test_small();
+    test_sine_start();
     test_cancel_and_limits();
     return cm_test_finish("test_newton");
 }
