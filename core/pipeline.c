@@ -524,9 +524,10 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         double lo = INFINITY, hi = -INFINITY;
         for (int32_t f = 0; f < R.t->nf; f++) { lo = fmin(lo, R.rho[f]); hi = fmax(hi, R.rho[f]); }
         s = cm_fail(err, CM_ERR_FOLDED, 0, -1,
-                    "the %s map folds: %lld flipped and %lld collapsed faces of %lld remain after "
-                    "repair (log circumradii span %.3g; the natural boundary avoids this); "
-                    "keep_folded / --keep-folded returns the map anyway",
+                    "the %s map folds or crowds: %lld flipped faces and %lld faces smaller than "
+                    "the rounding error of their UV coordinates (collapsed) of %lld remain after "
+                    "repair (conformal crowding: log circumradii span %.3g; the natural boundary "
+                    "avoids this); keep_folded / --keep-folded returns the map anyway",
                     cm_boundary_name(R.opts.boundary), (long long)st->flipped_faces,
                     (long long)st->collapsed_faces, (long long)R.res->nf, hi - lo);
         goto fail;

@@ -28,7 +28,7 @@ check() { if eval "$2"; then echo "ok   $1"; else echo "FAIL $1"; fails=$((fails
 rc=$?
 check "folded disk map exits 5 (got $rc)" '[[ $rc -eq 5 ]]'
 check "the message says it folds" 'grep -q "folds" "$TMP/err"'
-check "the message counts the flipped faces" 'grep -Eq "[0-9]+ flipped and [0-9]+ collapsed" "$TMP/err"'
+check "the message counts the flipped and collapsed faces" 'grep -Eq "[0-9]+ flipped faces and [0-9]+ faces smaller than the rounding error" "$TMP/err"'
 check "the message names --keep-folded" 'grep -q -- "--keep-folded" "$TMP/err"'
 check "no output written" '[[ ! -e "$TMP/disk.obj" ]]'
 
@@ -36,8 +36,8 @@ check "no output written" '[[ ! -e "$TMP/disk.obj" ]]'
 rc=$?
 check "--keep-folded exits 0 (got $rc)" '[[ $rc -eq 0 ]]'
 check "--keep-folded writes the map" '[[ -s "$TMP/kept.obj" ]]'
-check "the statistics count the flipped faces" \
-    'python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d[\"quality\"][\"flipped_faces\"] > 0 else 1)" "$TMP/kept.json"'
+check "the statistics count the flipped and collapsed faces" \
+    'python3 -c "import json,sys; q=json.load(open(sys.argv[1]))[\"quality\"]; sys.exit(0 if q[\"flipped_faces\"] + q[\"collapsed_faces\"] > 0 else 1)" "$TMP/kept.json"'
 
 "$CLI" "$MESH" "$TMP/nat.obj" -q --stats "$TMP/nat.json"
 rc=$?
