@@ -174,7 +174,9 @@ static const member ST_TIMES[] = {
 static json_t *stats_schema(doc *d)
 {
     json_t *quality = json_pack("{s:s,s:s,s:{s:o,s:o,s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
-                                "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:[s,s],s:s}},s:[s,s,s,s,s,s,s]}",
+                                "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
+                                "s:{s:[s,s],s:s}},"
+                                "s:[s,s,s,s,s,s,s,s]}",
         "type", "object",
         "description", "quality of the map on the input's own faces",
         "properties",
@@ -189,10 +191,14 @@ static json_t *stats_schema(doc *d)
         "tiny_faces", "type", "integer", "minimum", 0,
             "description", "valid UV faces with area <= 1e-14 of the mean (conformal crowding: "
                            "correctly oriented and shaped, but too small to receive texels)",
+        "float32_invalid_faces", "type", "integer", "minimum", 0,
+            "description", "faces whose UV area is zero or negative once the UVs are rounded to "
+                           "32-bit floats, as glTF's TEXCOORD_0 stores them (OBJ output keeps the "
+                           "doubles exactly)",
         "boundary_self_intersections", "type", "integer", "minimum", 0,
             "description", "pairs of UV boundary edges that cross",
         "min_uv_angle_deg", "type", "number", "null", "description", "smallest UV triangle angle, degrees",
-        "required", "qc", "area", "flipped_faces", "collapsed_faces", "tiny_faces",
+        "required", "qc", "area", "flipped_faces", "collapsed_faces", "tiny_faces", "float32_invalid_faces",
         "boundary_self_intersections",
         "min_uv_angle_deg");
     json_t *choices = json_pack("{s:s,s:s,s:{s:{s:s,s:s},s:{s:s,s:s},s:{s:s,s:{s:s,s:i},s:i,s:s}}}",

@@ -61,11 +61,12 @@ json_t *cm_stats_to_json(const cm_stats *s)
     json_t *area = json_pack("{s:o,s:o,s:o}",
         "log_mean", num(s->area_log_mean), "ratio_min", num(s->area_ratio_min),
         "ratio_max", num(s->area_ratio_max));
-    json_t *q = json_pack("{s:o,s:o,s:I,s:I,s:I,s:I,s:o}",
+    json_t *q = json_pack("{s:o,s:o,s:I,s:I,s:I,s:I,s:I,s:o}",
         "qc", qc, "area", area,
         "flipped_faces", (json_int_t)s->flipped_faces,
         "collapsed_faces", (json_int_t)s->collapsed_faces,
         "tiny_faces", (json_int_t)s->tiny_faces,
+        "float32_invalid_faces", (json_int_t)s->float32_invalid_faces,
         "boundary_self_intersections", (json_int_t)s->boundary_self_intersections,
         "min_uv_angle_deg", num(s->min_uv_angle * 180.0 / M_PI));
     json_t *times = json_object();

@@ -245,6 +245,8 @@ typedef struct cm_stats {
                                            its coordinates (distortion.c) */
     int64_t tiny_faces;                 /* valid, UV area <= 1e-14 of the mean
                                            (conformal crowding; not a failure) */
+    int64_t float32_invalid_faces;      /* faces whose area is <= 0 once the UVs
+                                           are rounded to float (glTF output) */
     int64_t boundary_self_intersections;
     double min_uv_angle;                /* radians, smallest UV triangle angle */
     double qc_mean, qc_max, qc_p50, qc_p95, qc_p99; /* area-weighted */

@@ -23,6 +23,10 @@
  * counted as tiny (a texture gives them no texels) but not as failures.
  * (Until 2026-12-14 "collapsed" was the tiny criterion, which refused such
  * maps.)
+ *   float32:   signed area <= 0 once the UVs are rounded to float (what
+ *              glTF's TEXCOORD_0 stores; the area of the rounded points is
+ *              computed in double, which is nearly exact for them): counted
+ *              only, OBJ output keeps the doubles bit-exactly
  * Faces that are neither are "valid"; every mean, percentile, maximum and
  * area ratio is taken over valid faces only. Flipped and collapsed faces
  * already fail the hard requirement and are reported by count; letting an
@@ -43,6 +47,15 @@
 
 #define CM_TINY_REL 1e-14
 #define CM_ROUNDING_FACTOR 8.0
+
+/* The face with its UVs rounded to float keeps a positive area. */
+static int float_valid(const double *u0, const double *u1, const double *u2)
+{
+    double p[3][2];
+    const double *u[3] = {u0, u1, u2};
+    for (int i = 0; i < 3; i++) { p[i][0] = (float)u[i][0]; p[i][1] = (float)u[i][1]; }
+    return (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]) > 0;
+}
 
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c)
 {
@@ -197,7 +210,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
     }
 
     /* Pass 2: per-face QC and the sums over valid faces. */
-    int64_t flipped = 0, collapsed = 0, tiny = 0;
+    int64_t flipped = 0, collapsed = 0, tiny = 0, float_bad = 0;
     double best_cross = 1, best_dot = 0; /* ratio +inf: no face seen yet */
     int any_flipped = 0;
     size_t nvalid = 0;
@@ -206,6 +219,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
         const int32_t *t = tri + 3 * (size_t)f;
         const double *u0 = uv + 2 * (size_t)t[0], *u1 = uv + 2 * (size_t)t[1], *u2 = uv + 2 * (size_t)t[2];
         double A = auv[f];
+        if (!float_valid(u0, u1, u2)) float_bad++;
         double P = hypot(u1[0] - u0[0], u1[1] - u0[1]) + hypot(u2[0] - u1[0], u2[1] - u1[1]) +
                    hypot(u0[0] - u2[0], u0[1] - u2[1]);
         int resolved = fabs(A) > CM_ROUNDING_FACTOR * DBL_EPSILON * umax * P;
@@ -266,6 +280,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
     st->flipped_faces = flipped;
     st->collapsed_faces = collapsed;
     st->tiny_faces = tiny;
+    st->float32_invalid_faces = float_bad;
     st->min_uv_angle = any_flipped ? 0 : (best_dot > 0 || best_cross == 0 ? atan2(best_cross, best_dot) : M_PI);
     if (nvalid == 0) {
         st->qc_mean = st->qc_max = st->qc_p50 = st->qc_p95 = st->qc_p99 = INFINITY;

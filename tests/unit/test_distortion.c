@@ -186,6 +186,14 @@ static void test_percentiles(void)
     CHECK_EQ_INT(st.flipped_faces, 0);
     CHECK_EQ_INT(st.tiny_faces, 1);
     CHECK_NEAR(qc[2], 5.0, 1e-6);
+    CHECK_EQ_INT(st.float32_invalid_faces, 0); /* near 0, floats resolve it */
+    /* the same tiny face at (1, 0): still valid in double, but rounded to
+     * float its corners coincide (float32_invalid_faces, glTF output) */
+    u[0] = 1; u[2] = 1 + 5e-10; u[4] = 1;
+    CHECK_EQ_INT(cm_distortion_compute(pos, tri, N, uv, qc, &st, NULL), CM_OK);
+    CHECK_EQ_INT(st.collapsed_faces, 0);
+    CHECK_EQ_INT(st.tiny_faces, 1);
+    CHECK_EQ_INT(st.float32_invalid_faces, 1);
     u[0] = 0; u[1] = 0; u[2] = 1; u[3] = 0; u[4] = 0.5; u[5] = -1e-18;
     CHECK_EQ_INT(cm_distortion_compute(pos, tri, N, uv, qc, &st, NULL), CM_OK);
     CHECK_EQ_INT(st.collapsed_faces, 1);
