@@ -16,6 +16,13 @@
  * mixed_phase below: each edge's angle is an unknown of its own, which
  * makes the kink smooth), then plain Newton to finish.
  *
+ * Start. Given the angles theta came from (params.start_angles, the angle
+ * QP's alpha-hat), rho starts at the least-squares fit of the sine law to
+ * them and the mixed phase's angles at alpha-hat (sine_start); else rho is
+ * the caller's (circumradii). Measured, iterations / factorizations with
+ * the stale factors below: camelhead 7/4 from the circumradii, 4/2 from
+ * the sine start.
+ *
  * Phase 1 (optional, params.merge_theta > 0; the default before the mixed
  * phase existed, kept for comparison in the tests). Every interior edge
  * with theta < merge_theta merges its two faces into one variable
@@ -342,10 +349,11 @@ static double backtrack(double alpha, double slope, double S, double St)
  * two digits on top of the quadratic term. It is tried in plain Newton
  * from max |grad| <= STALE_GMAX and in the mixed phase from its residual
  * <= MIXED_STALE_BELOW; a refinement that does not converge falls back to
- * a factorization. Measured (iterations / factorizations, before -> after):
- * camelhead 6/6 -> 7/4, bunny-bottomcut 6/6 -> 6/4, spot-ballcut 5/5 ->
- * 6/3, camelhead x16 (363K) 5/5 -> 5/3; results unchanged (QC to all
- * printed digits, final gradients 1.7e-11 .. 3e-11). */
+ * a factorization. Measured from the circumradii (iterations /
+ * factorizations, without -> with): camelhead 6/6 -> 7/4, bunny-bottomcut
+ * 6/6 -> 6/4, spot-ballcut 5/5 -> 6/3, camelhead x16 (363K) 5/5 -> 5/3;
+ * results unchanged (QC to all printed digits, final gradients 1.7e-11 ..
+ * 3e-11). */
 #define STALE_GMAX 1e-6
 #define MIXED_STALE_BELOW 1e-3
 #define STALE_RESIDUAL 1e-2
