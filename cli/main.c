@@ -502,6 +502,14 @@ int main(int argc, char **argv)
                 (long long)st->triangles, st->qc_mean, st->qc_p99, st->qc_max,
                 (long long)st->flipped_faces, (long long)st->boundary_self_intersections,
                 st->time_total);
+    /* glTF stores TEXCOORD_0 as floats: say when that degrades the map
+     * (even with -q: the file is not what the statistics describe) */
+    if (out_format != FMT_OBJ && st->float32_invalid_faces > 0)
+        fprintf(stderr,
+                "circlemap: warning: %s stores UVs as 32-bit floats, in which %lld faces have zero or "
+                "negative area (a crowded map: %lld faces below 1e-14 of the mean area); an OBJ "
+                "output keeps the doubles\n",
+                outp, (long long)st->float32_invalid_faces, (long long)st->tiny_faces);
 done:
     cm_result_free(res);
     cm_gltf_free(doc);
