@@ -181,6 +181,21 @@ static int vertex_faces_build(const cm_mesh *m, vertex_faces *vf)
     return 1;
 }
 
+/* Whether boundary loop position i is within `reach` steps of an ear (a
+ * boundary vertex with one face). The disk construction removes a
+ * boundary vertex with its faces; next to a split ear (bridges.h) that
+ * left thin faces along the circle: inspired_mesh's default choice, one
+ * step from an ear, gave QC max 73.5 and mean 1.086; twelve other boundary
+ * vertices picked at random all gave max 2.9-4.6 and mean 1.052. */
+#define EAR_KEEPOUT 3
+static int near_ear(const cm_topology *topo, int32_t i, int32_t reach)
+{
+    int32_t n = topo->n_boundary;
+    for (int32_t d = -reach; d <= reach; d++)
+        if (topo->face_count[topo->boundary_loop[((i + d) % n + n) % n]] <= 2) return 1;
+    return 0;
+}
+
 /* Disk: can boundary vertex r be removed with its faces, leaving a disk?
  * Its faces form one fan (the topology has checked that); the fan's inner
  * vertices must be interior vertices, i.e. an edge from r to a boundary
@@ -289,14 +304,17 @@ static cm_status plan_disk(const cm_mesh *mesh, const cm_topology *topo,
     /* The chain of r's neighbours must turn by 2 pi in total (Gauss-Bonnet:
      * the rest of the boundary is straight), so the more faces r has, the
      * more vertices share that turning and the milder the polygon: prefer
-     * the removable vertex with the most faces, then the farthest. */
-    int32_t rk = 0;
-    for (int32_t i = 0; i < topo->n_boundary; i++) {
-        int32_t v = topo->boundary_loop[i];
-        int32_t k = topo->face_count[v];
-        double d = cm_dist3(mesh->pos + 3 * (size_t)v, ref);
-        if ((k > rk || (k == rk && d > rd)) && removable(mesh, topo, &vf, v)) { rk = k; rd = d; r = v; }
-    }
+     * the removable vertex with the most faces, then the farthest, away
+     * from ears and sharp corners (near_ear) unless every one is near one. */
+    int32_t rk = 0, nb = topo->n_boundary;
+    for (int pass = 0; pass < 2 && r < 0; pass++)
+        for (int32_t i = 0; i < nb; i++) {
+            int32_t v = topo->boundary_loop[i];
+            int32_t k = topo->face_count[v];
+            double d = cm_dist3(mesh->pos + 3 * (size_t)v, ref);
+            if (pass == 0 && near_ear(topo, i, EAR_KEEPOUT)) continue;
+            if ((k > rk || (k == rk && d > rd)) && removable(mesh, topo, &vf, v)) { rk = k; rd = d; r = v; }
+        }
     free(vf.start);
     free(vf.face);
     if (r < 0)
