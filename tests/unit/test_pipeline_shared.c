@@ -72,6 +72,11 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
              * floor eps D / l_min instead (there 1e-2; residual 1.4e-3). */
             CHECK_LE(st->layout_residual, fmax(1e-9, st->layout_roundoff_floor));
             CHECK(st->layout_residual <= st->layout_traversal_residual);
+            /* the removed vertex next to a sharp boundary corner gave
+             * inspired_mesh's disk a face of QC 73.5 (boundary.c,
+             * near_ear); it is 3.1 now */
+            if (kind == CM_BOUNDARY_DISK && strcmp(name, "inspired_mesh.obj") == 0)
+                CHECK_LE(st->qc_max, 10.0);
             if (kind == CM_BOUNDARY_DISK) {
                 const double *uv = cm_result_uv(r);
                 size_t nb = 0;
