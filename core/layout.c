@@ -121,7 +121,7 @@ static void place(double *uv, uint8_t *placed, int32_t v, const double *p, doubl
 
 /* Largest relative edge-length mismatch over every halfedge, i.e. both
  * faces' view of each edge; NaN-safe (returns NaN if any is). */
-static double layout_residual(const cm_tri *t, const double *len, const double *uv)
+double cm_layout_residual(const cm_tri *t, const double *len, const double *uv)
 {
     double res = 0.0;
     for (int32_t h = 0; h < 3 * t->nf; h++) {
@@ -238,7 +238,7 @@ static cm_status layout_traversal(const cm_tri *t, const double *theta, const do
         }
     }
 
-    double res = layout_residual(t, len, uv);
+    double res = cm_layout_residual(t, len, uv);
     if (!isfinite(res)) {
         st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "layout produced non-finite positions");
         goto done;
@@ -258,14 +258,16 @@ static cm_status layout_traversal(const cm_tri *t, const double *theta, const do
          * than a double's range and CHOLMOD finds the Laplacian not
          * positive definite. Only running out of memory is an error. */
         cm_error fit_err;
-        int reused = 0;
-        cm_status fs = cm_layout_least_squares(t, phi, len, hessian, theta, rho, fit, &reused, &fit_err);
-        double r2 = fs == CM_OK ? layout_residual(t, len, fit) : NAN;
+        int reused = 0, rigid = 0;
+        cm_status fs = cm_layout_least_squares(t, phi, len, hessian, theta, rho, fit, &reused, &rigid,
+                                               &fit_err);
+        double r2 = fs == CM_OK ? cm_layout_residual(t, len, fit) : NAN;
         if (fs == CM_OK && r2 < res) {
             memcpy(uv, fit, nuv * sizeof *fit);
             rep->residual = r2;
             rep->least_squares = 1;
             rep->fit_reused_hessian = reused;
+            rep->fit_rigid_faces = rigid;
         }
         free(fit);
         if (fs == CM_ERR_NOMEM) {

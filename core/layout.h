@@ -24,6 +24,8 @@ typedef struct cm_layout_report {
     double traversal_residual; /* of the traversal alone */
     int least_squares;         /* 1 if the least-squares fit was used */
     int fit_reused_hessian;    /* 1 if its rotation step solved with Newton's factor */
+    int fit_rigid_faces;       /* 1 if the faces' translations fitted on that factor
+                                  were enough (no vertex fit, layout_lsq.c) */
     double roundoff_floor;     /* eps D / l_min (D the layout's bounding-box
                                   diagonal, l_min its shortest edge): the
                                   relative length error that rounding the
@@ -44,6 +46,10 @@ typedef struct cm_layout_report {
 cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
                         cm_sparse **hessian, double *uv, cm_layout_report *rep, cm_error *err);
 
+/* Largest relative edge-length mismatch |  |p_i - p_j| - len[h] | / len[h]
+ * over every halfedge (both faces' view of each edge); NaN if any is. */
+double cm_layout_residual(const cm_tri *t, const double *len, const double *uv);
+
 /* layout_lsq.c: the global least-squares layout. phi and len per halfedge
  * (as in cm_layout), uv in: a layout (two of its vertices stay pinned),
  * out: the fit. hessian, theta, rho: as for cm_layout_run (theta and rho
@@ -51,8 +57,9 @@ cm_status cm_layout_run(const cm_tri *t, const double *theta, const double *rho,
  * and set to NULL). *reused_hessian
  * (may be NULL): 1 if the rotation step used the hessian's factor (0: no
  * hessian, or its refinement did not converge and a factorization of the
- * unit-weight Laplacian was made). */
+ * unit-weight Laplacian was made); *rigid_faces (may be NULL): 1 if the
+ * position step was the face-translation fit on the hessian's factor. */
 cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const double *len,
                                   cm_sparse **hessian, const double *theta, const double *rho,
-                                  double *uv, int *reused_hessian, cm_error *err);
+                                  double *uv, int *reused_hessian, int *rigid_faces, cm_error *err);
 #endif

@@ -139,6 +139,9 @@ done:
  * did not reach FIT_RTOL) leaves the unit-weight fit to the caller. */
 #define FIT_RTOL 1e-8
 #define FIT_REFINEMENTS 4
+#define TRANSLATIONS_ENOUGH (0.5 * CM_LAYOUT_LSQ_THRESHOLD) /* no vertex fit needed */
+#define TRANSLATIONS_TRY 5e-8 /* traversal residual below which they are tried */
+#define TRANSLATION_ROUNDS 1
 static cm_status rotations_by_hessian(const cm_tri *t, const double *theta, const double *rho,
                                       const double *a, const double *psi, cm_sparse *hessian,
                                       double *dpsi, int *ok, cm_error *err)
@@ -170,12 +173,88 @@ done:
     return st;
 }
 
+/* Step 2 with Newton's final Hessian: instead of vertex positions, one
+ * translation T_f per face, each face placed rigidly (its local triangle
+ * P_f turned by the fitted psi_f, Q_f = e^{i psi_f} P_f), fitted so that
+ * the two faces of every interior edge agree on both its endpoints,
+ *   min sum_e w_e (|d_u|^2 + |d_v|^2),  d_x = (T_k + Q_k(x)) - (T_l + Q_l(x)),
+ * weighted by the Hessian weights w_e again, with face 0 held: the normal
+ * equations are that Hessian (A dT = b for the real and the imaginary
+ * part), solved on Newton's factor like the rotations. Each vertex is then
+ * the mean of its faces' placements. No factorization of the vertex
+ * Laplacian (at 1.45M faces its analysis and factorization took ~4 s);
+ * the caller keeps the result only if its residual is small enough, else
+ * it fits the vertex positions. Measured, traversal -> translations ->
+ * (vertex fit): camelhead 1.2e-9 -> 1.6e-11 (9.8e-12), bunny-bottomcut
+ * 6.5e-8 -> 3.8e-11 (4.8e-11), 90.8K 6.3e-9 -> 3.8e-11 (2.3e-11), 363K
+ * 2.2e-8 -> 2.4e-10 (5.6e-11), 1.45M 1.7e-7 -> 8.6e-10 (1.2e-10): about
+ * 1/100 of the traversal's, so they are tried below a traversal residual
+ * of 5e-8 and kept below 5e-10. out: uv of every vertex in a face. */
+static cm_status translations_by_hessian(const cm_tri *t, const double *theta, const double *rho,
+                                         const double complex *Q, const double *uv_in,
+                                         cm_sparse *hessian, double *uv_out, int *ok, cm_error *err)
+{
+    int32_t nf = t->nf, nv = t->nv;
+    double complex *T = malloc((size_t)nf * sizeof *T);
+    double *b = calloc(2 * (size_t)nf, sizeof *b), *x = malloc(2 * (size_t)nf * sizeof *x);
+    double *res = malloc((size_t)nf * sizeof *res);
+    int32_t *cnt = calloc((size_t)nv + 1, sizeof *cnt);
+    cm_status st = CM_OK;
+    *ok = 0;
+    if (!T || !b || !x || !res || !cnt) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);
+        goto done;
+    }
+    for (int32_t f = 0; f < nf; f++) {
+        double complex s = 0;
+        for (int i = 0; i < 3; i++) {
+            int32_t v = t->tri[3 * f + i];
+            s += (uv_in[2 * v] + I * uv_in[2 * v + 1]) - Q[3 * f + i];
+        }
+        T[f] = s / 3.0;
+    }
+    double *bx = b, *by = b + nf;
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t g = t->twin[h];
+        if (g <= h) continue;
+        int32_t k = h / 3, l = g / 3;
+        /* h runs u -> v in face k (corners h%3, next); g runs v -> u in l */
+        int32_t hu = h, hv = 3 * k + (h % 3 + 1) % 3, gv = g, gu = 3 * l + (g % 3 + 1) % 3;
+        double complex d = (T[k] + Q[hu]) - (T[l] + Q[gu]) + (T[k] + Q[hv]) - (T[l] + Q[gv]);
+        double w = 0.5 * cm_edge_weight(rho[k] - rho[l], theta[h]);
+        bx[k] -= w * creal(d); by[k] -= w * cimag(d);
+        bx[l] += w * creal(d); by[l] += w * cimag(d);
+    }
+    int okx = 0, oky = 0;
+    if ((st = cm_sparse_solve_refined(hessian, bx + 1, x + 1, FIT_RTOL, FIT_REFINEMENTS, res, &okx, err)) != CM_OK)
+        goto done;
+    if ((st = cm_sparse_solve_refined(hessian, by + 1, x + nf + 1, FIT_RTOL, FIT_REFINEMENTS, res, &oky, err)) != CM_OK)
+        goto done;
+    if (!okx || !oky) goto done;
+    x[0] = x[nf] = 0.0;
+    for (int32_t f = 0; f < nf; f++) T[f] += x[f] + I * x[nf + f];
+    for (int32_t h = 0; h < 3 * nf; h++) {
+        int32_t v = t->tri[h];
+        if (cnt[v]++ == 0) uv_out[2 * v] = uv_out[2 * v + 1] = 0.0;
+        double complex p = T[h / 3] + Q[h];
+        uv_out[2 * v] += creal(p);
+        uv_out[2 * v + 1] += cimag(p);
+    }
+    for (int32_t v = 0; v < nv; v++)
+        if (cnt[v]) { uv_out[2 * v] /= cnt[v]; uv_out[2 * v + 1] /= cnt[v]; }
+    *ok = 1;
+done:
+    free(T); free(b); free(x); free(res); free(cnt);
+    return st;
+}
+
 cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const double *len,
                                   cm_sparse **hessian, const double *theta, const double *rho,
-                                  double *uv, int *reused_hessian, cm_error *err)
+                                  double *uv, int *reused_hessian, int *rigid_faces, cm_error *err)
 {
     int32_t nv = t->nv, nf = t->nf;
     if (reused_hessian) *reused_hessian = 0;
+    if (rigid_faces) *rigid_faces = 0;
     if (nf == 0) return CM_OK;
     size_t H = 3 * (size_t)nf;
     cm_status st = CM_OK;
@@ -208,10 +287,6 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
         if ((st = rotations_by_hessian(t, theta, rho, a, psi, *hessian, b, &by_hessian, err)) != CM_OK)
             goto done;
     }
-    if (hessian) { /* not needed again; its factor is as large as the next one */
-        cm_sparse_free(*hessian);
-        *hessian = NULL;
-    }
     for (int32_t f = 0; f < nf && !by_hessian; f++) b[f] = 0.0;
     for (int32_t h = 0; h < 3 * nf && !by_hessian; h++) {
         int32_t g = t->twin[h];
@@ -229,6 +304,55 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
         goto done;
     for (int32_t f = 0; f < nf; f++) psi[f] += dpsi[f];
     if (reused_hessian) *reused_hessian = by_hessian;
+
+    /* 2a. with the Hessian: rigid faces, fitted translations, tried when
+     * the traversal is within TRANSLATIONS_TRY (see translations_by_hessian
+     * for the measurements) */
+    if (by_hessian && cm_layout_residual(t, len, uv) <= TRANSLATIONS_TRY) {
+        double complex *Q = malloc(H * sizeof *Q);
+        double *cur = malloc(2 * (size_t)nv * sizeof *cur), *cand = malloc(2 * (size_t)nv * sizeof *cand);
+        int ok = 1, accepted = 0;
+        if (!Q || !cur || !cand) {
+            free(Q); free(cur); free(cand);
+            st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);
+            goto done;
+        }
+        memcpy(cur, uv, 2 * (size_t)nv * sizeof *cur);
+        for (int round = 0; round < TRANSLATION_ROUNDS && ok && st == CM_OK; round++) {
+            /* (more rounds, the rotations refitted from the new layout, did
+             * not help: 363K 2.4e-10, 3.0e-10, 1.5e-10) */
+            if (round > 0) {
+                for (int32_t f = 0; f < nf; f++) {
+                    int32_t v0 = t->tri[3 * f], v1 = t->tri[3 * f + 1];
+                    psi[f] = atan2(cur[2 * v1 + 1] - cur[2 * v0 + 1], cur[2 * v1] - cur[2 * v0]);
+                }
+                st = rotations_by_hessian(t, theta, rho, a, psi, *hessian, b, &ok, err);
+                if (st != CM_OK || !ok) break;
+                for (int32_t f = 0; f < nf; f++) psi[f] += b[f];
+            }
+            for (int32_t f = 0; f < nf; f++) {
+                const double *ph = phi + 3 * f, *ln = len + 3 * f;
+                double complex R = cexp(I * psi[f]);
+                Q[3 * f] = 0.0;
+                Q[3 * f + 1] = R * ln[0];
+                Q[3 * f + 2] = R * (ln[2] * cexp(I * ph[1]));
+            }
+            memcpy(cand, cur, 2 * (size_t)nv * sizeof *cand);
+            st = translations_by_hessian(t, theta, rho, Q, cur, *hessian, cand, &ok, err);
+            if (st != CM_OK || !ok) break;
+            double r = cm_layout_residual(t, len, cand);
+            memcpy(cur, cand, 2 * (size_t)nv * sizeof *cur);
+            if (r <= TRANSLATIONS_ENOUGH) { accepted = 1; break; }
+        }
+        if (accepted) memcpy(uv, cur, 2 * (size_t)nv * sizeof *uv);
+        if (accepted && rigid_faces) *rigid_faces = 1;
+        free(Q); free(cur); free(cand);
+        if (st != CM_OK || accepted) goto done;
+    }
+    if (hessian) { /* not needed again; its factor is as large as the next one */
+        cm_sparse_free(*hessian);
+        *hessian = NULL;
+    }
 
     /* 2. positions: u_head - u_tail = t_h, weight 1 / l_h^2, vertex of
      * face 0 held; b holds the x then the y right-hand side */
@@ -260,6 +384,10 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
         uv[2 * v + 1] += du[nv + v];
     }
 done:
+    if (hessian) {
+        cm_sparse_free(*hessian);
+        *hessian = NULL;
+    }
     free(a); free(psi); free(ea); free(eb); free(w); free(b); free(used);
     return st;
 }

@@ -427,7 +427,7 @@ static void test_least_squares(void)
      * ~1e-13 (closure defect of this disk, whose smallest theta is ~1e-4),
      * and the fit, pinned at two vertices, amplifies that ~100-fold (measured
      * 6e-12 of the diameter); the traversal reaches 1e-13 here. */
-    CHECK_EQ_INT(cm_layout_least_squares(t, phi, len, NULL, NULL, NULL, uv2, NULL, &err), CM_OK);
+    CHECK_EQ_INT(cm_layout_least_squares(t, phi, len, NULL, NULL, NULL, uv2, NULL, NULL, &err), CM_OK);
     CHECK_LE(similarity_error(p, uv2, nv), 1e-10);
     double moved = 0;
     for (int32_t i = 0; i < 2 * nv; i++) moved = fmax(moved, fabs(uv2[i] - uv[i]));
@@ -462,6 +462,7 @@ static void test_least_squares(void)
     CHECK(nrep.hessian == NULL); /* taken over and freed */
     CHECK_EQ_INT(rep3.least_squares, 1);
     CHECK_EQ_INT(rep3.fit_reused_hessian, 1);
+    CHECK_EQ_INT(rep3.fit_rigid_faces, 0); /* traversal 3.6e-3: not tried */
     CHECK(rep3.residual < 0.5 * trav);
     CHECK_LE(rep3.residual, 2.0 * rep.residual);
     CHECK_EQ_INT(count_inverted(uv3, t), 0);
@@ -469,6 +470,27 @@ static void test_least_squares(void)
     printf("least squares: %d faces, exact data moved %.2e; rho noise 2e-7: traversal %.2e -> fit %.2e, "
            "with Newton's factor %.2e (%d factorizations, %d iterations)\n",
            (int)nf, moved, trav, rep.residual, rep3.residual, nrep.factorizations, nrep.iterations);
+
+    /* Noise small enough for the traversal to land between 1e-9 and 5e-8
+     * (Newton's round-off on real meshes): the rigid faces with fitted
+     * translations are enough, no vertex fit. */
+    double trav4 = 0;
+    for (int attempt = 0; attempt < 8 && !(trav4 > 1e-9 && trav4 < 5e-8); attempt++) {
+        double amp = 2e-12 * pow(4.0, attempt);
+        for (int32_t f = 0; f < nf; f++) rho3[f] = rho[f] + amp * (rnd() - 0.5);
+        CHECK_EQ_INT(cm_layout(t, theta, rho3, uv, &trav4, &err), CM_OK);
+    }
+    CHECK(trav4 > 1e-9 && trav4 < 5e-8);
+    memcpy(rho2, rho3, (size_t)nf * sizeof *rho2);
+    CHECK_EQ_INT(cm_newton_solve(t, theta, rho3, &np, NULL, &nrep, &err), CM_OK);
+    CHECK(nrep.hessian != NULL);
+    CHECK_EQ_INT(cm_layout_run(t, theta, rho2, &nrep.hessian, uv3, &rep3, &err), CM_OK);
+    CHECK_EQ_INT(rep3.least_squares, 1);
+    CHECK_EQ_INT(rep3.fit_rigid_faces, 1);
+    CHECK_LE(rep3.residual, 5e-10);
+    CHECK(rep3.residual < 0.5 * trav4);
+    CHECK_EQ_INT(count_inverted(uv3, t), 0);
+    printf("rigid faces: traversal %.2e -> face translations %.2e\n", trav4, rep3.residual);
     free(rho3); free(uv3);
     free(phi); free(len); free(theta); free(rho); free(rho2); free(uv); free(uv2); free(p);
     cm_tri_free(t);
