@@ -141,7 +141,6 @@ done:
 #define FIT_REFINEMENTS 4
 #define TRANSLATIONS_ENOUGH (0.5 * CM_LAYOUT_LSQ_THRESHOLD) /* no vertex fit needed */
 #define TRANSLATIONS_TRY 5e-8 /* traversal residual below which they are tried */
-#define TRANSLATION_ROUNDS 1
 static cm_status rotations_by_hessian(const cm_tri *t, const double *theta, const double *rho,
                                       const double *a, const double *psi, cm_sparse *hessian,
                                       double *dpsi, int *ok, cm_error *err)
@@ -307,46 +306,32 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
 
     /* 2a. with the Hessian: rigid faces, fitted translations, tried when
      * the traversal is within TRANSLATIONS_TRY (see translations_by_hessian
-     * for the measurements) */
+     * for the measurements; refitting the rotations from the new layout
+     * and the translations again did not help: 363K 2.4e-10, then 3.0e-10,
+     * 1.5e-10) */
     if (by_hessian && cm_layout_residual(t, len, uv) <= TRANSLATIONS_TRY) {
         double complex *Q = malloc(H * sizeof *Q);
-        double *cur = malloc(2 * (size_t)nv * sizeof *cur), *cand = malloc(2 * (size_t)nv * sizeof *cand);
-        int ok = 1, accepted = 0;
-        if (!Q || !cur || !cand) {
-            free(Q); free(cur); free(cand);
+        double *cand = malloc(2 * (size_t)nv * sizeof *cand);
+        int ok = 0;
+        if (!Q || !cand) {
+            free(Q); free(cand);
             st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);
             goto done;
         }
-        memcpy(cur, uv, 2 * (size_t)nv * sizeof *cur);
-        for (int round = 0; round < TRANSLATION_ROUNDS && ok && st == CM_OK; round++) {
-            /* (more rounds, the rotations refitted from the new layout, did
-             * not help: 363K 2.4e-10, 3.0e-10, 1.5e-10) */
-            if (round > 0) {
-                for (int32_t f = 0; f < nf; f++) {
-                    int32_t v0 = t->tri[3 * f], v1 = t->tri[3 * f + 1];
-                    psi[f] = atan2(cur[2 * v1 + 1] - cur[2 * v0 + 1], cur[2 * v1] - cur[2 * v0]);
-                }
-                st = rotations_by_hessian(t, theta, rho, a, psi, *hessian, b, &ok, err);
-                if (st != CM_OK || !ok) break;
-                for (int32_t f = 0; f < nf; f++) psi[f] += b[f];
-            }
-            for (int32_t f = 0; f < nf; f++) {
-                const double *ph = phi + 3 * f, *ln = len + 3 * f;
-                double complex R = cexp(I * psi[f]);
-                Q[3 * f] = 0.0;
-                Q[3 * f + 1] = R * ln[0];
-                Q[3 * f + 2] = R * (ln[2] * cexp(I * ph[1]));
-            }
-            memcpy(cand, cur, 2 * (size_t)nv * sizeof *cand);
-            st = translations_by_hessian(t, theta, rho, Q, cur, *hessian, cand, &ok, err);
-            if (st != CM_OK || !ok) break;
-            double r = cm_layout_residual(t, len, cand);
-            memcpy(cur, cand, 2 * (size_t)nv * sizeof *cur);
-            if (r <= TRANSLATIONS_ENOUGH) { accepted = 1; break; }
+        for (int32_t f = 0; f < nf; f++) {
+            const double *ph = phi + 3 * f, *ln = len + 3 * f;
+            double complex R = cexp(I * psi[f]);
+            Q[3 * f] = 0.0;
+            Q[3 * f + 1] = R * ln[0];
+            Q[3 * f + 2] = R * (ln[2] * cexp(I * ph[1]));
         }
-        if (accepted) memcpy(uv, cur, 2 * (size_t)nv * sizeof *uv);
+        memcpy(cand, uv, 2 * (size_t)nv * sizeof *cand);
+        st = translations_by_hessian(t, theta, rho, Q, uv, *hessian, cand, &ok, err);
+        int accepted = st == CM_OK && ok && cm_layout_residual(t, len, cand) <= TRANSLATIONS_ENOUGH;
+        if (accepted) memcpy(uv, cand, 2 * (size_t)nv * sizeof *uv);
         if (accepted && rigid_faces) *rigid_faces = 1;
-        free(Q); free(cur); free(cand);
+        free(Q);
+        free(cand);
         if (st != CM_OK || accepted) goto done;
     }
     if (hessian) { /* not needed again; its factor is as large as the next one */
