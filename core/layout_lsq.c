@@ -19,6 +19,12 @@
  *    direction of halfedge h; the 2 pi ambiguity is resolved by the
  *    traversal's psi). The corrections dpsi minimize the sum of squared
  *    violations with face 0 held: a graph Laplacian of the dual graph.
+ *    Given Newton's final Hessian (a weighted Laplacian of the same graph
+ *    with its factor), the violations are weighted by its weights and the
+ *    fit is solved on that factor (rotations_by_hessian).
+ * 2a. Rigid faces (with the Hessian only): one translation per face,
+ *    fitted on the same factor (translations_by_hessian); kept when the
+ *    result is within 5e-10, which makes step 2 unnecessary.
  * 2. Positions. With the rotations fixed every halfedge has a target
  *    vector t_h = l_h exp(i (psi_f + a_h)); the corrections du minimize
  *    sum_h |u_head - u_tail - t_h|^2 / l_h^2 (relative errors count) with
@@ -31,7 +37,8 @@
  * Cost (measured): a joint fit of positions and per-face similarities
  * (one 2 nv x 2 nv system) took 6.5 s on 363k faces, as long as Newton;
  * these two scalar Laplacians (nf - 1 and nv - 1 unknowns) are several
- * times cheaper.
+ * times cheaper, and on Newton's factor steps 1 and 2a cost a few solves
+ * (363K: layout 1.1 -> 0.48 s).
  */
 #include "layout.h"
 #include "energy.h"
