@@ -15,18 +15,9 @@
 #   - the natural boundary to .glb: float32_invalid_faces 0, no warning.
 # Needs ../shared/data/meshes (exit 77, skipped, without it) and python3.
 set -uo pipefail
-
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-CLI="${CM_CLI:-$ROOT/build/circlemap}"
-MESHES="${CM_SHARED_MESHES:-$ROOT/../shared/data/meshes}"
-MESH="$MESHES/alligator.obj"
-if [[ ! -x "$CLI" ]]; then echo "test_cli_float32: '$CLI' is not an executable" >&2; exit 1; fi
-if [[ ! -f "$MESH" ]]; then echo "test_cli_float32: $MESH not found: skipped"; exit 77; fi
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+cli_test_init test_cli_float32 alligator.obj
 if ! command -v python3 >/dev/null; then echo "test_cli_float32: python3 is needed" >&2; exit 1; fi
-TMP="$(mktemp -d "${TMPDIR:-/tmp}/cm-cli-float32.XXXXXX")"
-trap 'rm -rf "$TMP"' EXIT
-fails=0
-check() { if eval "$2"; then echo "ok   $1"; else echo "FAIL $1"; fails=$((fails + 1)); fi; }
 
 # OBJ -> glTF 2.0 with one triangle primitive (float positions, uint32 indices)
 python3 - "$MESH" "$TMP/alligator.gltf" <<'EOF' || { echo "test_cli_float32: cannot write the glTF"; exit 1; }
@@ -56,31 +47,19 @@ doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}], "nod
 json.dump(doc, open(sys.argv[2], "w"))
 EOF
 
-# float_faces GLB: faces of the GLB's primitive 0 whose TEXCOORD_0 area is <= 0
+# float_faces GLB LIBDIR: faces of the GLB's primitive 0 whose TEXCOORD_0
+# area is <= 0, read with tests/cli/gltfcheck.py's reader
 cat >"$TMP/float_faces.py" <<'EOF'
-import json, struct, sys
-data = open(sys.argv[1], "rb").read()
-jlen = struct.unpack("<I", data[12:16])[0]
-doc = json.loads(data[20:20 + jlen])
-b = data[20 + jlen + 8:]
-def acc(i):
-    a = doc["accessors"][i]; bv = doc["bufferViews"][a["bufferView"]]
-    off = bv.get("byteOffset", 0) + a.get("byteOffset", 0)
-    n = {"SCALAR": 1, "VEC2": 2, "VEC3": 3}[a["type"]] * a["count"]
-    fmt = {5126: "f", 5125: "I", 5123: "H", 5121: "B"}[a["componentType"]]
-    stride = bv.get("byteStride")
-    if stride:
-        size = struct.calcsize("<" + fmt) * {"SCALAR": 1, "VEC2": 2, "VEC3": 3}[a["type"]]
-        k = size // struct.calcsize("<" + fmt)
-        return [x for e in range(a["count"]) for x in struct.unpack_from("<%d%s" % (k, fmt), b, off + e * stride)]
-    return list(struct.unpack_from("<%d%s" % (n, fmt), b, off))
+import sys
+sys.path.insert(0, sys.argv[2])
+from gltfcheck import load, read_accessor
+doc, buffers, problems = load(sys.argv[1])
 prim = doc["meshes"][0]["primitives"][0]
-uv = acc(prim["attributes"]["TEXCOORD_0"])
-ind = acc(prim["indices"])
+uv = read_accessor(doc, buffers, prim["attributes"]["TEXCOORD_0"])
+ind = [i[0] for i in read_accessor(doc, buffers, prim["indices"])]
 bad = 0
 for t in range(0, len(ind), 3):
-    a, c, d = ind[t:t + 3]
-    ax, ay, bx, by, cx, cy = uv[2*a], uv[2*a+1], uv[2*c], uv[2*c+1], uv[2*d], uv[2*d+1]
+    (ax, ay), (bx, by), (cx, cy) = uv[ind[t]], uv[ind[t + 1]], uv[ind[t + 2]]
     if (bx - ax) * (cy - ay) - (cx - ax) * (by - ay) <= 0: bad += 1
 print(bad)
 EOF
@@ -91,7 +70,7 @@ rc=$?
 check "rectangle to glb exits 0 (got $rc)" '[[ $rc -eq 0 ]]'
 check "the warning names the float faces, also with -q" 'grep -Eq "warning: .*32-bit floats, in which [0-9]+ faces" "$TMP/err"'
 n_stat=$(stat "$TMP/rect.json" 2>/dev/null || echo -1)
-n_glb=$(python3 "$TMP/float_faces.py" "$TMP/rect.glb" 2>/dev/null || echo -2)
+n_glb=$(python3 "$TMP/float_faces.py" "$TMP/rect.glb" "$ROOT/tests/cli" 2>/dev/null || echo -2)
 check "float32_invalid_faces > 0 (got $n_stat)" '[[ $n_stat -gt 0 ]]'
 check "it counts the GLB's own degenerate faces ($n_stat vs $n_glb)" '[[ $n_stat -eq $n_glb ]]'
 
@@ -106,5 +85,4 @@ check "natural to glb exits 0 (got $rc)" '[[ $rc -eq 0 ]]'
 check "natural: float32_invalid_faces 0" '[[ "$(stat "$TMP/nat.json")" == 0 ]]'
 check "natural: no float warning" '! grep -q "32-bit floats" "$TMP/err3"'
 
-if [[ $fails -gt 0 ]]; then echo "test_cli_float32: $fails check(s) failed"; exit 1; fi
-echo "test_cli_float32: all checks passed"
+cli_test_finish

@@ -12,17 +12,8 @@
 #   - the natural boundary on the same mesh: exit 0, zero flipped faces.
 # Needs ../shared/data/meshes (exit 77, skipped, without it).
 set -uo pipefail
-
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
-CLI="${CM_CLI:-$ROOT/build/circlemap}"
-MESHES="${CM_SHARED_MESHES:-$ROOT/../shared/data/meshes}"
-MESH="$MESHES/bunny-bottomcut.obj"
-if [[ ! -x "$CLI" ]]; then echo "test_cli_folded: '$CLI' is not an executable" >&2; exit 1; fi
-if [[ ! -f "$MESH" ]]; then echo "test_cli_folded: $MESH not found: skipped"; exit 77; fi
-TMP="$(mktemp -d)"
-trap 'rm -rf "$TMP"' EXIT
-fails=0
-check() { if eval "$2"; then echo "ok   $1"; else echo "FAIL $1"; fails=$((fails + 1)); fi; }
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+cli_test_init test_cli_folded bunny-bottomcut.obj
 
 "$CLI" "$MESH" "$TMP/disk.obj" --boundary disk -q 2>"$TMP/err"
 rc=$?
@@ -45,5 +36,4 @@ check "natural boundary exits 0 (got $rc)" '[[ $rc -eq 0 ]]'
 check "natural boundary: zero flipped faces" \
     'python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if d[\"quality\"][\"flipped_faces\"] == 0 else 1)" "$TMP/nat.json"'
 
-if [[ $fails -gt 0 ]]; then echo "test_cli_folded: $fails check(s) failed"; exit 1; fi
-echo "test_cli_folded: all checks passed"
+cli_test_finish
