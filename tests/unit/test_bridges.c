@@ -310,35 +310,43 @@ static void check_rectangle(const cm_result *r, const int64_t corner[4])
     CHECK_LE(cosmax, 1e-9);
 }
 
+/* Options for boundary kind on the strip, with its four corners (each
+ * with value) in c when corners != 0. */
+static cm_options strip_options(const strip *s, cm_boundary_kind kind, int corners, double value,
+                                cm_corner c[4])
+{
+    cm_options o;
+    memset(&o, 0, sizeof o);
+    o.boundary = kind;
+    if (corners) {
+        memset(c, 0, 4 * sizeof *c);
+        for (int j = 0; j < 4; j++) { c[j].vertex.index = s->corners[j]; c[j].value = value; }
+        o.corners = c;
+        o.corner_count = 4;
+    }
+    return o;
+}
+
 static void check_map(const strip *s, cm_boundary_kind kind, int given_corners, int64_t expect_splits)
 {
-    static const char *names[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
     cm_mesh *m = NULL;
     cm_error err;
     CHECK_EQ_INT(cm_mesh_create(s->pos, (size_t)s->nv, s->tri, (size_t)s->nf, &m, &err), CM_OK);
     if (!m) return;
-    cm_options o;
-    memset(&o, 0, sizeof o);
-    o.boundary = kind;
     cm_corner c[4];
-    if (given_corners) {
-        memset(c, 0, sizeof c);
-        for (int j = 0; j < 4; j++) c[j].vertex.index = s->corners[j];
-        o.corners = c;
-        o.corner_count = 4;
-    }
+    cm_options o = strip_options(s, kind, given_corners, 0.0, c);
     char *bytes[2] = {NULL, NULL};
     size_t len[2] = {0, 0};
     for (int run = 0; run < 2; run++) {
         cm_result *r = NULL;
         cm_status st = cm_parameterize(m, &o, &r, &err);
         CHECK_EQ_INT(st, CM_OK);
-        if (st != CM_OK) { fprintf(stderr, "%s: %s\n", names[kind], err.message); break; }
+        if (st != CM_OK) { fprintf(stderr, "%s: %s\n", cm_boundary_name(kind), err.message); break; }
         const cm_stats *S = cm_result_stats(r);
         if (run == 0) {
             printf("strip %-9s%s edges_split %lld (ears %lld) solver splits %lld | QC mean %.4f max %.4g | "
                    "flips %lld collapsed %lld | minangle %.3g deg | layout %.1e\n",
-                   names[kind], given_corners ? " (given corners)" : "", (long long)S->edges_split,
+                   cm_boundary_name(kind), given_corners ? " (given corners)" : "", (long long)S->edges_split,
                    (long long)S->ears_split, (long long)S->intrinsic_splits, S->qc_mean, S->qc_max,
                    (long long)S->flipped_faces, (long long)S->collapsed_faces, S->min_uv_angle * 180 / M_PI,
                    S->layout_residual);
@@ -467,14 +475,8 @@ static void test_gltf_round_trip(const strip *s)
     if (st != CM_OK) fprintf(stderr, "gltf read: %s\n", err.message);
     cm_result *r = NULL;
     if (m) {
-        cm_options o;
-        memset(&o, 0, sizeof o);
-        o.boundary = CM_BOUNDARY_RECTANGLE;
         cm_corner c[4];
-        memset(c, 0, sizeof c);
-        for (int j = 0; j < 4; j++) c[j].vertex.index = s->corners[j];
-        o.corners = c;
-        o.corner_count = 4;
+        cm_options o = strip_options(s, CM_BOUNDARY_RECTANGLE, 1, 0.0, c);
         CHECK_EQ_INT(cm_parameterize(m, &o, &r, &err), CM_OK);
     }
     if (r) {
@@ -533,14 +535,8 @@ int main(void)
     cm_error err;
     CHECK_EQ_INT(cm_mesh_create(s.pos, (size_t)s.nv, s.tri, (size_t)s.nf, &m, &err), CM_OK);
     if (m) {
-        cm_options o;
-        memset(&o, 0, sizeof o);
-        o.boundary = CM_BOUNDARY_POLYGON;
         cm_corner c[4];
-        memset(c, 0, sizeof c);
-        for (int j = 0; j < 4; j++) { c[j].vertex.index = s.corners[j]; c[j].value = 90; }
-        o.corners = c;
-        o.corner_count = 4;
+        cm_options o = strip_options(&s, CM_BOUNDARY_POLYGON, 1, 90.0, c);
         cm_result *r = NULL;
         CHECK_EQ_INT(cm_parameterize(m, &o, &r, &err), CM_ERR_INFEASIBLE);
         CHECK(err.index == s.s1 || err.index == s.e);
