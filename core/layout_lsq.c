@@ -138,6 +138,16 @@ done:
     return st;
 }
 
+/* Face f's triangle in its local frame: v0 at 0, v1 at l_h0, v2 at
+ * l_h2 e^{i phi_h1} (the angle at v0 is opposite h1 = v1 -> v2). */
+static void local_frame(const double *phi, const double *len, int32_t f, double complex P[3])
+{
+    const double *ph = phi + 3 * f, *ln = len + 3 * f;
+    P[0] = 0.0;
+    P[1] = ln[0];
+    P[2] = ln[2] * cexp(I * ph[1]);
+}
+
 /* Step 1 with Newton's final Hessian (see the file comment): the
  * rotation fit weighted by the Hessian weights w_e instead of 1, so that
  * its matrix is that Hessian and Newton's last factor (stale by one
@@ -276,11 +286,10 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
         st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (least-squares layout, %d faces)", (int)nf);
         goto done;
     }
-    /* local frames: v0 at 0, v1 at l_h0, v2 at l_h2 e^{i phi_h1} (the angle
-     * at v0 is opposite h1 = v1 -> v2); the traversal's rotation */
+    /* local frames and the traversal's rotation */
     for (int32_t f = 0; f < nf; f++) {
-        const double *ph = phi + 3 * f, *ln = len + 3 * f;
-        double complex P[3] = {0.0, ln[0], ln[2] * cexp(I * ph[1])};
+        double complex P[3];
+        local_frame(phi, len, f, P);
         for (int i = 0; i < 3; i++) a[3 * f + i] = carg(P[(i + 1) % 3] - P[i]);
         int32_t v0 = t->tri[3 * f], v1 = t->tri[3 * f + 1];
         psi[f] = atan2(uv[2 * v1 + 1] - uv[2 * v0 + 1], uv[2 * v1] - uv[2 * v0]);
@@ -326,11 +335,9 @@ cm_status cm_layout_least_squares(const cm_tri *t, const double *phi, const doub
             goto done;
         }
         for (int32_t f = 0; f < nf; f++) {
-            const double *ph = phi + 3 * f, *ln = len + 3 * f;
             double complex R = cexp(I * psi[f]);
-            Q[3 * f] = 0.0;
-            Q[3 * f + 1] = R * ln[0];
-            Q[3 * f + 2] = R * (ln[2] * cexp(I * ph[1]));
+            local_frame(phi, len, f, Q + 3 * f);
+            for (int i = 0; i < 3; i++) Q[3 * f + i] *= R;
         }
         memcpy(cand, uv, 2 * (size_t)nv * sizeof *cand);
         st = translations_by_hessian(t, theta, rho, Q, uv, *hessian, cand, &ok, err);
