@@ -214,6 +214,17 @@ static double energy(const work *w, const double *rho, double *mag)
     return S.s + S.c;
 }
 
+/* Edge e's Hessian weight we into the values (build_pattern's layout):
+ * the diagonals of its free variables a, b and their off-diagonal entry;
+ * nothing inside a merged group or between two fixed faces (a == b). */
+static void hessian_add(const work *w, double *vals, int32_t e, int32_t a, int32_t b, double we)
+{
+    if (a == b) return;
+    if (a >= 0) vals[w->diag[a]] += we;
+    if (b >= 0) vals[w->diag[b]] += we;
+    if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
+}
+
 /* Gradient per variable into g (Eq. 9 per face, summed over each
  * variable's faces); returns max |g|. With hess != 0 also fills the
  * Hessian values (Eq. 10) and the round-off floor; returns the floor in
@@ -242,9 +253,9 @@ static double gradient(work *w, const double *rho, double *g, int hess, double *
         if (b >= 0) w->fl[b] += 32.0 * DBL_EPSILON * fabs(pl);
         if (a == b) continue; /* inside a merged group (or both fixed) */
         double sens = 4.0 * DBL_EPSILON * we * (fabs(rho[k]) + fabs(rho[l]));
-        if (a >= 0) { vals[w->diag[a]] += we; w->fl[a] += sens; }
-        if (b >= 0) { vals[w->diag[b]] += we; w->fl[b] += sens; }
-        if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
+        if (a >= 0) w->fl[a] += sens;
+        if (b >= 0) w->fl[b] += sens;
+        hessian_add(w, vals, e, a, b, we);
     }
     for (int32_t v = 0; v < n; v++) g[v] = 0;
     for (int32_t f = 0; f < w->nf; f++)
@@ -541,12 +552,8 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
         gf[k] -= 2.0 * p;
         gf[l] -= 2.0 * (c->eps - p);
         if (!hess) continue;
-        double we = wm[e] = mixed_weight(p, c);
-        int32_t a = var[k], b = var[l];
-        if (a == b) continue;
-        if (a >= 0) vals[w->diag[a]] += we;
-        if (b >= 0) vals[w->diag[b]] += we;
-        if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
+        wm[e] = mixed_weight(p, c);
+        hessian_add(w, vals, e, var[k], var[l], wm[e]);
     }
     for (int32_t v = 0; v < n; v++) G[v] = 0;
     for (int32_t f = 0; f < w->nf; f++)
@@ -775,11 +782,12 @@ static cm_status sine_start(work *w, const cm_tri *t, const double *ang, double 
         const cm_edge_consts *ce = &w->ec[e];
         double ph = phi_e[e] = phi_inside(ang[h], ce);
         double x = x_of_phi(ph, ce->theta, ce->sin_theta), we = mixed_weight(ph, ce);
+        hessian_add(w, vals, e, a, c, we);
+        if (a != c) { /* else both fixed */
+            if (a >= 0) b[a] += we * (x + (c < 0 ? rho0 : 0.0));
+            if (c >= 0) b[c] += we * (-x + (a < 0 ? rho0 : 0.0));
+        }
         e++;
-        if (a == c) continue; /* both fixed */
-        if (a >= 0) { vals[w->diag[a]] += we; b[a] += we * (x + (c < 0 ? rho0 : 0.0)); }
-        if (c >= 0) { vals[w->diag[c]] += we; b[c] += we * (-x + (a < 0 ? rho0 : 0.0)); }
-        if (w->slot[e - 1] >= 0) vals[w->slot[e - 1]] -= we;
     }
     cm_status s = cm_sparse_factor(w->sp, 0.0, err);
     if (s != CM_OK) return s;
