@@ -48,15 +48,6 @@
 #define CM_TINY_REL 1e-14
 #define CM_ROUNDING_FACTOR 8.0
 
-/* The face with its UVs rounded to float keeps a positive area. */
-static int float_valid(const double *u0, const double *u1, const double *u2)
-{
-    double p[3][2];
-    const double *u[3] = {u0, u1, u2};
-    for (int i = 0; i < 3; i++) { p[i][0] = (float)u[i][0]; p[i][1] = (float)u[i][1]; }
-    return (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]) > 0;
-}
-
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c)
 {
     /* Differences first: the cross product of edge vectors loses far less
@@ -65,6 +56,13 @@ double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c)
     double ux = uv[2 * b] - uv[2 * a], uy = uv[2 * b + 1] - uv[2 * a + 1];
     double vx = uv[2 * c] - uv[2 * a], vy = uv[2 * c + 1] - uv[2 * a + 1];
     return 0.5 * (ux * vy - uy * vx);
+}
+
+/* The face with its UVs rounded to float keeps a positive area. */
+static int float_valid(const double *u0, const double *u1, const double *u2)
+{
+    double p[6] = {(float)u0[0], (float)u0[1], (float)u1[0], (float)u1[1], (float)u2[0], (float)u2[1]};
+    return cm_uv_signed_area(p, 0, 1, 2) > 0;
 }
 
 /* Twice the area of the 3D triangle and its local 2D frame: p0 at the
