@@ -103,6 +103,7 @@ static const member ST_INPUT[] = {
     {"boundary_vertices", 'c', "vertices on the boundary loop"},
     {"ears", 'c', "boundary vertices with a single triangle"},
     {"ears_split", 'c', "of edges_split, the edges opposite an ear"},
+    {"ears_cut", 'c', "boundary vertices on a straight side with two triangles and an angle below 0.7 rad (split ears, thin teeth) left out of the solver and placed on the segment between their boundary neighbours afterwards"},
     {"edges_split", 'c', "input edges between two boundary vertices that would cut off a straight run of a "
                          "prescribed boundary (disk, rectangle, polygon), split at their midpoint in the output: "
                          "one extra output vertex and two extra triangles each"},
@@ -127,6 +128,7 @@ static const member ST_ANGLES[] = {
     {"active_boundary", 'c', "boundary inequality rows at their bound"},
     {"angle_margin", 'n', "positivity margin, radians"},
     {"theta_margin", 'n', "Delaunay margin, radians"},
+    {"relative_margin", 'n', "prescribed boundaries: every corner is kept at or above this fraction of its target angle (the bound capped at 0.3 rad, never below angle_margin); 0 when off (natural boundary, or the QP was infeasible with it and was solved with angle_margin alone)"},
     {"theta_min", 'n', "smallest intersection angle theta over all edges, radians"},
     {"theta_max", 'n', "largest intersection angle theta over all edges, radians"},
 };

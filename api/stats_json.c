@@ -15,7 +15,7 @@ json_t *cm_stats_to_json(const cm_stats *s)
 {
     json_t *root = json_object();
     if (!root) return NULL;
-    json_t *in = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
+    json_t *in = json_pack("{s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I,s:I}",
         "vertices", (json_int_t)s->vertices, "triangles", (json_int_t)s->triangles,
         "input_faces", (json_int_t)s->input_faces,
         "polygons_triangulated", (json_int_t)s->polygons_triangulated,
@@ -23,13 +23,14 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "unreferenced_vertices", (json_int_t)s->unreferenced_vertices,
         "boundary_vertices", (json_int_t)s->boundary_vertices,
         "ears", (json_int_t)s->ears, "ears_split", (json_int_t)s->ears_split,
+        "ears_cut", (json_int_t)s->ears_cut,
         "edges_split", (json_int_t)s->edges_split);
     json_t *intr = json_pack("{s:I,s:I,s:I,s:I}",
         "nondelaunay_edges_input", (json_int_t)s->nondelaunay_edges_input,
         "flips", (json_int_t)s->intrinsic_flips,
         "flips_skipped", (json_int_t)s->intrinsic_flips_skipped,
         "splits", (json_int_t)s->intrinsic_splits);
-    json_t *ang = json_pack("{s:s,s:i,s:i,s:o,s:o,s:o,s:o,s:I,s:I,s:I,s:o,s:o,s:o,s:o}",
+    json_t *ang = json_pack("{s:s,s:i,s:i,s:o,s:o,s:o,s:o,s:I,s:I,s:I,s:o,s:o,s:o,s:o,s:o}",
         "method", s->qp_method ? "interior_point" : "active_set",
         "iterations", s->qp_iterations, "factorizations", s->qp_factorizations,
         "primal_residual", num(s->qp_primal_residual),
@@ -39,6 +40,7 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "active_delaunay", (json_int_t)s->qp_active_delaunay,
         "active_boundary", (json_int_t)s->qp_active_boundary,
         "angle_margin", num(s->qp_angle_margin), "theta_margin", num(s->qp_theta_margin),
+        "relative_margin", num(s->qp_relative_margin),
         "theta_min", num(s->theta_min), "theta_max", num(s->theta_max));
     json_t *en = json_pack("{s:i,s:i,s:i,s:I,s:o,s:o}",
         "iterations", s->newton_iterations,

@@ -88,7 +88,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define DEFAULT_ANGLE_MARGIN 1e-3
 #define DEFAULT_THETA_MARGIN 1e-3
 #define DEFAULT_MAX_ITERATIONS 200
 #define DEFAULT_TOLERANCE 1e-12
@@ -112,6 +111,7 @@ typedef struct qp {
     const cm_tri *t;
     const double *alpha;
     double am, tm;          /* margins */
+    const double *amh;      /* per-corner angle margins or NULL (AM) */
     int32_t nf, nh, ne, nk, n, m, nr;
     double *w;              /* nh: objective weights */
     int32_t *edge_h;        /* ne: smaller halfedge of each interior edge */
@@ -171,11 +171,14 @@ static double ineq_scale(const qp *q, int32_t i)
     return q->slack_scale[i - q->nh - q->ne];
 }
 
+/* The positivity bound of corner h. */
+#define AM(q, h) ((q)->amh ? (q)->amh[h] : (q)->am)
+
 /* r_g of inequality i: G x + s - g. */
 static double ineq_resid(const qp *q, int32_t i)
 {
     const double *x = q->x;
-    if (i < q->nh) return -x[i] + q->s[i] + q->am;
+    if (i < q->nh) return -x[i] + q->s[i] + AM(q, i);
     if (i < q->nh + q->ne) {
         int32_t h = q->edge_h[i - q->nh];
         return x[h] + x[q->t->twin[h]] + q->s[i] - (M_PI - q->tm);
@@ -694,7 +697,7 @@ static void finish(const qp *q, double *alpha_hat, double *theta, cm_angle_repor
     for (int32_t h = 0; h < q->nh; h++) {
         alpha_hat[h] = q->x[h];
         amin = fmin(amin, q->x[h]);
-        if (q->x[h] - q->am <= ACTIVE_TOL) apos++;
+        if (q->x[h] - AM(q, h) <= ACTIVE_TOL) apos++;
     }
     for (int32_t h = 0; h < q->nh; h++) {
         int32_t g = twin[h];
@@ -728,6 +731,7 @@ static cm_status angles_solve_ipm(const cm_tri *t, const double *alpha,
     q.t = t;
     q.alpha = alpha;
     q.am = p.angle_margin;
+    q.amh = p.corner_margin;
     q.tm = p.theta_margin;
     q.nf = t->nf;
     q.nh = 3 * t->nf;
@@ -890,7 +894,7 @@ cm_status cm_angles_solve(const cm_tri *t, const double *alpha,
     if (!rep) rep = &rdummy;
     memset(rep, 0, sizeof *rep);
     cm_error_clear(err);
-    if (p.angle_margin == 0) p.angle_margin = DEFAULT_ANGLE_MARGIN;
+    if (p.angle_margin == 0) p.angle_margin = CM_DEFAULT_ANGLE_MARGIN;
     if (p.theta_margin == 0) p.theta_margin = DEFAULT_THETA_MARGIN;
     if (p.max_iterations == 0) p.max_iterations = DEFAULT_MAX_ITERATIONS;
     if (p.tolerance == 0) p.tolerance = DEFAULT_TOLERANCE;

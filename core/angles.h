@@ -34,6 +34,8 @@ enum { CM_ANGLE_FALLBACK_NONE = 0,
        CM_ANGLE_FALLBACK_SINGULAR = 3,     /* dependent or inconsistent working rows */
        CM_ANGLE_FALLBACK_ACCURACY = 4 };   /* residuals above tolerance at the end */
 
+#define CM_DEFAULT_ANGLE_MARGIN 1e-3 /* radians (angles.c says why) */
+
 typedef struct cm_angle_params {
     double angle_margin;   /* 0: default (see angles.c) */
     double theta_margin;   /* 0: default */
@@ -41,6 +43,8 @@ typedef struct cm_angle_params {
     int max_iterations;    /* 0: 200; the active set stops at min(this, 50) */
     double tolerance;      /* 0: 1e-12 on residuals and gap */
     int force_method;      /* 0 (CM_ANGLE_AUTO): active set, then interior point */
+    const double *corner_margin; /* 3*nf or NULL: a_h >= corner_margin[h] instead of
+                                    angle_margin (each >= angle_margin) */
 } cm_angle_params;
 
 typedef struct cm_angle_report {

@@ -127,6 +127,7 @@ typedef struct as {
     const cm_tri *t;
     const double *alpha;
     double am, dmax;         /* angle margin, pi - theta margin */
+    const double *amh;       /* per-corner margins or NULL (AM) */
     int32_t nf, nh, ne;      /* faces, corners, interior edges */
     int32_t nvr, npe, n;     /* vertex rows, Delaunay rows in S, n = nvr + npe */
     double *w, *dd;          /* nh: weight, 1/(2w) */
@@ -567,6 +568,9 @@ nomem:
 }
 
 /* Edge e enters S's pattern (takes effect at the next build_pattern). */
+/* The positivity bound of corner h. */
+#define AM(q, h) ((q)->amh ? (q)->amh[h] : (q)->am)
+
 static void pattern_add(as *q, int32_t e)
 {
     q->erow[e] = q->nvr + q->npe;
@@ -577,7 +581,7 @@ static void pattern_add(as *q, int32_t e)
  * equalities of W hold to REFINE_TOL. Returns their final residual. */
 static cm_status solve_working_set(as *q, double *eq_res, cm_error *err)
 {
-    for (int32_t h = 0; h < q->nh; h++) q->a[h] = q->fixed[h] ? q->am : q->alpha[h];
+    for (int32_t h = 0; h < q->nh; h++) q->a[h] = q->fixed[h] ? AM(q, h) : q->alpha[h];
     eq_residual(q, q->a);
     cm_status st = solve(q, q->y, q->yf, q->bty, err);
     if (st != CM_OK) return st;
@@ -615,7 +619,7 @@ static void initial_working_set(as *q)
     for (int32_t r = 0; r < q->nvr; r++) q->rsum[r] = 0.0;
     for (int32_t h = 0; h < q->nh; h++) {
         if (q->hrow[h] >= 0) q->rsum[q->hrow[h]] += q->alpha[h];
-        if (q->alpha[h] < q->am - VIOLATION_TOL) set_member(q, &q->fixed[h], 1, 0, (uint64_t)h);
+        if (q->alpha[h] < AM(q, h) - VIOLATION_TOL) set_member(q, &q->fixed[h], 1, 0, (uint64_t)h);
     }
     for (int32_t r = 0; r < q->nvr; r++)
         if (q->row_at_most[r] && q->rsum[r] > q->row_rhs[r] + VIOLATION_TOL)
@@ -639,8 +643,8 @@ static void initial_working_set(as *q)
 static uint8_t wanted(const as *q, int kind, int32_t i)
 {
     if (kind == 0) {
-        if (q->fixed[i]) return (2.0 * q->w[i] * (q->am - q->alpha[i]) + q->bty[i]) * q->dd[i] >= -MULTIPLIER_TOL;
-        return q->a[i] < q->am - VIOLATION_TOL;
+        if (q->fixed[i]) return (2.0 * q->w[i] * (AM(q, i) - q->alpha[i]) + q->bty[i]) * q->dd[i] >= -MULTIPLIER_TOL;
+        return q->a[i] < AM(q, i) - VIOLATION_TOL;
     }
     if (kind == 1) {
         if (q->ract[i]) return q->y[i] * q->row_scale[i] >= -MULTIPLIER_TOL;
@@ -727,7 +731,7 @@ static void finish(as *q, double *alpha_hat, double *theta, cm_angle_report *rep
         if (r >= 0) q->rsum[r] += a[h];
         double d = a[h] - q->alpha[h];
         obj += q->w[h] * d * d;
-        pres = fmax(pres, q->am - a[h]);
+        pres = fmax(pres, AM(q, h) - a[h]);
         /* stationarity with the sign-constrained multipliers clamped */
         double yv = 0.0, ye = 0.0, z = 0.0, yfh = q->yf[h / 3];
         if (r >= 0 && q->ract[r]) yv = q->row_at_most[r] ? fmax(0.0, q->y[r]) : q->y[r];
@@ -736,10 +740,10 @@ static void finish(as *q, double *alpha_hat, double *theta, cm_angle_report *rep
         double rd = 2.0 * q->w[h] * d + yfh + yv + ye - z;
         double mag = fabs(2.0 * q->w[h] * d) + fabs(yfh) + fabs(yv) + fabs(ye) + z;
         dres = fmax(dres, fabs(rd) / fmax(2.0 * q->w[h], mag));
-        gap = fmax(gap, z * fabs(a[h] - q->am) * q->dd[h]);
+        gap = fmax(gap, z * fabs(a[h] - AM(q, h)) * q->dd[h]);
         alpha_hat[h] = a[h];
         amin = fmin(amin, a[h]);
-        if (a[h] - q->am <= ACTIVE_TOL) apos++;
+        if (a[h] - AM(q, h) <= ACTIVE_TOL) apos++;
         theta[h] = g < 0 ? M_PI - a[h] : M_PI - a[h] - a[g];
         tmin = fmin(tmin, theta[h]);
         tmax = fmax(tmax, theta[h]);
@@ -786,6 +790,7 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
     q.t = t;
     q.alpha = alpha;
     q.am = p->angle_margin;
+    q.amh = p->corner_margin;
     q.dmax = M_PI - p->theta_margin;
     q.nf = t->nf;
     q.nh = 3 * t->nf;

@@ -201,6 +201,9 @@ typedef struct cm_stats {
     int64_t boundary_vertices;
     int64_t ears;                       /* boundary vertices with one triangle */
     int64_t ears_split;                 /* of edges_split, those opposite an ear */
+    int64_t ears_cut;                   /* straight-side vertices with two triangles and an
+                                           angle below 0.7 rad (split ears, teeth) left out
+                                           of the solver and put on their side afterwards */
     /* stage 0 */
     int64_t nondelaunay_edges_input;    /* interior edges with alpha_k+alpha_l > pi */
     int64_t intrinsic_flips;
@@ -220,6 +223,8 @@ typedef struct cm_stats {
     int64_t qp_active_boundary;         /* boundary inequality rows at their bound */
     double qp_angle_margin;             /* radians, positivity margin */
     double qp_theta_margin;             /* radians, Delaunay margin */
+    double qp_relative_margin;          /* prescribed boundaries: each corner >= this times
+                                           its target angle (capped at 0.3 rad); 0: off */
     double theta_min, theta_max;        /* over all edges, radians */
     /* stage 2 */
     int newton_iterations;              /* total, both phases */

@@ -46,7 +46,6 @@
 #include <string.h>
 
 #define CM_TINY_REL 1e-14
-#define CM_ROUNDING_FACTOR 8.0
 
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c)
 {

@@ -20,6 +20,11 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
  * memory runs out. */
 int64_t cm_boundary_self_intersections(const double *uv, const int32_t *loop, int32_t n);
 
+/* A UV face is resolved in double when |signed area| > CM_ROUNDING_FACTOR *
+ * DBL_EPSILON * M * P (M the largest |UV coordinate|, P its perimeter):
+ * distortion.c's collapse bound, which repair.c keeps a factor 100 above. */
+#define CM_ROUNDING_FACTOR 8.0
+
 /* Signed area of UV triangle (a,b,c). */
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c);
 #endif

@@ -15,6 +15,7 @@
 #include "boundary.h"
 #include "bridges.h"
 #include "disk.h"
+#include "ears.h"
 #include "distortion.h"
 #include "error.h"
 #include "intrinsic.h"
@@ -77,6 +78,8 @@ typedef struct run {
     double *vrow_target, *alpha, *alpha_hat, *theta, *rho, *uv_t, *pos_out;
     cm_sparse *hessian;   /* Newton's final Hessian, for the layout fit; freed after it */
     double *uv_nat;            /* disk: the natural map's UVs per input vertex */
+    cm_ear_cut *cuts;          /* sharp ears cut out of the solver (ears.h) */
+    int32_t n_cuts;
     cm_result *res;
 } run;
 
@@ -88,7 +91,7 @@ static void run_free(run *R)
     free(R->out_tri); free(R->out_src);
     free(R->keep_two); free(R->vrow_kind); free(R->on_line); free(R->in_layout); free(R->fixed);
     free(R->vrow_target); free(R->alpha); free(R->alpha_hat); free(R->theta); free(R->rho);
-    free(R->uv_t); free(R->pos_out); free(R->uv_nat);
+    free(R->uv_t); free(R->pos_out); free(R->uv_nat); free(R->cuts);
     cm_sparse_free(R->hessian);
     cm_result_free(R->res);
 }
@@ -169,6 +172,17 @@ static cm_status stage_intrinsic(run *R, cm_error *err)
     memcpy(R->vrow_target, R->plan->vrow_target, (size_t)m->nv * sizeof *R->vrow_target);
     memcpy(R->keep_two, R->plan->keep_two, (size_t)m->nv);
     if ((s = rows_for_new_vertices(R, m->nv, err)) != CM_OK) return s;
+    /* Sharp vertices on straight sides leave the solver (ears.h). */
+    if (R->opts.boundary != CM_BOUNDARY_NATURAL) {
+        if ((s = cm_ears_cut(t, R->vrow_kind, R->vrow_target, CM_EAR_CUT_ANGLE, &R->cuts, &R->n_cuts,
+                             err)) != CM_OK)
+            return s;
+        for (int32_t k = 0; k < R->n_cuts; k++) { /* in no face of the solver's */
+            R->vrow_kind[R->cuts[k].v] = CM_VROW_NONE;
+            R->keep_two[R->cuts[k].v] = 0;
+        }
+    }
+    st->ears_cut = R->n_cuts;
 
     if (R->opts.triangulation == CM_TRIANGULATION_INTRINSIC_DELAUNAY) {
         cm_intrinsic_report rep;
@@ -245,6 +259,24 @@ static void disk_target_angles(run *R)
     free(w);
 }
 
+/* Relative positivity margin for prescribed boundaries: a corner may shrink
+ * to a quarter of its target, not to angle_margin. Straightening a ragged
+ * cut (spot-ballcut, bunny-bottomcut: boundary vertices alternating between
+ * 35 and 330 degrees) drove corners next to it to the 1e-3 margin, and the
+ * circle pattern then crowded whole runs of the boundary into a point below
+ * double precision (log circumradii spanning 35-78). Measured, QC mean / p99 /
+ * max and failures: with 1/4 capped at 0.3 rad, spot-ballcut's rectangle
+ * 1.19 / 2.64 / 11.9 (was 25 collapsed faces) and disk 1.25 / 2.96 / 61 (50
+ * collapsed), bunny-bottomcut's rectangle succeeds; camelhead, lilium,
+ * inspired_mesh, bump-domain and grid are unchanged to four digits, snail
+ * and alligator's QC max fall (19.7 -> 8.7, 8.3 -> 5.6). A global margin of
+ * 0.05-0.2 rad also fixed spot-ballcut but raised camelhead's QC max 27 ->
+ * 245 (its slivers were held up); ratio 0.35 made spot-ballcut's rectangle
+ * infeasible, so an infeasible QP is solved again with angle_margin alone.
+ * Natural maps keep the plain margin (no corner of theirs reaches it). */
+#define RELATIVE_MARGIN 0.25
+#define RELATIVE_MARGIN_CAP 0.3 /* radians */
+
 static cm_status stage_angles(run *R, cm_error *err)
 {
     cm_tri *t = R->t;
@@ -268,10 +300,31 @@ static cm_status stage_angles(run *R, cm_error *err)
      * layout residual grew 20-fold; the QC figures are the same for all
      * three. */
     ap.theta_margin = R->opts.theta_margin > 0 ? R->opts.theta_margin : 1e-4;
+    /* Prescribed boundaries: every corner keeps at least a quarter of its
+     * target (at most 0.3 rad is asked), see RELATIVE_MARGIN. */
+    double *cmargin = NULL;
+    if (R->opts.boundary != CM_BOUNDARY_NATURAL) {
+        double am = ap.angle_margin > 0 ? ap.angle_margin : CM_DEFAULT_ANGLE_MARGIN;
+        cmargin = malloc(nh * sizeof *cmargin);
+        if (!cmargin) return NOMEM();
+        for (size_t h = 0; h < nh; h++)
+            cmargin[h] = fmax(am, fmin(RELATIVE_MARGIN_CAP, RELATIVE_MARGIN * R->alpha[h]));
+        ap.corner_margin = cmargin;
+    }
     cm_angle_report rep;
     memset(&rep, 0, sizeof rep);
     cm_status s = cm_angles_solve(t, R->alpha, R->vrow_kind, R->vrow_target, &ap, &R->progress,
                                   R->alpha_hat, R->theta, &rep, err);
+    st->qp_relative_margin = cmargin ? RELATIVE_MARGIN : 0;
+    if (s == CM_ERR_INFEASIBLE && cmargin) { /* the plain margin is a weaker bound */
+        ap.corner_margin = NULL;
+        memset(&rep, 0, sizeof rep);
+        cm_error_clear(err);
+        s = cm_angles_solve(t, R->alpha, R->vrow_kind, R->vrow_target, &ap, &R->progress,
+                            R->alpha_hat, R->theta, &rep, err);
+        st->qp_relative_margin = 0;
+    }
+    free(cmargin);
     st->qp_iterations = rep.iterations;
     st->qp_method = rep.method;
     st->qp_factorizations = rep.factorizations;
@@ -328,11 +381,14 @@ static cm_status stage_layout(run *R, cm_error *err)
     st->layout_roundoff_floor = lrep.roundoff_floor;
     st->layout_least_squares = lrep.least_squares;
     if (s != CM_OK) return s;
+    cm_ears_place(t, R->out_tri, R->mesh->nf + 2 * R->plan->n_splits, R->mesh->pos, R->cuts,
+                  R->n_cuts, R->uv_t);
     if (R->plan->removed_vertex >= 0) {
         R->on_line = calloc((size_t)t->nv, 1);
         R->in_layout = calloc((size_t)t->nv, 1);
         if (!R->on_line || !R->in_layout) return NOMEM();
         for (int32_t h = 0; h < 3 * t->nf; h++) R->in_layout[t->tri[h]] = 1;
+        for (int32_t k = 0; k < R->n_cuts; k++) R->in_layout[R->cuts[k].v] = 1;
         for (int32_t v = 0; v < R->mesh->nv; v++)
             /* Every original boundary vertex but r: the straight ones, and
              * r's two boundary neighbours, which end the straight run. */

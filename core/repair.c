@@ -6,9 +6,14 @@
  * negative (or tiny) UV area. This file moves a few vertices near each such
  * face until every input face is positively oriented, and nothing else.
  *
- * A face is "bad" when its signed UV area is <= tau = 1e-12 * mean |UV area|
- * (a factor 100 above the collapse threshold of distortion.c, so a repaired
- * face is neither flipped nor collapsed there).
+ * A face is "bad" when its signed UV area is <= tau P, P its UV perimeter and
+ * tau = 2 CM_ROUNDING_FACTOR eps M (M the largest |UV coordinate|): twice
+ * the bound below which distortion.c calls a face collapsed (its area within
+ * the rounding error of its coordinates), so a repaired face is neither
+ * flipped nor collapsed there. (Until 2026-12-14 tau was 1e-12 of the mean
+ * area; in a crowded but correctly oriented region every face was "bad", no
+ * region solve could make them all good, and a flipped face among them
+ * stayed: spot-ballcut's disk map kept 2.)
  *
  * Method, for each bad face in index order:
  *  1. Region: the face's non-fixed vertices, closed under "a bad face
@@ -32,7 +37,7 @@
  *     it is instead placed at the area-weighted mean of its faces'
  *     similarity predictions (where each face's 3D shape puts it, given the
  *     face's other two UVs).
- *  3. Accept only if every face touching the region has area > tau, every
+ *  3. Accept only if every face touching the region is not bad, every
  *     free interior vertex has UV angle sum 2 pi (winding number one), and
  *     no interior vertex next to the region wraps its one-ring more often
  *     than before (positive faces can still overlap); else restore the UVs
@@ -69,11 +74,13 @@
 #include "repair.h"
 #include "progress.h"
 #include "error.h"
+#include "distortion.h"
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define BAD_REL 1e-12          /* tau = BAD_REL * mean |UV area| */
+#define BAD_FACTOR 2.0       /* bad: area <= BAD_FACTOR * the collapse bound of distortion.h */
 #define MAX_RINGS 8
 #define MAX_REGION 200000      /* vertices; larger regions are not attempted */
 #define GS_TOL 1e-13           /* relative to the region's UV extent */
@@ -92,7 +99,7 @@ typedef struct ctx {
     const uint8_t *user_fixed;
     int free_boundary;       /* second pass with fixed == NULL */
     double *uv;
-    double tau;
+    double tau;              /* area per unit perimeter: bad when area <= tau * perimeter */
     int32_t *vf_off, *vf;    /* vertex -> incident faces (CSR) */
     uint8_t *boundary;       /* nv: vertex on the mesh boundary */
     uint8_t *moved;          /* nv */
@@ -124,7 +131,14 @@ static double area(const ctx *c, int32_t f)
     return 0.5 * ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]));
 }
 
-static int bad(const ctx *c, int32_t f) { return !(area(c, f) > c->tau); } /* NaN is bad */
+static double perimeter(const ctx *c, int32_t f)
+{
+    const int32_t *t = c->tri + 3 * (size_t)f;
+    const double *a = c->uv + 2 * (size_t)t[0], *b = c->uv + 2 * (size_t)t[1], *d = c->uv + 2 * (size_t)t[2];
+    return hypot(b[0] - a[0], b[1] - a[1]) + hypot(d[0] - b[0], d[1] - b[1]) + hypot(a[0] - d[0], a[1] - d[1]);
+}
+
+static int bad(const ctx *c, int32_t f) { return !(area(c, f) > c->tau * perimeter(c, f)); } /* NaN is bad */
 
 static int is_fixed(const ctx *c, int32_t v)
 {
@@ -564,8 +578,10 @@ static int kernel_move(ctx *c, int32_t v)
     for (int32_t k = c->vf_off[v]; k < c->vf_off[v + 1] && n >= 3; k++) {
         int32_t a, b;
         corner(c, c->vf[k], v, &a, &b);
-        /* area(x, a, b) = cross(b - a, x - a) / 2 > tau, with a margin of 2. */
-        n = clip(P, n, tmp, c->uv + 2 * (size_t)a, c->uv + 2 * (size_t)b, 4 * c->tau);
+        /* area(x, a, b) = cross(b - a, x - a) / 2 > tau * perimeter, with a
+         * margin of 2: for x in the box the perimeter is below |ab| + 9 d. */
+        const double *pa = c->uv + 2 * (size_t)a, *pb = c->uv + 2 * (size_t)b;
+        n = clip(P, n, tmp, pa, pb, 4 * c->tau * (hypot(pb[0] - pa[0], pb[1] - pa[1]) + 9 * d));
     }
     int moved = 0;
     if (n >= 3) {
@@ -713,12 +729,14 @@ cm_status cm_repair_flips_params(const double *pos3, int32_t nv, const int32_t *
     if (budget == 0) budget = WORK_BASE + WORK_PER_FACE * nf;
     c.work_left = budget;
     rep->work_budget = budget;
-    double sum = 0;
-    for (int32_t f = 0; f < nf; f++) {
-        double a = fabs(area(&c, f));
-        if (isfinite(a)) sum += a;
+    double umax = 0;
+    for (size_t h = 0; h < 3 * (size_t)nf; h++) {
+        double u = fabs(uv[2 * (size_t)tri[h]]), w = fabs(uv[2 * (size_t)tri[h] + 1]);
+        if (isfinite(u)) umax = fmax(umax, u);
+        if (isfinite(w)) umax = fmax(umax, w);
     }
-    c.tau = BAD_REL * sum / nf;
+    /* distortion.h: a face is resolved when its area > CM_ROUNDING_FACTOR eps M P. */
+    c.tau = BAD_FACTOR * CM_ROUNDING_FACTOR * DBL_EPSILON * umax;
     rep->flipped_before = count_flipped(&c);
     int64_t nbad = 0;
     for (int32_t f = 0; f < nf; f++) nbad += bad(&c, f);

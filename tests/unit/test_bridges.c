@@ -15,9 +15,13 @@
  * sides with right corners (1e-9), split vertices at 3D midpoints, the same
  * bytes twice, and a glTF round trip with the extra vertices and faces. A
  * user polygon that leaves the ear on a side is still refused, naming it.
+ * With the ear raised to 28 degrees (test_ear_cut), cm_ears_cut (ears.h)
+ * takes it out of the solver: the surgery keeps the halfedges consistent,
+ * and the disk and rectangle maps pass the same checks with one ear cut.
  */
 #include "angles.h"
 #include "bridges.h"
+#include "ears.h"
 #include "circlemap.h"
 #include "gltf.h"
 #include "testlib.h"
@@ -52,7 +56,9 @@ static void add_f(strip *s, int32_t u, int32_t v, int32_t w)
     s->nf++;
 }
 
-static void make_strip(strip *s)
+/* ear_height: how far the top ear e stands above its edge (0.4: a
+ * 106-degree ear; 2.0: a 28-degree one, which ears.h cuts off). */
+static void make_strip(strip *s, double ear_height)
 {
     memset(s, 0, sizeof *s);
     for (int j = 0; j < NY; j++)
@@ -71,7 +77,7 @@ static void make_strip(strip *s)
     add_f(s, s->a, s->s2, s->b);
     s->t4 = (NY - 1) * NX + 4;
     s->t5 = s->t4 + 1;
-    s->e = add_v(s, 4.5, NY - 1 + 0.4);
+    s->e = add_v(s, 4.5, NY - 1 + ear_height);
     add_f(s, s->t5, s->e, s->t4);
     s->corners[0] = 0;
     s->corners[1] = NX - 1;
@@ -131,10 +137,23 @@ static void rows(const strip *s, int kind, uint8_t *vk, double *vt)
     if (kind == 1) { vt[s->corners[0]] = M_PI; vt[s->s1] = M_PI / 2; }
 }
 
+/* The strip as a solver triangulation (twins tw, 3D lengths) with room for
+ * n edge splits. NULL on failure. */
+static cm_tri *strip_tri(const strip *s, const int32_t *tw, int32_t n)
+{
+    cm_tri *t = cm_tri_create(s->nv, s->nf, s->nv + n, s->nf + 2 * n);
+    if (!t) return NULL;
+    memcpy(t->tri, s->tri, 3 * sizeof(int32_t) * (size_t)s->nf);
+    memcpy(t->twin, tw, 3 * sizeof(int32_t) * (size_t)s->nf);
+    for (int32_t h = 0; h < 3 * s->nf; h++)
+        t->len[h] = cm_dist3(s->pos + 3 * t->tri[h], s->pos + 3 * t->tri[cm_next(h)]);
+    return t;
+}
+
 static void test_find_and_split(void)
 {
     strip s;
-    make_strip(&s);
+    make_strip(&s, 0.4);
     int32_t tw[3 * 128];
     twins(s.tri, s.nf, tw);
     uint8_t vk[64];
@@ -157,13 +176,9 @@ static void test_find_and_split(void)
     CHECK(found_ab == 1 && found_as2 == 1 && found_t == 1);
 
     /* the same cut as a split triangulation */
-    cm_tri *t = cm_tri_create(s.nv, s.nf, s.nv + n, s.nf + 2 * n);
+    cm_tri *t = strip_tri(&s, tw, n);
     CHECK(t != NULL);
     if (t) {
-        memcpy(t->tri, s.tri, 3 * sizeof(int32_t) * (size_t)s.nf);
-        memcpy(t->twin, tw, 3 * sizeof(int32_t) * (size_t)s.nf);
-        for (int32_t h = 0; h < 3 * s.nf; h++)
-            t->len[h] = cm_dist3(s.pos + 3 * t->tri[h], s.pos + 3 * t->tri[cm_next(h)]);
         int32_t src[128 + 6];
         for (int32_t f = 0; f < s.nf; f++) src[f] = 1000 + f;
         int32_t he[3];
@@ -327,7 +342,8 @@ static cm_options strip_options(const strip *s, cm_boundary_kind kind, int corne
     return o;
 }
 
-static void check_map(const strip *s, cm_boundary_kind kind, int given_corners, int64_t expect_splits)
+static void check_map(const strip *s, cm_boundary_kind kind, int given_corners, int64_t expect_splits,
+                      int64_t expect_cuts)
 {
     cm_mesh *m = NULL;
     cm_error err;
@@ -344,9 +360,10 @@ static void check_map(const strip *s, cm_boundary_kind kind, int given_corners, 
         if (st != CM_OK) { fprintf(stderr, "%s: %s\n", cm_boundary_name(kind), err.message); break; }
         const cm_stats *S = cm_result_stats(r);
         if (run == 0) {
-            printf("strip %-9s%s edges_split %lld (ears %lld) solver splits %lld | QC mean %.4f max %.4g | "
+            printf("strip %-9s%s ears_cut %lld edges_split %lld (ears %lld) solver splits %lld | QC mean %.4f max %.4g | "
                    "flips %lld collapsed %lld | minangle %.3g deg | layout %.1e\n",
-                   cm_boundary_name(kind), given_corners ? " (given corners)" : "", (long long)S->edges_split,
+                   cm_boundary_name(kind), given_corners ? " (given corners)" : "", (long long)S->ears_cut,
+                   (long long)S->edges_split,
                    (long long)S->ears_split, (long long)S->intrinsic_splits, S->qc_mean, S->qc_max,
                    (long long)S->flipped_faces, (long long)S->collapsed_faces, S->min_uv_angle * 180 / M_PI,
                    S->layout_residual);
@@ -358,6 +375,7 @@ static void check_map(const strip *s, cm_boundary_kind kind, int given_corners, 
                     expect_splits += faces_at(s, v) == 1 && !adjacent(s, v, (int32_t)S->disk_removed_vertex);
             }
             if (expect_splits >= 0) CHECK_EQ_INT(S->edges_split, expect_splits);
+            CHECK_EQ_INT(S->ears_cut, expect_cuts);
             CHECK_EQ_INT(cm_result_vertex_count(r), (size_t)s->nv + (size_t)S->edges_split);
             CHECK_EQ_INT(cm_result_triangle_count(r), (size_t)s->nf + 2 * (size_t)S->edges_split);
             CHECK_EQ_INT(S->flipped_faces, 0);
@@ -414,6 +432,67 @@ static void check_map(const strip *s, cm_boundary_kind kind, int given_corners, 
     free(bytes[0]);
     free(bytes[1]);
     cm_mesh_free(m);
+}
+
+/* A sharp ear (28 degrees) on the top side: cm_ears_cut replaces its two
+ * half faces (after the split of its edge t4-t5 at m) by one face
+ * (t5, m, t4)-like with the edge t4-t5 on the boundary, keeping the
+ * halfedges consistent; the disk and rectangle maps then put e on its side
+ * (the full checks of check_map, with one ear cut), the natural map cuts
+ * nothing. */
+static void test_ear_cut(void)
+{
+    strip s;
+    make_strip(&s, 2.0);
+    int32_t tw[3 * 128];
+    twins(s.tri, s.nf, tw);
+    uint8_t vk[80];
+    double vt[80];
+    rows(&s, 0, vk, vt);
+    int32_t *out = NULL, n = -1;
+    CHECK_EQ_INT(cm_bridges_find(s.tri, tw, s.nf, s.nv, vk, vt, -1, 2e-3, &out, &n, NULL), CM_OK);
+    cm_tri *t = n == 3 ? strip_tri(&s, tw, n) : NULL;
+    CHECK(t != NULL);
+    if (t) {
+        CHECK_EQ_INT(cm_bridges_split(t, out, n, NULL, NULL), CM_OK);
+        for (int32_t v = s.nv; v < t->nv; v++) { vk[v] = CM_VROW_EQUAL; vt[v] = 2 * M_PI; }
+        int32_t nf0 = t->nf, m = -1;
+        for (int32_t v = s.nv; v < t->nv; v++)
+            if (same_edge(t->split_a[v], t->split_b[v], s.t4, s.t5)) m = v;
+        CHECK(m >= 0);
+        cm_ear_cut *cuts = NULL;
+        int32_t nc = -1;
+        CHECK_EQ_INT(cm_ears_cut(t, vk, vt, CM_EAR_CUT_ANGLE, &cuts, &nc, NULL), CM_OK);
+        CHECK_EQ_INT(nc, 1);
+        if (nc == 1) {
+            CHECK_EQ_INT(cuts[0].v, s.e);
+            CHECK_EQ_INT(cuts[0].x, m);
+            CHECK(same_edge(cuts[0].a, cuts[0].b, s.t4, s.t5));
+        }
+        CHECK_EQ_INT(t->nf, nf0 - 1);
+        int consistent = 1, at_e = 0, boundary_ab = 0;
+        for (int32_t h = 0; h < 3 * t->nf; h++) {
+            int32_t g = t->twin[h];
+            if (g >= 0 && (t->twin[g] != h || t->tri[g] != t->tri[cm_next(h)] || fabs(t->len[g] - t->len[h]) > 1e-14))
+                consistent = 0;
+            at_e += t->tri[h] == s.e;
+            if (g < 0 && same_edge(t->tri[h], t->tri[cm_next(h)], s.t4, s.t5)) {
+                boundary_ab++;
+                /* the new side has the 60-degree angle at m */
+                double la = t->len[cm_next(h)], lb = t->len[cm_prev(h)];
+                CHECK_NEAR(t->len[h], sqrt(la * la + lb * lb - la * lb), 1e-14);
+            }
+        }
+        CHECK(consistent);
+        CHECK_EQ_INT(at_e, 0);
+        CHECK_EQ_INT(boundary_ab, 1);
+        free(cuts);
+    }
+    cm_tri_free(t);
+    free(out);
+    check_map(&s, CM_BOUNDARY_NATURAL, 0, 0, 0);
+    check_map(&s, CM_BOUNDARY_DISK, 0, -2, 1);
+    check_map(&s, CM_BOUNDARY_RECTANGLE, 1, 3, 1);
 }
 
 /* ---- glTF round trip ---------------------------------------------------- */
@@ -523,11 +602,12 @@ int main(void)
 {
     test_find_and_split();
     strip s;
-    make_strip(&s);
-    check_map(&s, CM_BOUNDARY_NATURAL, 0, 0);
-    check_map(&s, CM_BOUNDARY_DISK, 0, -2);
-    check_map(&s, CM_BOUNDARY_RECTANGLE, 1, 3);
-    check_map(&s, CM_BOUNDARY_RECTANGLE, 0, -1);
+    make_strip(&s, 0.4);
+    check_map(&s, CM_BOUNDARY_NATURAL, 0, 0, 0);
+    check_map(&s, CM_BOUNDARY_DISK, 0, -2, 0);
+    check_map(&s, CM_BOUNDARY_RECTANGLE, 1, 3, 0);
+    check_map(&s, CM_BOUNDARY_RECTANGLE, 0, -1, 0);
+    test_ear_cut();
     test_gltf_round_trip(&s);
 
     /* A user polygon with the ear s1 on a side: refused, naming it. */

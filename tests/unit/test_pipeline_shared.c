@@ -99,33 +99,21 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
 }
 
 /* Cases that do not work yet (see the README's "Known limitations" and the
- * issue note): they are listed on every run, not run, and counted, so the
- * gap stays visible. Each needs a better construction, not a looser check.
- * Their angle QPs are feasible now (the bridges of the ragged cuts are
- * split, bridges.h); what is left is conformal crowding: a region behind a
- * narrow neck (a chain of bridges, or the alligator's tail and legs) that
- * a straight or circular boundary must fold onto its line shrinks
- * exponentially with the neck's length over its width, below what double
- * UVs can hold (4-to-1 refinement of spot-ballcut does not change it, so it
- * is the map's, not the mesh's coarseness).
- * Measured spans of the log circumradii (natural maps of the same meshes:
- * 0.7 to 12):
- *  - disk (polygon picture before the inversion): bunny-bottomcut 84 (63
- *    flipped, 74 collapsed faces), spot-ballcut 68 (a pocket of 50 faces
- *    behind a ladder of bridges; the least-squares layout refit then fails:
- *    "sparse: matrix not positive definite"), alligator 64 (legs and tail;
- *    1488 flipped, 266 collapsed);
- *  - rectangle: spot-ballcut 35 (the pocket at corner 973: 1 flipped, 31
- *    collapsed), bunny-bottomcut 61 (the layout refit fails as above).
- * With "collapsed" meaning "area within the rounding error of the face's
- * coordinates" (distortion.c, since 2026-12-14) these are 0-3 flipped and
- * 25-60 collapsed faces (alligator disk: 21 and 1523); the alligator's
- * rectangle (span 28, faces down to 1e-23 of their area share but all
- * correctly oriented, QC max 8.3) is no longer a failure: 192 tiny faces. */
+ * issue note): they are listed on every run, run to check that they fail
+ * cleanly, and counted, so the gap stays visible. Each needs a better
+ * construction, not a looser check.
+ *  - alligator, disk: conformal crowding, the map's own (legs and tail
+ *    behind narrow necks shrink exponentially with the neck's length over
+ *    its width; 18 flipped, 1475 collapsed faces);
+ *  - bunny-bottomcut, disk: the comb of ears and 330-degree notches on its
+ *    cut (vertices 3009-3034) crowds below double precision (4 flipped, 26
+ *    collapsed), though its rectangle map, whose corners fall on that comb,
+ *    now succeeds.
+ * Fixed on 2026-12-14 by the relative angle margin (pipeline.c) and the
+ * ear cut (ears.h), with the repair's criterion made that of distortion.c:
+ * spot-ballcut disk and rectangle, bunny-bottomcut rectangle. */
 static const struct { const char *mesh; cm_boundary_kind kind; } known_failures[] = {
-    {"alligator.obj", CM_BOUNDARY_DISK},         {"spot-ballcut.obj", CM_BOUNDARY_DISK},
-    {"spot-ballcut.obj", CM_BOUNDARY_RECTANGLE}, {"bunny-bottomcut.obj", CM_BOUNDARY_DISK},
-    {"bunny-bottomcut.obj", CM_BOUNDARY_RECTANGLE},
+    {"alligator.obj", CM_BOUNDARY_DISK}, {"bunny-bottomcut.obj", CM_BOUNDARY_DISK},
 };
 
 /* A known failure must fail cleanly: a non-OK status (the folded map is

@@ -9,6 +9,7 @@
 #include "testlib.h"
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -115,6 +116,17 @@ static void print_rep(const char *what, const cm_repair_report *r)
            r->rounds, (long long)r->solver_sweeps, r->solver_residual, r->max_rings, (long long)r->kernel_moves);
 }
 
+/* Repair g with its boundary fixed and check that all of its before
+ * flipped faces are repaired. */
+static void repair_all(grid *g, const char *what, int64_t before, cm_repair_report *rep)
+{
+    CHECK_EQ_INT(cm_repair_flips(g->pos, g->nv, g->tri, g->nf, g->boundary, g->uv, rep, NULL), CM_OK);
+    print_rep(what, rep);
+    CHECK_EQ_INT(rep->flipped_before, before);
+    CHECK_EQ_INT(rep->flipped_after, 0);
+    CHECK_EQ_INT(flipped(g), 0);
+}
+
 static void test_no_flips(void)
 {
     grid g = make_grid(6, 0);
@@ -155,6 +167,50 @@ static void test_single_vertex(void)
     free_grid(&g);
 }
 
+/* A fold inside a crowded but correctly oriented patch: the 9x9 block
+ * around the centre is shrunk by 1e-9 (its faces have 1e-18 of the mean
+ * area, far below 1e-12 of it but well above the rounding of their
+ * coordinates), then its centre vertex is pushed past its neighbour. Only
+ * the flipped faces are bad (distortion.c's criterion, doubled): the repair
+ * fixes them inside the patch and moves nothing outside it. Until
+ * 2026-12-14 every face of the patch counted as bad and no region solve
+ * could make them all good. */
+static void test_crowded_patch(void)
+{
+    grid g = make_grid(21, 0);
+    const double shrink = 1e-9, c = 10.0;
+    for (int32_t v = 0; v < g.nv; v++) {
+        int i = v % 21, j = v / 21;
+        if (abs(i - 10) <= 4 && abs(j - 10) <= 4) {
+            g.uv[2 * v] = c + shrink * (g.uv[2 * v] - c);
+            g.uv[2 * v + 1] = c + shrink * (g.uv[2 * v + 1] - c);
+        }
+    }
+    int32_t v = 10 * 21 + 10;
+    g.uv[2 * v] += 1.4 * shrink;
+    g.uv[2 * v + 1] += 0.3 * shrink;
+    memcpy(g.uv0, g.uv, 2 * sizeof(double) * (size_t)g.nv);
+    int64_t before = flipped(&g);
+    CHECK(before >= 1 && before <= 6);
+    cm_repair_report rep;
+    repair_all(&g, "crowded patch", before, &rep);
+    CHECK(rep.moved_vertices >= 1);
+    CHECK_LE(rep.moved_vertices, ring_size(&g, v, 2));
+    for (int32_t w = 0; w < g.nv; w++) {
+        int i = w % 21, j = w / 21;
+        if (abs(i - 10) > 4 || abs(j - 10) > 4)
+            CHECK(g.uv[2 * w] == g.uv0[2 * w] && g.uv[2 * w + 1] == g.uv0[2 * w + 1]);
+    }
+    double *qc = malloc(sizeof(double) * (size_t)g.nf);
+    cm_stats st;
+    CHECK_EQ_INT(cm_distortion_compute(g.pos, g.tri, g.nf, g.uv, qc, &st, NULL), CM_OK);
+    CHECK_EQ_INT(st.flipped_faces, 0);
+    CHECK_EQ_INT(st.collapsed_faces, 0);
+    CHECK(st.tiny_faces > 0); /* the patch is still crowded: reported, not failed */
+    free(qc);
+    free_grid(&g);
+}
+
 /* A vertex pushed across two rings, on a curved surface: many faces fold
  * over; the repair still ends flip-free. */
 static void test_big_fold(void)
@@ -167,11 +223,7 @@ static void test_big_fold(void)
     int64_t before = flipped(&g);
     CHECK(before >= 2);
     cm_repair_report rep;
-    CHECK_EQ_INT(cm_repair_flips(g.pos, g.nv, g.tri, g.nf, g.boundary, g.uv, &rep, NULL), CM_OK);
-    print_rep("two-ring fold", &rep);
-    CHECK_EQ_INT(rep.flipped_before, before);
-    CHECK_EQ_INT(rep.flipped_after, 0);
-    CHECK_EQ_INT(flipped(&g), 0);
+    repair_all(&g, "two-ring fold", before, &rep);
     CHECK_EQ_INT(rep.moved_vertices, changed(&g, 0));
     CHECK_LE(rep.moved_vertices, ring_size(&g, v, 5));
     /* Boundary vertices are fixed: untouched. */
@@ -661,6 +713,7 @@ int main(void)
 {
     test_no_flips();
     test_single_vertex();
+    test_crowded_patch();
     test_big_fold();
     test_swap();
     test_twist(8.0, 3.0);
