@@ -294,12 +294,11 @@ static void run_in_child(const char *path, const bench_config *cfg, bench_row *r
 
 static void print_header(FILE *f, const bench_config *cfg, size_t n)
 {
-    const char *threads = getenv("OPENBLAS_NUM_THREADS");
     fprintf(f, "circlemap %s benchmark: %zu mesh(es), boundary %s, BLAS kernels %s, "
-               "OPENBLAS_NUM_THREADS %s. Times in seconds; "
+               "%d BLAS thread(s). Times in seconds; "
                "BFF columns are Boundary First Flattening's figures from PEERS.md "
                "(another run: compare ratios, not absolutes).\n\n",
-            CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), threads ? threads : "unset");
+            CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), cm_blas_threads());
     fprintf(f, "| mesh | faces | read s |");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %s s |", cm_stage_name((cm_stage)s));

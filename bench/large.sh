@@ -9,13 +9,14 @@
 #
 # Usage: bench/large.sh [LEVEL...]   (default: 1 2 3)
 # Environment: BUILD (default build), SHARED (default ../shared),
-#   OPENBLAS_NUM_THREADS (default 2: the benchmark has the machine to itself).
+#   OPENBLAS_NUM_THREADS (default 1, the programs' own default: a second
+#   BLAS thread was slower on this 2-core machine, see core/blas_select.c).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="${BUILD:-$ROOT/build}"
 SHARED="${SHARED:-$ROOT/../shared}"
 OUT="${OUT:-$BUILD/bench-large}"
-export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-2}"
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
 levels=("$@")
 [[ ${#levels[@]} -gt 0 ]] || levels=(1 2 3)
 

@@ -54,14 +54,27 @@ void cm_blas_select_kernels(char **argv)
  * cost more than the work they share (measured, 1 BLAS thread: camelhead
  * 22.7K faces 0.50 -> 0.40 s end to end, energy stage 0.27 -> 0.21 s;
  * 363K faces with 2 BLAS threads 9.25 -> 8.21 s), and circlemapd's
- * workers, each factoring, would multiply the threads on two cores. The
- * BLAS keeps its own threads (OPENBLAS_NUM_THREADS). A user who sets any
- * of the OpenMP variables that bound the team keeps the choice. */
+ * workers, each factoring, would multiply the threads on two cores. A
+ * user who sets any of the OpenMP variables that bound the team keeps the
+ * choice.
+ *
+ * OpenBLAS's own pool goes to one thread too, unless OPENBLAS_NUM_THREADS
+ * (or GOTO_NUM_THREADS, OMP_NUM_THREADS) is set: its second thread helps
+ * the few large supernodes and then spins in sched_yield while the
+ * program does everything else (31 % of all CPU samples at 1.45M faces,
+ * perf), and on this 2-core machine that cost more than it gave. Measured
+ * side by side (camelhead subdivided, natural boundary): 363K faces 5.39 /
+ * 5.62 s with one thread against 6.95 / 7.11 s with two (with
+ * OPENBLAS_THREAD_TIMEOUT=4, less spinning, still 6.11 s); 1.45M faces
+ * 30.5 s against 35.2 s. */
 void cm_openmp_serialize(void)
 {
-    if (getenv("OMP_MAX_ACTIVE_LEVELS") || getenv("OMP_THREAD_LIMIT") || getenv("OMP_NUM_THREADS") ||
-        getenv("CM_BLAS_KEEP"))
-        return;
+    if (getenv("CM_BLAS_KEEP")) return;
+    if (!getenv("OPENBLAS_NUM_THREADS") && !getenv("GOTO_NUM_THREADS") && !getenv("OMP_NUM_THREADS")) {
+        void (*set_threads)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
+        if (set_threads) set_threads(1);
+    }
+    if (getenv("OMP_MAX_ACTIVE_LEVELS") || getenv("OMP_THREAD_LIMIT") || getenv("OMP_NUM_THREADS")) return;
     void (*set_levels)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "omp_set_max_active_levels");
     if (set_levels) set_levels(0); /* no active parallel region: teams of one */
 }
@@ -71,4 +84,10 @@ const char *cm_blas_core_name(void)
     const char *(*corename)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "openblas_get_corename");
     const char *name = corename ? corename() : NULL;
     return name ? name : "not OpenBLAS";
+}
+
+int cm_blas_threads(void)
+{
+    int (*get)(void) = (int (*)(void))dlsym(RTLD_DEFAULT, "openblas_get_num_threads");
+    return get ? get() : -1;
 }

@@ -15,10 +15,15 @@ void cm_blas_select_kernels(char **argv);
 
 /* Makes every OpenMP parallel region run with one thread (CHOLMOD's,
  * whose fixed 4-thread teams cost more than they gain on mesh matrices;
- * see blas_select.c), unless OMP_NUM_THREADS, OMP_THREAD_LIMIT,
- * OMP_MAX_ACTIVE_LEVELS or CM_BLAS_KEEP is set. Process-wide: for the
- * programs' main(), after cm_blas_select_kernels, before threads start. */
+ * see blas_select.c), unless OMP_NUM_THREADS, OMP_THREAD_LIMIT or
+ * OMP_MAX_ACTIVE_LEVELS is set, and OpenBLAS's thread pool to one thread
+ * unless OPENBLAS_NUM_THREADS, GOTO_NUM_THREADS or OMP_NUM_THREADS is set.
+ * CM_BLAS_KEEP=1 disables both. Process-wide: for the programs' main(),
+ * after cm_blas_select_kernels, before threads start. */
 void cm_openmp_serialize(void);
+
+/* OpenBLAS's thread count, or -1 when the BLAS is not OpenBLAS. */
+int cm_blas_threads(void);
 
 /* OpenBLAS's kernel set (e.g. "SkylakeX"), or "not OpenBLAS"; static. */
 const char *cm_blas_core_name(void);

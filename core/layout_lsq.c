@@ -24,7 +24,7 @@
  *    fit is solved on that factor (rotations_by_hessian).
  * 2a. Rigid faces (with the Hessian only): one translation per face,
  *    fitted on the same factor (translations_by_hessian); kept when the
- *    result is within 5e-10, which makes step 2 unnecessary.
+ *    result is within 1e-9, which makes step 2 unnecessary.
  * 2. Positions. With the rotations fixed every halfedge has a target
  *    vector t_h = l_h exp(i (psi_f + a_h)); the corrections du minimize
  *    sum_h |u_head - u_tail - t_h|^2 / l_h^2 (relative errors count) with
@@ -156,8 +156,8 @@ static void local_frame(const double *phi, const double *len, int32_t f, double 
  * did not reach FIT_RTOL) leaves the unit-weight fit to the caller. */
 #define FIT_RTOL 1e-8
 #define FIT_REFINEMENTS 4
-#define TRANSLATIONS_ENOUGH (0.5 * CM_LAYOUT_LSQ_THRESHOLD) /* no vertex fit needed */
-#define TRANSLATIONS_TRY 5e-8 /* traversal residual below which they are tried */
+#define TRANSLATIONS_ENOUGH CM_LAYOUT_LSQ_THRESHOLD /* no vertex fit needed */
+#define TRANSLATIONS_TRY 5e-7 /* traversal residual below which they are tried */
 static cm_status rotations_by_hessian(const cm_tri *t, const double *theta, const double *rho,
                                       const double *a, const double *psi, cm_sparse *hessian,
                                       double *dpsi, int *ok, cm_error *err)
@@ -204,8 +204,12 @@ done:
  * (vertex fit): camelhead 1.2e-9 -> 1.6e-11 (9.8e-12), bunny-bottomcut
  * 6.5e-8 -> 3.8e-11 (4.8e-11), 90.8K 6.3e-9 -> 3.8e-11 (2.3e-11), 363K
  * 2.2e-8 -> 2.4e-10 (5.6e-11), 1.45M 1.7e-7 -> 8.6e-10 (1.2e-10): about
- * 1/100 of the traversal's, so they are tried below a traversal residual
- * of 5e-8 and kept below 5e-10. out: uv of every vertex in a face. */
+ * 1/100 to 1/200 of the traversal's, so they are tried below a traversal
+ * residual of 5e-7 and kept when within CM_LAYOUT_LSQ_THRESHOLD, the
+ * layout's own requirement (until 2026-12-14: tried below 5e-8, kept below
+ * 5e-10, so the 1.45M mesh paid the vertex fit's analysis and
+ * factorization, about 3 s, for 1.2e-10 instead of 7.5e-10; its round-off
+ * floor is 8.6e-10). out: uv of every vertex in a face. */
 static cm_status translations_by_hessian(const cm_tri *t, const double *theta, const double *rho,
                                          const double complex *Q, const double *uv_in,
                                          cm_sparse *hessian, double *uv_out, int *ok, cm_error *err)
