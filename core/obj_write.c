@@ -14,6 +14,7 @@
 #include "mesh.h"
 #include "result.h"
 #include "error.h"
+#include "fmt_double.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -53,6 +54,21 @@ static void ob_uint(outbuf *b, int64_t v)
 }
 
 /* One face corner: " a/a" or " a/a/n" (1-based). */
+/* "key x y ...\n" with every number as "%.17g" (fmt_double.h: the same
+ * bytes, several times faster); the caller reserved LINE_MAX_BYTES. */
+static void ob_line(outbuf *b, const char *key, const double *x, int n)
+{
+    size_t k = strlen(key);
+    memcpy(b->p + b->len, key, k);
+    b->len += k;
+    for (int i = 0; i < n; i++) {
+        b->p[b->len++] = ' ';
+        b->len += (size_t)cm_format_g17(b->p + b->len, x[i]);
+    }
+    b->p[b->len++] = '\n';
+    b->p[b->len] = 0;
+}
+
 static void ob_corner(outbuf *b, int32_t v, int32_t n)
 {
     b->p[b->len++] = ' ';
@@ -136,19 +152,18 @@ cm_status cm_obj_write(const cm_mesh *mesh, const cm_result *result,
             x = 0.5 * (a[0] + c[0]), y = 0.5 * (a[1] + c[1]), z = 0.5 * (a[2] + c[2]);
         }
         if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
-        b.len += (size_t)snprintf(b.p + b.len, b.cap - b.len, "v %.17g %.17g %.17g\n", x, y, z);
+        double xyz[3] = {x, y, z};
+        ob_line(&b, "v", xyz, 3);
     }
     for (int32_t v = 0; v < r->nv; v++) {
         if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
-        b.len += (size_t)snprintf(b.p + b.len, b.cap - b.len, "vt %.17g %.17g\n",
-                                  r->uv[2 * (size_t)v], r->uv[2 * (size_t)v + 1]);
+        ob_line(&b, "vt", r->uv + 2 * (size_t)v, 2);
     }
     if (m->normals) {
         for (int32_t i = 0; i < m->nvn; i++) {
             const double *n = m->normals + 3 * (size_t)i;
             if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
-            b.len += (size_t)snprintf(b.p + b.len, b.cap - b.len, "vn %.17g %.17g %.17g\n",
-                                      n[0], n[1], n[2]);
+            ob_line(&b, "vn", n, 3);
         }
     }
     for (int32_t o = 0; o < r->nf; o++) {
