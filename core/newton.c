@@ -118,6 +118,7 @@ typedef struct work {
     double *res;             /* per variable: residual of a stale-factor solve */
     int factorizations;      /* numeric factorizations, all phases */
     cm_sparse *sp;
+    cm_sparse *prepared;     /* cm_newton_prepare's analysed Hessian, or NULL */
 } work;
 
 static void work_free(work *w)
@@ -127,6 +128,7 @@ static void work_free(work *w)
     free(w->colptr); free(w->rowidx); free(w->diag);
     free(w->g); free(w->gtrial); free(w->d); free(w->fl); free(w->res);
     cm_sparse_free(w->sp);
+    cm_sparse_free(w->prepared);
     memset(w, 0, sizeof *w);
 }
 
@@ -327,7 +329,14 @@ static cm_status build_pattern(work *w, cm_error *err)
         w->rowidx[nnz++] = c;
     }
     w->colptr[n] = nnz;
-    s = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, n, n, w->colptr, w->rowidx, &w->sp, err);
+    if (w->prepared && cm_sparse_same_pattern(w->prepared, n, w->colptr, w->rowidx)) {
+        w->sp = w->prepared; /* analysed already (cm_newton_prepare) */
+        w->prepared = NULL;
+    } else {
+        s = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, n, n, w->colptr, w->rowidx, &w->sp, err);
+    }
+    cm_sparse_free(w->prepared); /* not this phase's pattern: unused */
+    w->prepared = NULL;
 done:
     free(cnt);
     free(byrow);
@@ -806,9 +815,9 @@ static void identity_vars(work *w)
 
 /* ---- the entry point --------------------------------------------------- */
 
-cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
-                          const cm_newton_params *params, const cm_progress *progress,
-                          cm_newton_report *rep, cm_error *err)
+static cm_status newton_solve(const cm_tri *t, const double *theta, double *rho,
+                              const cm_newton_params *params, cm_sparse **prepared,
+                              const cm_progress *progress, cm_newton_report *rep, cm_error *err)
 {
     cm_newton_params p;
     memset(&p, 0, sizeof p);
@@ -883,6 +892,8 @@ cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
     }
     identity_vars(&w);
     if (nm) relax_merged(&w, t, theta, mh, nm, RELAX_SWEEPS);
+    w.prepared = *prepared; /* build_pattern adopts or frees it */
+    *prepared = NULL;
     s = build_pattern(&w, err);
     if (s != CM_OK) goto done;
     int mixed_it = 0;
@@ -928,6 +939,53 @@ done:
         }
     }
     free(mh);
+    work_free(&w);
+    return s;
+}
+
+cm_status cm_newton_solve(const cm_tri *t, const double *theta, double *rho,
+                          const cm_newton_params *params, const cm_progress *progress,
+                          cm_newton_report *rep, cm_error *err)
+{
+    cm_sparse *prepared = params ? params->prepared : NULL; /* ours from here on */
+    cm_status s = newton_solve(t, theta, rho, params, &prepared, progress, rep, err);
+    cm_sparse_free(prepared); /* unless it was used */
+    return s;
+}
+
+cm_status cm_newton_prepare(const cm_tri *t, cm_sparse **out, cm_error *err)
+{
+    *out = NULL;
+    work w;
+    memset(&w, 0, sizeof w);
+    int32_t nf = t->nf, ne = 0;
+    for (int32_t h = 0; h < 3 * nf; h++)
+        if (t->twin[h] > h) ne++;
+    if (nf < 2) return CM_OK;
+    w.nf = nf;
+    w.ne = ne;
+    size_t F = (size_t)nf, E = (size_t)(ne ? ne : 1);
+    w.ek = malloc(E * sizeof *w.ek);
+    w.el = malloc(E * sizeof *w.el);
+    w.slot = malloc(E * sizeof *w.slot);
+    w.var = malloc(F * sizeof *w.var);
+    w.colptr = malloc((F + 1) * sizeof *w.colptr);
+    w.rowidx = malloc((F + E) * sizeof *w.rowidx);
+    w.diag = malloc(F * sizeof *w.diag);
+    cm_status s = CM_OK;
+    if (!w.ek || !w.el || !w.slot || !w.var || !w.colptr || !w.rowidx || !w.diag) {
+        s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Hessian pattern, %d faces)", (int)nf);
+        goto done;
+    }
+    int32_t e = 0; /* the edges in work_alloc's order */
+    for (int32_t h = 0; h < 3 * nf; h++)
+        if (t->twin[h] > h) { w.ek[e] = h / 3; w.el[e] = t->twin[h] / 3; e++; }
+    identity_vars(&w);
+    if ((s = build_pattern(&w, err)) != CM_OK) goto done;
+    if ((s = cm_sparse_analyze(w.sp, err)) != CM_OK) goto done;
+    *out = w.sp;
+    w.sp = NULL;
+done:
     work_free(&w);
     return s;
 }

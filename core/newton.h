@@ -23,6 +23,9 @@ typedef struct cm_newton_params {
                                  (newton.c, "Start") instead of the given rho
                                  (rho of face 0 is kept); ignored with
                                  merge_theta > 0 */
+    cm_sparse *prepared;      /* NULL, or cm_newton_prepare's result for this
+                                 triangulation: its analysis is used (owned by
+                                 cm_newton_solve from the call on, used or not) */
 } cm_newton_params;
 
 typedef struct cm_newton_report {
@@ -42,6 +45,13 @@ typedef struct cm_newton_report {
                                  Hessian (stale: use cm_sparse_solve_refined).
                                  Owned by the caller (cm_sparse_free); else NULL. */
 } cm_newton_report;
+
+/* The Hessian's pattern for triangulation t (the dual graph over faces
+ * 1 .. nf-1) with its symbolic analysis (CHOLMOD's AMD ordering, a large
+ * part of Newton's cost on large meshes), for cm_newton_params.prepared.
+ * Reads t only, so it may run in another thread while the angle QP, which
+ * also only reads t, runs. *out is NULL for a single face. Caller owns *out. */
+cm_status cm_newton_prepare(const cm_tri *t, cm_sparse **out, cm_error *err);
 
 /* rho[nf]: in, a starting point (e.g. log circumradii); out, the minimizer.
  * CM_ERR_NOT_CONVERGED if neither the tolerance nor the floor is reached. */

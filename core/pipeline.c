@@ -28,6 +28,7 @@
 #include "topology.h"
 #include "tri.h"
 #include <math.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -80,11 +81,35 @@ typedef struct run {
     double *uv_nat;            /* disk: the natural map's UVs per input vertex */
     cm_ear_cut *cuts;          /* sharp ears cut out of the solver (ears.h) */
     int32_t n_cuts;
+    pthread_t prep_thread;     /* cm_newton_prepare, while the angle QP runs */
+    int prep_running;
+    cm_sparse *prep;           /* its result (NULL if it failed: Newton analyses itself) */
     cm_result *res;
 } run;
 
+/* The Newton Hessian's analysis depends on the triangulation only, so it
+ * runs on the second core during the angle QP (which, like it, only reads
+ * R->t): on 1.1M faces it took 1.5 s of Newton's 7. */
+static void *prepare_main(void *arg)
+{
+    run *R = arg;
+    cm_error e;
+    memset(&e, 0, sizeof e);
+    if (cm_newton_prepare(R->t, &R->prep, &e) != CM_OK) R->prep = NULL;
+    return NULL;
+}
+
+static void prepare_join(run *R)
+{
+    if (!R->prep_running) return;
+    pthread_join(R->prep_thread, NULL);
+    R->prep_running = 0;
+}
+
 static void run_free(run *R)
 {
+    prepare_join(R);
+    cm_sparse_free(R->prep);
     cm_topology_free(R->topo);
     cm_boundary_plan_free(R->plan);
     cm_tri_free(R->t);
@@ -275,6 +300,7 @@ static void disk_target_angles(run *R)
  * infeasible, so an infeasible QP is solved again with angle_margin alone.
  * Natural maps keep the plain margin (no corner of theirs reaches it). */
 #define RELATIVE_MARGIN 0.25
+#define PREPARE_MIN_FACES 50000 /* below, the analysis costs less than a thread is worth */
 #define RELATIVE_MARGIN_CAP 0.3 /* radians */
 
 static cm_status stage_angles(run *R, cm_error *err)
@@ -355,6 +381,8 @@ static cm_status stage_energy(run *R, cm_error *err)
     np.max_iterations = R->opts.max_newton_iterations;
     np.keep_hessian = 1; /* the layout's least-squares fit reuses its factor */
     np.start_angles = R->alpha_hat; /* theta came from them: the sine-law start */
+    np.prepared = R->prep;          /* Newton owns it now */
+    R->prep = NULL;
     cm_newton_report rep;
     memset(&rep, 0, sizeof rep);
     cm_status s = cm_newton_solve(t, R->theta, R->rho, &np, &R->progress, &rep, err);
@@ -564,7 +592,11 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         cm_result_free(rn);
     }
     STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
+    /* Worth a thread only where the analysis is a large part of the run. */
+    if (R.t->nf >= PREPARE_MIN_FACES && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
+        R.prep_running = 1;
     STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));
+    prepare_join(&R);
     STAGE(CM_STAGE_ENERGY, stage_energy(&R, err));
     STAGE(CM_STAGE_LAYOUT, stage_layout(&R, err));
     STAGE(CM_STAGE_LAYOUT, assemble(&R, err));

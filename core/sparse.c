@@ -86,15 +86,29 @@ void cm_sparse_free(cm_sparse *s)
 
 double *cm_sparse_values(cm_sparse *s) { return (double *)s->A->x; }
 
+cm_status cm_sparse_analyze(cm_sparse *s, cm_error *err)
+{
+    if (s->L) return CM_OK;
+    s->L = cholmod_analyze(s->A, &s->common);
+    if (!s->L)
+        return cm_fail(err, s->common.status == CHOLMOD_OUT_OF_MEMORY ? CM_ERR_NOMEM : CM_ERR_INTERNAL,
+                       0, -1, "sparse: symbolic analysis failed (CHOLMOD status %d)",
+                       s->common.status);
+    return CM_OK;
+}
+
+int cm_sparse_same_pattern(const cm_sparse *s, int32_t n, const int32_t *colptr, const int32_t *rowidx)
+{
+    if (s->kind != CM_SPARSE_SYMMETRIC_UPPER || (int32_t)s->A->ncol != n || (int32_t)s->A->nrow != n) return 0;
+    const int32_t *p = s->A->p, *i = s->A->i;
+    return memcmp(p, colptr, ((size_t)n + 1) * sizeof *p) == 0 &&
+           memcmp(i, rowidx, (size_t)colptr[n] * sizeof *i) == 0;
+}
+
 cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err)
 {
-    if (!s->L) {
-        s->L = cholmod_analyze(s->A, &s->common);
-        if (!s->L)
-            return cm_fail(err, s->common.status == CHOLMOD_OUT_OF_MEMORY ? CM_ERR_NOMEM : CM_ERR_INTERNAL,
-                           0, -1, "sparse: symbolic analysis failed (CHOLMOD status %d)",
-                           s->common.status);
-    }
+    cm_status st = cm_sparse_analyze(s, err);
+    if (st != CM_OK) return st;
     double b[2] = {beta, 0.0};
     s->factored = 0;
     int ok = cholmod_factorize_p(s->A, b, NULL, 0, s->L, &s->common);

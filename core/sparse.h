@@ -30,6 +30,13 @@ void cm_sparse_free(cm_sparse *s); /* accepts NULL */
  * cm_sparse_factor. Owned by s. */
 double *cm_sparse_values(cm_sparse *s);
 
+/* The symbolic analysis alone (cm_sparse_factor does it on its first call
+ * otherwise): AMD ordering and the supernodal structure. */
+cm_status cm_sparse_analyze(cm_sparse *s, cm_error *err);
+
+/* 1 if s is of the symmetric kind with exactly this n x n pattern. */
+int cm_sparse_same_pattern(const cm_sparse *s, int32_t n, const int32_t *colptr, const int32_t *rowidx);
+
 /* Numeric factorization of the matrix (symmetric kind) or of C*C' + beta*I
  * (AAT kind; beta ignored for symmetric, pass 0). The first call also does
  * the symbolic analysis. Returns CM_ERR_NOT_CONVERGED (with the column in

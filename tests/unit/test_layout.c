@@ -450,7 +450,7 @@ static void test_least_squares(void)
      * rho) the rotation step reuses its factor; the fit is as good. The
      * Hessian is that of the converged rho, the layout's data the noisy
      * rho2: the weights differ by ~1e-7, which the fit does not notice. */
-    cm_newton_params np = {0, 0, 0, 1, NULL};
+    cm_newton_params np = {0, 0, 0, 1, NULL, NULL};
     cm_newton_report nrep;
     double *rho3 = malloc((size_t)nf * sizeof *rho3), *uv3 = malloc(2 * (size_t)nv * sizeof *uv3);
     memcpy(rho3, rho2, (size_t)nf * sizeof *rho3);

@@ -159,7 +159,7 @@ static cm_status solve_identity(const char *name, int n, double jit, double nois
         rho[f] = lr[f] + noise * urange(-1, 1);
     }
     double rho0_start = rho[0];
-    cm_newton_params par = {0, 0, merge_theta, 0, NULL};
+    cm_newton_params par = {0, 0, merge_theta, 0, NULL, NULL};
     prog_state ps = {0, 0, 0, 1};
     cm_progress prog = {prog_fn, &ps};
     cm_error err;
@@ -253,7 +253,7 @@ static void test_small(void)
     double tmin = delaunay_theta(&p, theta);
     CHECK(tmin > 0 && tmin < 1e-5);
     for (int f = 0; f < 2; f++) { lr[f] = log_circumradius(&p, f); rho[f] = lr[f] + 0.2 * (f + 1); }
-    cm_newton_params merge = {0, 0, 5e-2, 0, NULL};
+    cm_newton_params merge = {0, 0, 5e-2, 0, NULL, NULL};
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &merge, NULL, &rep, &err), CM_OK);
     CHECK_EQ_INT(rep.merged_faces, 2);
     CHECK_EQ_INT(rep.phase1_iterations, 0);
@@ -297,7 +297,7 @@ static void test_sine_start(void)
         rho[f] = lr[f] + 0.5 * urange(-1, 1); /* far off: the fit ignores it */
     }
     double rho0 = rho[0];
-    cm_newton_params par = {0, 0, 0, 0, ang};
+    cm_newton_params par = {0, 0, 0, 0, ang, NULL};
     cm_newton_report rep;
     cm_error err;
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &par, NULL, &rep, &err), CM_OK);
@@ -313,6 +313,41 @@ static void test_sine_start(void)
 done:
     free(theta); free(ang); free(rho); free(lr);
     planar_free(&p);
+}
+
+/* cm_newton_prepare (the Hessian's analysis done ahead, in the pipeline on
+ * another thread): a solve given it returns the same bits as one without,
+ * and a prepared matrix of another triangulation is not used (the solve
+ * analyses its own; bits again the same). Both paths free what they are
+ * given (the sanitizer build checks for leaks). */
+static void test_prepared(void)
+{
+    planar p = {0, 0}, other = {0, 0};
+    CHECK(make_delaunay(&p, 10, 0.3) && make_delaunay(&other, 7, 0.3));
+    if (!p.t || !other.t) { planar_free(&p); planar_free(&other); return; }
+    int32_t nf = p.t->nf;
+    double *theta = malloc(3 * (size_t)nf * sizeof *theta);
+    double *r0 = malloc((size_t)nf * sizeof *r0), *r1 = malloc((size_t)nf * sizeof *r1),
+           *r2 = malloc((size_t)nf * sizeof *r2);
+    if (theta && r0 && r1 && r2) {
+        delaunay_theta(&p, theta);
+        for (int32_t f = 0; f < nf; f++) r0[f] = r1[f] = r2[f] = log_circumradius(&p, f) + 0.3 * urange(-1, 1);
+        cm_error err;
+        cm_newton_report rep;
+        CHECK_EQ_INT(cm_newton_solve(p.t, theta, r0, NULL, NULL, &rep, &err), CM_OK);
+        cm_newton_params par;
+        memset(&par, 0, sizeof par);
+        CHECK_EQ_INT(cm_newton_prepare(p.t, &par.prepared, &err), CM_OK);
+        CHECK(par.prepared != NULL);
+        CHECK_EQ_INT(cm_newton_solve(p.t, theta, r1, &par, NULL, &rep, &err), CM_OK);
+        CHECK(memcmp(r0, r1, (size_t)nf * sizeof *r0) == 0);
+        CHECK_EQ_INT(cm_newton_prepare(other.t, &par.prepared, &err), CM_OK); /* wrong pattern */
+        CHECK_EQ_INT(cm_newton_solve(p.t, theta, r2, &par, NULL, &rep, &err), CM_OK);
+        CHECK(memcmp(r0, r2, (size_t)nf * sizeof *r0) == 0);
+    }
+    free(theta); free(r0); free(r1); free(r2);
+    planar_free(&p);
+    planar_free(&other);
 }
 
 static void test_cancel_and_limits(void)
@@ -339,14 +374,14 @@ static void test_cancel_and_limits(void)
     CHECK(memcmp(rho, keep, (size_t)nf * sizeof *rho) == 0);
 
     /* one iteration is not enough from a 0.3 perturbation */
-    cm_newton_params one = {1, 0, 0, 0, NULL};
+    cm_newton_params one = {1, 0, 0, 0, NULL, NULL};
     s = cm_newton_solve(p.t, theta, rho, &one, NULL, &rep, &err);
     CHECK_EQ_INT(s, CM_ERR_NOT_CONVERGED);
     CHECK(rep.gradient_norm > 1e-10);
     CHECK_EQ_INT(rep.iterations, 1);
 
     /* bad options and bad theta are refused, naming the first halfedge */
-    cm_newton_params bad = {-1, 0, 0, 0, NULL};
+    cm_newton_params bad = {-1, 0, 0, 0, NULL, NULL};
     CHECK_EQ_INT(cm_newton_solve(p.t, theta, rho, &bad, NULL, &rep, &err), CM_ERR_BAD_OPTION);
     double save = theta[7];
     theta[7] = 0.0;
@@ -368,6 +403,7 @@ int main(void)
     test_tiny_theta();
     test_small();
     test_sine_start();
+    test_prepared();
     test_cancel_and_limits();
     return cm_test_finish("test_newton");
 }

@@ -393,11 +393,56 @@ static void test_cancel_and_determinism(void)
     cm_mesh_free(m);
 }
 
+static int cancel_in_angles(void *user, cm_stage stage, double fraction)
+{
+    (void)fraction;
+    (void)user;
+    return stage == CM_STAGE_ANGLES;
+}
+
+/* Above 50K faces Newton's Hessian is analysed on a second thread while the
+ * angle QP runs (pipeline.c, cm_newton_prepare): the map converges, has no
+ * flipped face, is the same bytes twice, and a run cancelled during the QP
+ * (the thread still working) returns cleanly. */
+static void test_large_threaded(void)
+{
+    cm_mesh *m = spherical_cap(100, 260);
+    CHECK(cm_mesh_triangle_count(m) >= 50000);
+    cm_options o;
+    memset(&o, 0, sizeof o);
+    cm_error err;
+    cm_result *r1 = NULL, *r2 = NULL, *rc = NULL;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &r1, &err), CM_OK);
+    CHECK_EQ_INT(cm_parameterize(m, &o, &r2, &err), CM_OK);
+    if (r1 && r2) {
+        const cm_stats *st = cm_result_stats(r1);
+        printf("threaded: %zu faces, Newton %d it, %d factorizations, QC mean %.4f, flips %lld\n",
+               cm_mesh_triangle_count(m), st->newton_iterations, st->newton_factorizations, st->qc_mean,
+               (long long)st->flipped_faces);
+        check_converged(st);
+        CHECK_EQ_INT(st->flipped_faces, 0);
+        char *b1, *b2;
+        size_t l1, l2;
+        CHECK_EQ_INT(cm_obj_write(m, r1, &b1, &l1, &err), CM_OK);
+        CHECK_EQ_INT(cm_obj_write(m, r2, &b2, &l2, &err), CM_OK);
+        CHECK(l1 == l2 && memcmp(b1, b2, l1) == 0);
+        free(b1);
+        free(b2);
+    }
+    o.progress = cancel_in_angles;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &rc, &err), CM_ERR_CANCELED);
+    CHECK(rc == NULL);
+    cm_result_free(r1);
+    cm_result_free(r2);
+    cm_mesh_free(m);
+}
+
 int main(void)
 {
     test_identity();
     test_disk();
     test_rectangle_and_polygon();
+    test_large_threaded();
     test_cancel_and_determinism();
     return cm_test_finish("pipeline");
 }
