@@ -354,6 +354,19 @@ static void test_rectangle_and_polygon(void)
     cm_mesh_free(m);
 }
 
+/* Two results of the same run write the same OBJ bytes. */
+static void check_same_bytes(const cm_mesh *m, const cm_result *r1, const cm_result *r2)
+{
+    cm_error err;
+    char *b1 = NULL, *b2 = NULL;
+    size_t l1 = 0, l2 = 0;
+    CHECK_EQ_INT(cm_obj_write(m, r1, &b1, &l1, &err), CM_OK);
+    CHECK_EQ_INT(cm_obj_write(m, r2, &b2, &l2, &err), CM_OK);
+    CHECK(b1 && b2 && l1 == l2 && memcmp(b1, b2, l1) == 0);
+    free(b1);
+    free(b2);
+}
+
 static int cancel_at_angles(void *user, cm_stage stage, double fraction)
 {
     (void)fraction;
@@ -380,13 +393,7 @@ static void test_cancel_and_determinism(void)
     CHECK_EQ_INT(cm_parameterize(m, &o, &r1, &err), CM_OK);
     CHECK_EQ_INT(cm_parameterize(m, &o, &r2, &err), CM_OK);
     if (r1 && r2) {
-        char *b1, *b2;
-        size_t l1, l2;
-        CHECK_EQ_INT(cm_obj_write(m, r1, &b1, &l1, &err), CM_OK);
-        CHECK_EQ_INT(cm_obj_write(m, r2, &b2, &l2, &err), CM_OK);
-        CHECK(l1 == l2 && memcmp(b1, b2, l1) == 0);
-        free(b1);
-        free(b2);
+        check_same_bytes(m, r1, r2);
     }
     cm_result_free(r1);
     cm_result_free(r2);
@@ -421,13 +428,7 @@ static void test_large_threaded(void)
                (long long)st->flipped_faces);
         check_converged(st);
         CHECK_EQ_INT(st->flipped_faces, 0);
-        char *b1, *b2;
-        size_t l1, l2;
-        CHECK_EQ_INT(cm_obj_write(m, r1, &b1, &l1, &err), CM_OK);
-        CHECK_EQ_INT(cm_obj_write(m, r2, &b2, &l2, &err), CM_OK);
-        CHECK(l1 == l2 && memcmp(b1, b2, l1) == 0);
-        free(b1);
-        free(b2);
+        check_same_bytes(m, r1, r2);
     }
     o.progress = cancel_in_angles;
     CHECK_EQ_INT(cm_parameterize(m, &o, &rc, &err), CM_ERR_CANCELED);
