@@ -2,12 +2,15 @@
 # large.sh - the benchmark on large meshes made by subdivision.
 #
 # Subdivides ../shared/data/meshes/camelhead.obj (22.7K faces) with
-# ../shared/tools/subdivide.py 1, 2 and 3 times (90.8K, 363K and 1.45M faces;
-# cached in $OUT, default build/bench-large/) and runs circlemap_bench on them,
-# each in its own process (peak memory per mesh). Prints the Markdown table
-# and writes it to $OUT/large.md. A benchmark, not a test: nothing is asserted.
+# ../shared/tools/subdivide.py 1, 2 and 3 times (90.8K, 363K and 1.45M faces)
+# and inspired_mesh.obj (4288 faces) 4 times (1.10M faces: the issue's
+# "1M-face mesh", gently curved where camelhead is strongly), caches them in
+# $OUT (default build/bench-large/) and runs circlemap_bench on them, each in
+# its own process (peak memory per mesh). Prints the Markdown table and
+# writes it to $OUT/large.md. A benchmark, not a test: nothing is asserted.
 #
-# Usage: bench/large.sh [LEVEL...]   (default: 1 2 3)
+# Usage: bench/large.sh [LEVEL...]   (camelhead levels, default: 1 2 3;
+#        INSPIRED=0 leaves out inspired_mesh x256)
 # Environment: BUILD (default build), SHARED (default ../shared),
 #   OPENBLAS_NUM_THREADS (default 1, the programs' own default: a second
 #   BLAS thread was slower on this 2-core machine, see core/blas_select.c).
@@ -41,4 +44,13 @@ for l in "${levels[@]}"; do
     fi
     args+=("$f")
 done
+if [[ "${INSPIRED:-1}" != 0 ]]; then
+    f="$OUT/inspired_mesh-x256.obj"
+    if [[ ! -s "$f" ]]; then
+        echo "large.sh: subdividing inspired_mesh 4 times -> $f" >&2
+        python3 "$tool" "$SHARED/data/meshes/inspired_mesh.obj" "$f.tmp" 4 >/dev/null
+        mv "$f.tmp" "$f"
+    fi
+    args+=("$f")
+fi
 "$BUILD/circlemap_bench" --markdown "$OUT/large.md" "${args[@]}"
