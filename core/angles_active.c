@@ -567,10 +567,10 @@ nomem:
     return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (angle QP active set, %d faces)", (int)q->nf);
 }
 
-/* Edge e enters S's pattern (takes effect at the next build_pattern). */
 /* The positivity bound of corner h. */
 #define AM(q, h) ((q)->amh ? (q)->amh[h] : (q)->am)
 
+/* Edge e enters S's pattern (takes effect at the next build_pattern). */
 static void pattern_add(as *q, int32_t e)
 {
     q->erow[e] = q->nvr + q->npe;

@@ -64,11 +64,16 @@ static int float_valid(const double *u0, const double *u1, const double *u2)
     return cm_uv_signed_area(p, 0, 1, 2) > 0;
 }
 
-/* Twice the area of the 3D triangle and its local 2D frame: p0 at the
- * origin, p1 on the +x axis at (a, 0), p2 at (b, c) with c > 0.
- * Returns 0 for a degenerate triangle (a == 0 or c == 0). */
-static int local_frame(const double *p0, const double *p1, const double *p2,
-                       double *a, double *b, double *c, double *area2)
+double cm_uv_perimeter(const double *uv, int32_t a, int32_t b, int32_t c)
+{
+    const double *u0 = uv + 2 * (size_t)a, *u1 = uv + 2 * (size_t)b, *u2 = uv + 2 * (size_t)c;
+    return hypot(u1[0] - u0[0], u1[1] - u0[1]) + hypot(u2[0] - u1[0], u2[1] - u1[1]) +
+           hypot(u0[0] - u2[0], u0[1] - u2[1]);
+}
+
+/* Degenerate: a == 0 or c == 0. */
+int cm_triangle_frame(const double *p0, const double *p1, const double *p2,
+                      double *a, double *b, double *c, double *area2)
 {
     double e1[3] = {p1[0] - p0[0], p1[1] - p0[1], p1[2] - p0[2]};
     double e2[3] = {p2[0] - p0[0], p2[1] - p0[1], p2[2] - p0[2]};
@@ -181,7 +186,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
     for (int32_t f = 0; f < nf; f++) {
         const int32_t *t = tri + 3 * (size_t)f;
         double a, b, c, area2;
-        if (!local_frame(pos3 + 3 * (size_t)t[0], pos3 + 3 * (size_t)t[1], pos3 + 3 * (size_t)t[2],
+        if (!cm_triangle_frame(pos3 + 3 * (size_t)t[0], pos3 + 3 * (size_t)t[1], pos3 + 3 * (size_t)t[2],
                          &a, &b, &c, &area2)) {
             if (first_degenerate3 < 0) first_degenerate3 = f;
             degenerate3++;
@@ -217,8 +222,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
         const double *u0 = uv + 2 * (size_t)t[0], *u1 = uv + 2 * (size_t)t[1], *u2 = uv + 2 * (size_t)t[2];
         double A = auv[f];
         if (!float_valid(u0, u1, u2)) float_bad++;
-        double P = hypot(u1[0] - u0[0], u1[1] - u0[1]) + hypot(u2[0] - u1[0], u2[1] - u1[1]) +
-                   hypot(u0[0] - u2[0], u0[1] - u2[1]);
+        double P = cm_uv_perimeter(uv, t[0], t[1], t[2]);
         int resolved = fabs(A) > CM_ROUNDING_FACTOR * DBL_EPSILON * umax * P;
         if (!(A > 0) && !(resolved == 0 && A == A)) { /* flipped, or NaN */
             flipped++;
@@ -244,7 +248,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
         /* J = U P^-1 with P = [[a, b], [0, c]] the local 3D frame and U the
          * UV edge vectors as columns. */
         double a, b, c, area2;
-        local_frame(pos3 + 3 * (size_t)t[0], pos3 + 3 * (size_t)t[1], pos3 + 3 * (size_t)t[2],
+        cm_triangle_frame(pos3 + 3 * (size_t)t[0], pos3 + 3 * (size_t)t[1], pos3 + 3 * (size_t)t[2],
                     &a, &b, &c, &area2);
         double U11 = u1[0] - u0[0], U12 = u2[0] - u0[0];
         double U21 = u1[1] - u0[1], U22 = u2[1] - u0[1];

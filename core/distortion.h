@@ -22,9 +22,18 @@ int64_t cm_boundary_self_intersections(const double *uv, const int32_t *loop, in
 
 /* A UV face is resolved in double when |signed area| > CM_ROUNDING_FACTOR *
  * DBL_EPSILON * M * P (M the largest |UV coordinate|, P its perimeter):
- * distortion.c's collapse bound, which repair.c keeps a factor 100 above. */
+ * distortion.c's collapse bound, which repair.c keeps a factor 2 above. */
 #define CM_ROUNDING_FACTOR 8.0
 
 /* Signed area of UV triangle (a,b,c). */
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c);
+
+/* Perimeter of UV triangle (a,b,c). */
+double cm_uv_perimeter(const double *uv, int32_t a, int32_t b, int32_t c);
+
+/* The 3D triangle p0 p1 p2 in a local 2D frame: p0 at the origin, p1 at
+ * (a, 0), p2 at (b, c) with c > 0; *area2 = twice its area. Returns 0 (and
+ * leaves the outputs unset) for a degenerate triangle. */
+int cm_triangle_frame(const double *p0, const double *p1, const double *p2,
+                      double *a, double *b, double *c, double *area2);
 #endif

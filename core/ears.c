@@ -2,6 +2,7 @@
  * putting them back on their side (ears.h has the why). */
 #include "ears.h"
 #include "angles.h"
+#include "distortion.h"
 #include "error.h"
 #include <math.h>
 #include <stdlib.h>
@@ -141,7 +142,7 @@ done:
 }
 
 /* One output face: its vertices and its 3D triangle in a local frame (x
- * along the first edge: (0,0), (l1,0), (x2,y2)). */
+ * along the first edge: (0,0), (l1,0), (x2,y2), cm_triangle_frame). */
 typedef struct place_face {
     int32_t v[3];
     double l1, x2, y2;
@@ -153,6 +154,7 @@ static double mips(const place_face *f, const double *uv)
 {
     const double *u0 = uv + 2 * (size_t)f->v[0], *u1 = uv + 2 * (size_t)f->v[1],
                  *u2 = uv + 2 * (size_t)f->v[2];
+    if (!(f->y2 > 0)) return INFINITY;
     double ax = u1[0] - u0[0], ay = u1[1] - u0[1], bx = u2[0] - u0[0], by = u2[1] - u0[1];
     double det = (ax * by - ay * bx) / (f->l1 * f->y2);
     if (!(det > 0)) return INFINITY;
@@ -174,15 +176,11 @@ static void position3(const cm_tri *t, const double *pos, int32_t v, double out[
 
 static void face_frame(const cm_tri *t, const double *pos, const int32_t *q, place_face *f)
 {
-    double p[3][3], e1[3], e2[3];
+    double p[3][3], area2;
     memcpy(f->v, q, sizeof f->v);
     for (int i = 0; i < 3; i++) position3(t, pos, q[i], p[i]);
-    for (int k = 0; k < 3; k++) { e1[k] = p[1][k] - p[0][k]; e2[k] = p[2][k] - p[0][k]; }
-    double cx = e1[1] * e2[2] - e1[2] * e2[1], cy = e1[2] * e2[0] - e1[0] * e2[2],
-           cz = e1[0] * e2[1] - e1[1] * e2[0];
-    f->l1 = sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2]);
-    f->x2 = (e1[0] * e2[0] + e1[1] * e2[1] + e1[2] * e2[2]) / f->l1;
-    f->y2 = sqrt(cx * cx + cy * cy + cz * cz) / f->l1;
+    if (!cm_triangle_frame(p[0], p[1], p[2], &f->l1, &f->x2, &f->y2, &area2))
+        f->l1 = 1, f->x2 = 0, f->y2 = 0; /* degenerate: mips() says +inf */
 }
 
 /* Energy of v's faces with v at a + s (b - a) (written into uv). */

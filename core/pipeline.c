@@ -90,6 +90,8 @@ typedef struct run {
 /* The Newton Hessian's analysis depends on the triangulation only, so it
  * runs on the second core during the angle QP (which, like it, only reads
  * R->t): on 1.1M faces it took 1.5 s of Newton's 7. */
+#define PREPARE_MIN_FACES 50000 /* below, the analysis costs less than a thread is worth */
+
 static void *prepare_main(void *arg)
 {
     run *R = arg;
@@ -300,7 +302,6 @@ static void disk_target_angles(run *R)
  * infeasible, so an infeasible QP is solved again with angle_margin alone.
  * Natural maps keep the plain margin (no corner of theirs reaches it). */
 #define RELATIVE_MARGIN 0.25
-#define PREPARE_MIN_FACES 50000 /* below, the analysis costs less than a thread is worth */
 #define RELATIVE_MARGIN_CAP 0.3 /* radians */
 
 static cm_status stage_angles(run *R, cm_error *err)

@@ -127,18 +127,14 @@ typedef struct ctx {
 static double area(const ctx *c, int32_t f)
 {
     const int32_t *t = c->tri + 3 * (size_t)f;
-    const double *a = c->uv + 2 * (size_t)t[0], *b = c->uv + 2 * (size_t)t[1], *d = c->uv + 2 * (size_t)t[2];
-    return 0.5 * ((b[0] - a[0]) * (d[1] - a[1]) - (b[1] - a[1]) * (d[0] - a[0]));
+    return cm_uv_signed_area(c->uv, t[0], t[1], t[2]);
 }
 
-static double perimeter(const ctx *c, int32_t f)
+static int bad(const ctx *c, int32_t f) /* NaN is bad */
 {
     const int32_t *t = c->tri + 3 * (size_t)f;
-    const double *a = c->uv + 2 * (size_t)t[0], *b = c->uv + 2 * (size_t)t[1], *d = c->uv + 2 * (size_t)t[2];
-    return hypot(b[0] - a[0], b[1] - a[1]) + hypot(d[0] - b[0], d[1] - b[1]) + hypot(a[0] - d[0], a[1] - d[1]);
+    return !(area(c, f) > c->tau * cm_uv_perimeter(c->uv, t[0], t[1], t[2]));
 }
-
-static int bad(const ctx *c, int32_t f) { return !(area(c, f) > c->tau * perimeter(c, f)); } /* NaN is bad */
 
 static int is_fixed(const ctx *c, int32_t v)
 {
