@@ -56,7 +56,7 @@ static json_t *ref(const char *section, const char *name)
 /* One member of a statistics group: 'i' integer, 'n' number or null (the
  * stats writer sends null for a non-finite value, e.g. QC max over a
  * flipped face), 'c' count that must be >= 0, 'm' the angle QP's method,
- * 'l' the layout's method. */
+ * 'l' the layout's method, 'h' the interior's. */
 typedef struct member {
     const char *name;
     char kind;
@@ -74,6 +74,9 @@ static json_t *member_schema(const member *m)
                          "description", m->description);
     if (m->kind == 'b')
         return json_pack("{s:s,s:s}", "type", "boolean", "description", m->description);
+    if (m->kind == 'h')
+        return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "harmonic", "circle",
+                         "description", m->description);
     if (m->kind == 'l')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "traversal", "least_squares",
                          "description", m->description);
@@ -147,6 +150,16 @@ static const member ST_LAYOUT[] = {
                             "relative length error that rounding the positions alone causes; above "
                             "1e-9 only on crowded maps, whose residual it bounds"},
     {"method", 'l', "traversal, or least_squares when the traversal was above 1e-9"},
+    {"interior", 'h', "harmonic: the interior vertices placed cotan-harmonically on the input's faces "
+                      "between the circle pattern's boundary (least conformal distortion there; the "
+                      "default for the natural boundary); circle: the circle pattern's own vertices "
+                      "(the default for the others, asked for, or the harmonic positions would have "
+                      "folded)"},
+    {"interior_harmonic_bad", 'i', "faces flipped or unresolved under the harmonic positions (-1: not "
+                                   "tried); above 0 the circle pattern's vertices were kept unless they "
+                                   "had more"},
+    {"interior_negative_weights", 'c', "interior edges with a negative cotan weight (non-Delaunay input edges)"},
+    {"interior_residual", 'n', "max |b - L x| / max |b| of the harmonic solves (0 when not tried)"},
 };
 static const member ST_REPAIR[] = {
     {"flipped_before", 'c', "flipped UV faces before repair"},
@@ -160,6 +173,7 @@ static const member ST_QC[] = {
     {"p50", 'n', "area-weighted median"},
     {"p95", 'n', "area-weighted 95th percentile"},
     {"p99", 'n', "area-weighted 99th percentile"},
+    {"p99_faces", 'n', "99th percentile by face count (the count that PEERS.md's figures match)"},
     {"max", 'n', "maximum (null when infinite: a flipped or collapsed face)"},
 };
 static const member ST_AREA[] = {

@@ -319,6 +319,7 @@ static cm_status get_enum(const json_t *v, const spec_path *p, const char *const
 
 static const char *const BOUNDARY_NAMES[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
 static const char *const TRIANGULATION_NAMES[] = {"intrinsic", "input"};
+static const char *const INTERIOR_NAMES[] = {"auto", "harmonic", "circle"};
 static const char *const OUTPUT_NAMES[] = {"glb", "gltf", "obj"};
 
 /* What the value member of a vertex reference means for each list. */
@@ -674,6 +675,9 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
         } else if (!strcmp(key, "triangulation")) {
             st = get_enum(v, &path, TRIANGULATION_NAMES, 2, &k, err);
             s->options.triangulation = k ? CM_TRIANGULATION_INPUT : CM_TRIANGULATION_INTRINSIC_DELAUNAY;
+        } else if (!strcmp(key, "interior")) {
+            st = get_enum(v, &path, INTERIOR_NAMES, 3, &k, err);
+            s->options.interior = k == 2 ? CM_INTERIOR_CIRCLE : k == 1 ? CM_INTERIOR_HARMONIC : CM_INTERIOR_AUTO;
         } else if (!strcmp(key, "normalize")) {
             st = get_bool(v, &path, &s->options.normalize, err);
         } else if (!strcmp(key, "weld")) {
@@ -689,7 +693,7 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
                 snprintf(s->output, sizeof s->output, "%s", OUTPUT_NAMES[k]);
         } else {
             st = bad(err, &path, -1, "unknown field (expected boundary, corners, kappa, center, "
-                     "triangulation, normalize, weld, gltf, output, keep_folded, solver)");
+                     "triangulation, interior, normalize, weld, gltf, output, keep_folded, solver)");
         }
         if (st != CM_OK) goto done;
     }
@@ -770,6 +774,8 @@ json_t *cm_spec_to_json(const cm_spec *s)
     }
     fail |= json_object_set_new(j, "triangulation",
         json_string(TRIANGULATION_NAMES[o->triangulation == CM_TRIANGULATION_INPUT]));
+    fail |= json_object_set_new(j, "interior", json_string(INTERIOR_NAMES[o->interior == CM_INTERIOR_CIRCLE ? 2
+                                                                      : o->interior == CM_INTERIOR_HARMONIC ? 1 : 0]));
     if (s->weld >= 0) fail |= json_object_set_new(j, "weld", json_boolean(s->weld));
     if (fail) { json_decref(j); return NULL; }
     return j;
@@ -844,6 +850,7 @@ json_t *cm_spec_schema(void)
         " s:{s:s,s:o,s:s},"
         " s:o,"
         " s:{s:s,s:[s,s],s:s,s:s},"
+        " s:{s:s,s:[s,s,s],s:s,s:s},"
         " s:{s:s,s:b,s:s},"
         " s:{s:s,s:s},"
         " s:{s:s,s:b,s:[s],s:{s:{s:s,s:i,s:I},s:{s:s,s:i,s:I,s:i}},s:s},"
@@ -866,6 +873,12 @@ json_t *cm_spec_schema(void)
         "triangulation", "type", "string", "enum", "intrinsic", "input", "default", "intrinsic",
             "description", "intrinsic: run on the intrinsic Delaunay triangulation; input: on the "
                            "mesh's own triangles (the paper's plain mode)",
+        "interior", "type", "string", "enum", "auto", "harmonic", "circle", "default", "auto",
+            "description", "auto: harmonic for the natural boundary, circle for the others; harmonic: "
+                           "the interior vertices cotan-harmonic on the mesh's own faces between the "
+                           "circle pattern's boundary (least conformal distortion there; the circle "
+                           "pattern's vertices when that would fold); circle: the circle pattern's own "
+                           "vertices",
         "normalize", "type", "boolean", "default", 0,
             "description", "scale and translate the UVs into the unit square keeping the aspect ratio",
         "weld", "type", "boolean",

@@ -49,17 +49,21 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "merged_faces", (json_int_t)s->newton_merged_faces,
         "gradient_norm", num(s->newton_gradient_norm),
         "roundoff_floor", num(s->newton_floor));
-    json_t *lay = json_pack("{s:o,s:o,s:o,s:s}", "residual", num(s->layout_residual),
+    json_t *lay = json_pack("{s:o,s:o,s:o,s:s,s:s,s:I,s:I,s:o}", "residual", num(s->layout_residual),
         "traversal_residual", num(s->layout_traversal_residual),
         "roundoff_floor", num(s->layout_roundoff_floor),
-        "method", s->layout_least_squares ? "least_squares" : "traversal");
+        "method", s->layout_least_squares ? "least_squares" : "traversal",
+        "interior", s->interior_harmonic ? "harmonic" : "circle",
+        "interior_harmonic_bad", (json_int_t)s->interior_harmonic_bad,
+        "interior_negative_weights", (json_int_t)s->interior_negative_weights,
+        "interior_residual", num(s->interior_residual));
     json_t *rep = json_pack("{s:I,s:I,s:b}",
         "flipped_before", (json_int_t)s->flipped_before_repair,
         "moved_vertices", (json_int_t)s->repaired_vertices,
         "budget_exhausted", s->repair_budget_exhausted != 0);
-    json_t *qc = json_pack("{s:o,s:o,s:o,s:o,s:o}",
+    json_t *qc = json_pack("{s:o,s:o,s:o,s:o,s:o,s:o}",
         "mean", num(s->qc_mean), "p50", num(s->qc_p50), "p95", num(s->qc_p95),
-        "p99", num(s->qc_p99), "max", num(s->qc_max));
+        "p99", num(s->qc_p99), "p99_faces", num(s->qc_p99_faces), "max", num(s->qc_max));
     json_t *area = json_pack("{s:o,s:o,s:o}",
         "log_mean", num(s->area_log_mean), "ratio_min", num(s->area_ratio_min),
         "ratio_max", num(s->area_ratio_max));

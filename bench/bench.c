@@ -92,7 +92,7 @@ typedef struct bench_row {
     double t_read, t_write, t_total;
     double t_stage[CM_STAGE_COUNT];
     int qp_iterations, newton_iterations;
-    double qc_mean, qc_p99, qc_max;
+    double qc_mean, qc_p99, qc_p99_faces, qc_max;
     int64_t flipped_faces;
     double peak_rss_mib;      /* set by the parent from wait4() */
 } bench_row;
@@ -194,6 +194,7 @@ static void run_one(const char *path, const bench_config *cfg, bench_row *row)
     row->newton_iterations = st->newton_iterations;
     row->qc_mean = st->qc_mean;
     row->qc_p99 = st->qc_p99;
+    row->qc_p99_faces = st->qc_p99_faces;
     row->qc_max = st->qc_max;
     row->flipped_faces = st->flipped_faces;
     row->ok = 1;
@@ -303,11 +304,11 @@ static void print_header(FILE *f, const bench_config *cfg, size_t n)
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %s s |", cm_stage_name((cm_stage)s));
     fprintf(f, " write s | total s | us/face | peak MiB | QP it | Newton it |"
-               " QC mean | QC p99 | QC max | flips | BFF s | BFF QC mean / p99 | time / BFF |\n");
+               " QC mean | QC p99 | QC p99 faces | QC max | flips | BFF s | BFF QC mean / p99 | time / BFF |\n");
     fprintf(f, "|---|---:|---:|");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, "---:|");
-    fprintf(f, "---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(f, "---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
 }
 
 static void print_row(FILE *f, const bench_row *r)
@@ -330,16 +331,16 @@ static void print_row(FILE *f, const bench_row *r)
                 r->missing ? "not found" : (r->status_name[0] ? r->status_name : "-"));
         for (int s = 0; s < CM_STAGE_COUNT; s++)
             fprintf(f, " |");
-        fprintf(f, " | | | %s | | | | | | | %s | %s | - |\n", peak, bff_t, bff_qc);
+        fprintf(f, " | | | %s | | | | | | | | %s | %s | - |\n", peak, bff_t, bff_qc);
         return;
     }
     fprintf(f, "| %s | %lld | %.3f |", r->name, (long long)r->faces, r->t_read);
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %.3f |", r->t_stage[s]);
-    fprintf(f, " %.3f | %.3f | %.1f | %.1f | %d | %d | %.4f | %.3f | %.3g | %lld | %s | %s | %s |\n",
+    fprintf(f, " %.3f | %.3f | %.1f | %.1f | %d | %d | %.4f | %.3f | %.3f | %.3g | %lld | %s | %s | %s |\n",
             r->t_write, r->t_total, r->faces > 0 ? 1e6 * r->t_total / (double)r->faces : 0.0,
             r->peak_rss_mib, r->qp_iterations, r->newton_iterations, r->qc_mean, r->qc_p99,
-            r->qc_max, (long long)r->flipped_faces, bff_t, bff_qc, ratio);
+            r->qc_p99_faces, r->qc_max, (long long)r->flipped_faces, bff_t, bff_qc, ratio);
 }
 
 static void print_notes(FILE *f, const bench_row *rows, size_t n)

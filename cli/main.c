@@ -62,6 +62,10 @@ static const char usage_text[] =
     "                                  chosen automatically\n"
     "  --center VERTEX    disk: the vertex mapped to the centre (index or x,y,z;\n"
     "                     default: the interior vertex nearest the area centroid)\n"
+    "  --interior I       auto (default: harmonic for natural, else circle) |\n"
+    "                     harmonic (interior vertices cotan-harmonic on the input's\n"
+    "                     faces between the circle pattern's boundary, unless that\n"
+    "                     folds) | circle (the circle pattern's own vertices)\n"
     "  --triangulation T  intrinsic (default: intrinsic Delaunay) | input (the paper's\n"
     "                     plain mode on the input's own triangles)\n"
     "  --weld             merge vertices with identical positions before solving\n"
@@ -371,6 +375,12 @@ int main(int argc, char **argv)
             if (!strcmp(k, "intrinsic")) opts.triangulation = CM_TRIANGULATION_INTRINSIC_DELAUNAY;
             else if (!strcmp(k, "input")) opts.triangulation = CM_TRIANGULATION_INPUT;
             else { fprintf(stderr, "circlemap: unknown triangulation '%s'\n", k); return EXIT_USAGE; }
+        } else if (!strcmp(a, "--interior") && has_next) {
+            const char *k = argv[++i];
+            if (!strcmp(k, "auto")) opts.interior = CM_INTERIOR_AUTO;
+            else if (!strcmp(k, "harmonic")) opts.interior = CM_INTERIOR_HARMONIC;
+            else if (!strcmp(k, "circle")) opts.interior = CM_INTERIOR_CIRCLE;
+            else { fprintf(stderr, "circlemap: unknown interior '%s' (auto, harmonic or circle)\n", k); return EXIT_USAGE; }
         } else if (!strcmp(a, "--corners") && has_next) corners_arg = argv[++i];
         else if (!strcmp(a, "--center") && has_next) center_arg = argv[++i];
         else if (!strcmp(a, "--stats") && has_next) stats_path = argv[++i];

@@ -123,6 +123,18 @@ typedef enum cm_triangulation {
     CM_TRIANGULATION_INPUT = 1               /* the paper's plain mode */
 } cm_triangulation;
 
+/* Where the interior vertices go once the circle pattern has given the
+ * boundary (harmonic.h). */
+typedef enum cm_interior {
+    CM_INTERIOR_AUTO = 0,      /* default: harmonic for the natural boundary, circle
+                                  for the prescribed ones (measured: their corners
+                                  and crowding suit the circle pattern better) */
+    CM_INTERIOR_HARMONIC = 1,  /* cotan-harmonic on the input's faces, the least
+                                  conformal distortion there; the circle pattern's
+                                  own vertices if it would fold */
+    CM_INTERIOR_CIRCLE = 2     /* the circle pattern's vertices (the paper's layout) */
+} cm_interior;
+
 /* A vertex named by index or by a 3D point (nearest vertex; nearest
  * boundary vertex where a boundary vertex is required). */
 typedef struct cm_vertex_ref {
@@ -167,6 +179,7 @@ typedef struct cm_options {
                                           the area centroid) */
     cm_vertex_ref center;
     cm_triangulation triangulation;    /* 0: intrinsic Delaunay */
+    cm_interior interior;              /* 0: auto */
     int normalize;                     /* nonzero: scale/translate UVs into the
                                           unit square keeping aspect ratio;
                                           0: UVs in the solution's own scale,
@@ -241,6 +254,10 @@ typedef struct cm_stats {
     double layout_roundoff_floor;       /* eps D / l_min: what rounding the positions
                                            alone causes (crowded maps: > 1e-9) */
     int layout_least_squares;           /* 1: refitted by least squares (traversal > 1e-9) */
+    int interior_harmonic;              /* 1: interior vertices cotan-harmonic (harmonic.h) */
+    int64_t interior_harmonic_bad;      /* faces the harmonic positions left bad (-1: not tried) */
+    int64_t interior_negative_weights;  /* edges with a negative cotan weight among them */
+    double interior_residual;           /* max |b - L x| / max |b| of its solves */
     /* repair */
     int64_t flipped_before_repair;
     int64_t repaired_vertices;
@@ -255,6 +272,7 @@ typedef struct cm_stats {
     int64_t boundary_self_intersections;
     double min_uv_angle;                /* radians, smallest UV triangle angle */
     double qc_mean, qc_max, qc_p50, qc_p95, qc_p99; /* area-weighted */
+    double qc_p99_faces;                /* 99th percentile by face count (as PEERS.md's) */
     double area_log_mean;               /* area-weighted mean |log(area ratio)| */
     double area_ratio_min, area_ratio_max;
     /* times, seconds */

@@ -284,7 +284,7 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
     st->float32_invalid_faces = float_bad;
     st->min_uv_angle = any_flipped ? 0 : (best_dot > 0 || best_cross == 0 ? atan2(best_cross, best_dot) : M_PI);
     if (nvalid == 0) {
-        st->qc_mean = st->qc_max = st->qc_p50 = st->qc_p95 = st->qc_p99 = INFINITY;
+        st->qc_mean = st->qc_max = st->qc_p50 = st->qc_p95 = st->qc_p99 = st->qc_p99_faces = INFINITY;
         st->area_log_mean = INFINITY;
         st->area_ratio_min = 0;
         st->area_ratio_max = INFINITY;
@@ -297,6 +297,10 @@ cm_status cm_distortion_compute(const double *pos3, const int32_t *tri, int32_t 
         st->qc_p50 = weighted_percentile(items, cum, nvalid, 0.50);
         st->qc_p95 = weighted_percentile(items, cum, nvalid, 0.95);
         st->qc_p99 = weighted_percentile(items, cum, nvalid, 0.99);
+        /* by count: the smallest q with at least 99 % of the valid faces at
+         * or below it (PEERS.md's p99 figures match this count, not the area-weighted one) */
+        size_t k99 = (size_t)ceil(0.99 * (double)nvalid);
+        st->qc_p99_faces = items[k99 > 0 ? k99 - 1 : 0].q;
 
         /* Area distortion r_f = (A_uv / sum A_uv) / (A_3d / sum A_3d) over
          * valid faces: 1 when the map scales every face alike. */

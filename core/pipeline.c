@@ -7,7 +7,8 @@
  *                Delaunay triangulation (intrinsic.c)
  *   stage 1   -> angles (angles.c, paper 2.3)
  *   stage 2   -> radii (newton.c on energy.c, paper 2.1 and 2.4)
- *   stage 3   -> layout (layout.c, paper 2.5), then the disk map (disk.c)
+ *   stage 3   -> layout (layout.c, paper 2.5), then the disk map (disk.c),
+ *                then the interior vertices on the input's faces (harmonic.c)
  *   repair    -> input faces that flip between the solved vertex UVs (repair.c)
  *   statistics-> distortion on the input's own faces (distortion.c)
  */
@@ -16,6 +17,7 @@
 #include "bridges.h"
 #include "disk.h"
 #include "ears.h"
+#include "harmonic.h"
 #include "distortion.h"
 #include "error.h"
 #include "intrinsic.h"
@@ -84,20 +86,30 @@ typedef struct run {
     pthread_t prep_thread;     /* cm_newton_prepare, while the angle QP runs */
     int prep_running;
     cm_sparse *prep;           /* its result (NULL if it failed: Newton analyses itself) */
+    int prep_newton;           /* the thread runs cm_newton_prepare */
+    cm_harmonic *harm;         /* the input's cotan Laplacian, factored (same thread) */
+    cm_status harm_status;     /* its creation's status, and error */
+    cm_error harm_err;
+    uint8_t *harm_fixed;       /* its fixed vertices: the boundary loop */
     cm_result *res;
 } run;
 
-/* The Newton Hessian's analysis depends on the triangulation only, so it
- * runs on the second core during the angle QP (which, like it, only reads
- * R->t): on 1.1M faces it took 1.5 s of Newton's 7. */
-#define PREPARE_MIN_FACES 50000 /* below, the analysis costs less than a thread is worth */
+/* The Newton Hessian's analysis depends on the triangulation only, and
+ * the harmonic interior's factorization on the 3D mesh only, so both run
+ * on the second core during the angle QP (which, like them, only reads
+ * R->t, R->out_tri and R->pos_out): on 1.1M faces the analysis took 1.5 s
+ * of Newton's 7; the harmonic factorization is 1.1 s at 363K faces. */
+#define PREPARE_MIN_FACES 50000 /* Newton: below, the analysis costs less than a thread is worth */
 
 static void *prepare_main(void *arg)
 {
     run *R = arg;
     cm_error e;
     memset(&e, 0, sizeof e);
-    if (cm_newton_prepare(R->t, &R->prep, &e) != CM_OK) R->prep = NULL;
+    if (R->prep_newton && cm_newton_prepare(R->t, &R->prep, &e) != CM_OK) R->prep = NULL;
+    if (R->harm_fixed)
+        R->harm_status = cm_harmonic_create(R->pos_out, R->res->nv, R->out_tri, R->res->nf,
+                                            R->harm_fixed, &R->harm, &R->harm_err);
     return NULL;
 }
 
@@ -112,6 +124,8 @@ static void run_free(run *R)
 {
     prepare_join(R);
     cm_sparse_free(R->prep);
+    cm_harmonic_free(R->harm);
+    free(R->harm_fixed);
     cm_topology_free(R->topo);
     cm_boundary_plan_free(R->plan);
     cm_tri_free(R->t);
@@ -430,43 +444,57 @@ static cm_status stage_layout(run *R, cm_error *err)
     return CM_OK;
 }
 
-/* Output vertices, triangles and positions: the input's, with the plan's
- * bridges split as in the solver (stage_intrinsic kept those faces); a split
- * vertex sits at the 3D midpoint of its edge and takes the solver's UV. */
-static cm_status assemble(run *R, cm_error *err)
+/* Output vertex and face counts and 3D positions: the input's, with the
+ * plan's bridges split as in the solver (stage_intrinsic kept those faces);
+ * a split vertex sits at the 3D midpoint of its edge. */
+static cm_status output_positions(run *R, cm_error *err)
 {
     const cm_mesh *m = R->mesh;
     cm_result *res = R->res;
     int32_t n_split = R->plan->n_splits;
     res->nv = m->nv + n_split;
     res->nf = m->nf + 2 * n_split;
+    R->pos_out = malloc(3 * (size_t)res->nv * sizeof *R->pos_out);
+    if (!R->pos_out) return NOMEM();
+    memcpy(R->pos_out, m->pos, 3 * (size_t)m->nv * sizeof *R->pos_out);
+    for (int32_t k = 0; k < n_split; k++) {
+        int32_t mv = m->nv + k;
+        int32_t p = R->t->split_a[mv], q = R->t->split_b[mv];
+        if (p < 0 || p >= m->nv || q < 0 || q >= m->nv)
+            return cm_fail(err, CM_ERR_INTERNAL, 0, k, "split vertex %d has parents %d, %d", (int)mv, (int)p, (int)q);
+        for (int c = 0; c < 3; c++)
+            R->pos_out[3 * (size_t)mv + c] = 0.5 * (m->pos[3 * (size_t)p + c] + m->pos[3 * (size_t)q + c]);
+    }
+    return CM_OK;
+}
+
+/* Output UVs, triangles and boundary (output_positions did the counts and
+ * positions); a split vertex takes the solver's UV. */
+static cm_status assemble(run *R, cm_error *err)
+{
+    const cm_mesh *m = R->mesh;
+    cm_result *res = R->res;
+    int32_t n_split = R->plan->n_splits;
     res->uv = calloc(2 * (size_t)res->nv, sizeof *res->uv);
     res->tri = malloc(3 * (size_t)res->nf * sizeof *res->tri);
     res->tri_src = malloc((size_t)res->nf * sizeof *res->tri_src);
     res->face_qc = malloc((size_t)res->nf * sizeof *res->face_qc);
     res->boundary_loop = malloc(((size_t)R->topo->n_boundary + 1) * sizeof *res->boundary_loop);
-    R->pos_out = malloc(3 * (size_t)res->nv * sizeof *R->pos_out);
     if (n_split) res->split_parents = malloc(2 * (size_t)n_split * sizeof *res->split_parents);
     if (!res->uv || !res->tri || !res->tri_src || !res->face_qc || !res->boundary_loop ||
-        !R->pos_out || (n_split && !res->split_parents))
+        (n_split && !res->split_parents))
         return NOMEM();
     for (int32_t v = 0; v < m->nv; v++) {
         int32_t rep = m->weld_rep ? m->weld_rep[v] : v;
         res->uv[2 * v] = R->uv_t[2 * rep];
         res->uv[2 * v + 1] = R->uv_t[2 * rep + 1];
     }
-    memcpy(R->pos_out, m->pos, 3 * (size_t)m->nv * sizeof *R->pos_out);
     memcpy(res->tri, R->out_tri, 3 * (size_t)res->nf * sizeof *res->tri);
     memcpy(res->tri_src, R->out_src, (size_t)res->nf * sizeof *res->tri_src);
     for (int32_t k = 0; k < n_split; k++) {
         int32_t mv = m->nv + k;
-        int32_t p = R->t->split_a[mv], q = R->t->split_b[mv];
-        if (p < 0 || p >= m->nv || q < 0 || q >= m->nv)
-            return cm_fail(err, CM_ERR_INTERNAL, 0, k, "split vertex %d has parents %d, %d", (int)mv, (int)p, (int)q);
-        res->split_parents[2 * k] = p;
-        res->split_parents[2 * k + 1] = q;
-        for (int c = 0; c < 3; c++)
-            R->pos_out[3 * (size_t)mv + c] = 0.5 * (m->pos[3 * (size_t)p + c] + m->pos[3 * (size_t)q + c]);
+        res->split_parents[2 * k] = R->t->split_a[mv];
+        res->split_parents[2 * k + 1] = R->t->split_b[mv];
         res->uv[2 * mv] = R->uv_t[2 * mv];
         res->uv[2 * mv + 1] = R->uv_t[2 * mv + 1];
     }
@@ -486,6 +514,43 @@ static cm_status assemble(run *R, cm_error *err)
     }
     if (neg > pos || (neg == pos && area < 0))
         for (int32_t v = 0; v < res->nv; v++) res->uv[2 * v] = -res->uv[2 * v];
+    return CM_OK;
+}
+
+/* The circle pattern's boundary with the interior cotan-harmonic on the
+ * input's faces (harmonic.h), unless the options ask for the circle
+ * pattern's own vertices. Welded duplicates (in no face) copy their
+ * representative's UV again. */
+static cm_status stage_interior(run *R, cm_error *err)
+{
+    cm_result *res = R->res;
+    cm_stats *st = &res->stats;
+    st->interior_harmonic_bad = -1;
+    if (!R->harm_fixed) return CM_OK;   /* the circle pattern's vertices asked for */
+    prepare_join(R);
+    cm_status s = R->harm_status;
+    if (s != CM_OK) {
+        *err = R->harm_err;
+        return s;
+    }
+    if (!R->harm && (s = cm_harmonic_create(R->pos_out, res->nv, res->tri, res->nf, R->harm_fixed,
+                                            &R->harm, err)) != CM_OK)
+        return s;   /* the thread did not start */
+    cm_harmonic_report rep;
+    if ((s = cm_harmonic_apply(R->harm, res->tri, res->nf, res->uv, &rep, err)) != CM_OK) return s;
+    cm_harmonic_free(R->harm);
+    R->harm = NULL;
+    st->interior_harmonic = rep.used;
+    st->interior_harmonic_bad = rep.interior_vertices > 0 ? rep.bad_after : 0;
+    st->interior_negative_weights = rep.negative_weights;
+    st->interior_residual = rep.residual;
+    const int32_t *weld = R->mesh->weld_rep;
+    if (weld && rep.used)
+        for (int32_t v = 0; v < R->mesh->nv; v++)
+            if (weld[v] != v) {
+                res->uv[2 * v] = res->uv[2 * weld[v]];
+                res->uv[2 * v + 1] = res->uv[2 * weld[v] + 1];
+            }
     return CM_OK;
 }
 
@@ -549,6 +614,8 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     R.progress.user = R.opts.progress_user;
     if (R.opts.boundary < CM_BOUNDARY_NATURAL || R.opts.boundary > CM_BOUNDARY_DISK)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown boundary kind %d", (int)R.opts.boundary);
+    if (R.opts.interior < CM_INTERIOR_AUTO || R.opts.interior > CM_INTERIOR_CIRCLE)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown interior %d", (int)R.opts.interior);
     if (R.opts.triangulation != CM_TRIANGULATION_INTRINSIC_DELAUNAY &&
         R.opts.triangulation != CM_TRIANGULATION_INPUT)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown triangulation %d", (int)R.opts.triangulation);
@@ -585,6 +652,7 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         nat.corner_count = 0;
         nat.has_center = 0;
         nat.normalize = 0;
+        nat.interior = CM_INTERIOR_CIRCLE;  /* the targets read the circle pattern's angles */
         cm_result *rn = NULL;
         if ((s = cm_parameterize(mesh, &nat, &rn, err)) != CM_OK) goto fail;
         R.uv_nat = rn->uv;
@@ -594,13 +662,30 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     }
     STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
     /* Worth a thread only where the analysis is a large part of the run. */
-    if (R.t->nf >= PREPARE_MIN_FACES && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
+    if ((s = output_positions(&R, err)) != CM_OK) goto fail;   /* no STAGE: progress stays monotonic */
+    /* auto: harmonic for the natural boundary only. Measured (QC mean / p99
+     * / max, circle -> harmonic): natural better on every shared mesh
+     * (bunny-bottomcut 1.1257 / 1.688 / 4.16 -> 1.1196 / 1.584 / 2.16);
+     * rectangles mostly worse (alligator 1.169 / 2.262 / 5.55 -> 1.195 /
+     * 2.964 / 9.45, spot-ballcut max 10.1 -> 59, lilium p99 1.113 -> 1.153)
+     * and disks mixed (camelhead max 27.7 -> 5.98, grid p99 2.50 -> 2.76):
+     * at corners and in crowded parts the circle pattern's own vertices do
+     * better than a harmonic fill between them. */
+    if (R.opts.interior == CM_INTERIOR_HARMONIC ||
+        (R.opts.interior == CM_INTERIOR_AUTO && R.opts.boundary == CM_BOUNDARY_NATURAL)) {
+        R.harm_fixed = calloc((size_t)R.res->nv + 1, 1);
+        if (!R.harm_fixed) { s = NOMEM(); goto fail; }
+        for (int32_t i = 0; i < R.topo->n_boundary; i++) R.harm_fixed[R.topo->boundary_loop[i]] = 1;
+    }
+    R.prep_newton = R.t->nf >= PREPARE_MIN_FACES;
+    if ((R.prep_newton || R.harm_fixed) && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
         R.prep_running = 1;
     STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));
     prepare_join(&R);
     STAGE(CM_STAGE_ENERGY, stage_energy(&R, err));
     STAGE(CM_STAGE_LAYOUT, stage_layout(&R, err));
     STAGE(CM_STAGE_LAYOUT, assemble(&R, err));
+    STAGE(CM_STAGE_LAYOUT, stage_interior(&R, err));
     STAGE(CM_STAGE_REPAIR, stage_repair(&R, err));
     STAGE(CM_STAGE_STATISTICS, cm_distortion_compute(R.pos_out, R.res->tri, R.res->nf, R.res->uv,
                                                      R.res->face_qc, st, err));

@@ -438,9 +438,89 @@ static void test_large_threaded(void)
     cm_mesh_free(m);
 }
 
+/* A jittered grid lifted onto a bump, triangulated as it comes (not
+ * Delaunay): natural boundary takes the harmonic interior by default and
+ * is more conformal on these faces than the circle pattern's vertices; a
+ * rectangle keeps the circle pattern's by default, and asked for harmonic
+ * keeps its boundary vertices' UVs bit for bit. */
+static void test_interior(void)
+{
+    int n = 16;
+    int32_t nv = n * n, nf = 2 * (n - 1) * (n - 1);
+    double *pos = malloc(3 * (size_t)nv * sizeof *pos);
+    int32_t *tri = malloc(3 * (size_t)nf * sizeof *tri);
+    for (int j = 0; j < n; j++)
+        for (int i = 0; i < n; i++) {
+            double *p = pos + 3 * (j * n + i);
+            int edge = i == 0 || j == 0 || i == n - 1 || j == n - 1;
+            p[0] = i + (edge ? 0 : 0.7 * (rnd() - 0.5));
+            p[1] = j + (edge ? 0 : 0.7 * (rnd() - 0.5));
+            double x = p[0] / (n - 1) - 0.5, y = p[1] / (n - 1) - 0.5;
+            p[2] = 6.0 * exp(-12.0 * (x * x + y * y));
+        }
+    int32_t f = 0;
+    for (int j = 0; j + 1 < n; j++)
+        for (int i = 0; i + 1 < n; i++) {
+            int32_t a = j * n + i, b = a + 1, c = a + n + 1, d = a + n;
+            int32_t q[6] = {a, b, c, a, c, d};
+            memcpy(tri + 3 * f, q, sizeof q);
+            f += 2;
+        }
+    cm_mesh *m = NULL;
+    cm_error err;
+    CHECK_EQ_INT(cm_mesh_create(pos, (size_t)nv, tri, (size_t)nf, &m, &err), CM_OK);
+    free(pos);
+    free(tri);
+    if (!m) return;
+    cm_options o;
+    memset(&o, 0, sizeof o);
+    cm_result *ra = NULL, *rc = NULL;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &ra, &err), CM_OK);
+    o.interior = CM_INTERIOR_CIRCLE;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &rc, &err), CM_OK);
+    if (ra && rc) {
+        const cm_stats *a = cm_result_stats(ra), *c = cm_result_stats(rc);
+        printf("interior natural: harmonic QC mean %.5f p99 %.4f, circle %.5f / %.4f, %lld negative weights\n",
+               a->qc_mean, a->qc_p99, c->qc_mean, c->qc_p99, (long long)a->interior_negative_weights);
+        CHECK_EQ_INT(a->interior_harmonic, 1);
+        CHECK_EQ_INT(a->interior_harmonic_bad, 0);
+        CHECK(a->interior_negative_weights > 0);
+        CHECK_LE(a->interior_residual, 1e-12);
+        CHECK_EQ_INT(c->interior_harmonic, 0);
+        CHECK_EQ_INT(c->interior_harmonic_bad, -1);
+        CHECK(a->qc_mean < c->qc_mean);
+        CHECK_EQ_INT(a->flipped_faces, 0);
+    }
+    cm_result_free(ra);
+    cm_result_free(rc);
+    ra = rc = NULL;
+    o.boundary = CM_BOUNDARY_RECTANGLE;
+    o.interior = CM_INTERIOR_AUTO;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &rc, &err), CM_OK);
+    o.interior = CM_INTERIOR_HARMONIC;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &ra, &err), CM_OK);
+    if (ra && rc) {
+        CHECK_EQ_INT(cm_result_stats(rc)->interior_harmonic, 0);
+        CHECK_EQ_INT(cm_result_stats(ra)->interior_harmonic, 1);
+        size_t nb = 0;
+        const int32_t *loop = cm_result_boundary_loop(ra, &nb);
+        const double *ua = cm_result_uv(ra), *uc = cm_result_uv(rc);
+        int same = nb > 0;
+        for (size_t i = 0; i < nb; i++)
+            same &= ua[2 * loop[i]] == uc[2 * loop[i]] && ua[2 * loop[i] + 1] == uc[2 * loop[i] + 1];
+        CHECK(same);
+    }
+    cm_result_free(ra);
+    cm_result_free(rc);
+    o.interior = (cm_interior)7;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &ra, &err), CM_ERR_BAD_OPTION);
+    cm_mesh_free(m);
+}
+
 int main(void)
 {
     test_identity();
+    test_interior();
     test_disk();
     test_rectangle_and_polygon();
     test_large_threaded();

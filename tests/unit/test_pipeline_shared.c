@@ -2,6 +2,8 @@
  * natural, disk and rectangle boundaries: zero flipped input faces, no
  * collapsed face, every theta in (0, pi), converged residuals, boundary on
  * the circle for the disk, and the same output bytes on a second run.
+ * With natural boundary, the quality target: QC mean and p99 no worse than
+ * BFF's in PEERS.md (figures below; its p99 is by face count, measured).
  * The known failures (list below) must be refused with a clear error.
  * Skipped (77) without the shared data. */
 #include "circlemap.h"
@@ -12,6 +14,31 @@ static const char *disk_meshes[] = {
     "2triangles.obj", "grid.obj", "snail.obj", "inspired_mesh.obj", "alligator.obj",
     "spot-ballcut.obj", "lilium.obj", "bunny-bottomcut.obj", "bump-domain.obj", "camelhead.obj",
 };
+
+/* BFF's default mode per PEERS.md: area-weighted QC mean (3 decimals) and
+ * 99th percentile (2 decimals; it matches our p99 by face count, not the
+ * area-weighted one: bunny-bottomcut 1.587 / 1.584, spot-ballcut 1.416 /
+ * 1.450). A figure passes when it is at most the peer's rounded up, i.e.
+ * + half a unit of its last digit. */
+static const struct { const char *mesh; double mean, p99; } bff[] = {
+    {"camelhead.obj", 1.074, 1.29}, {"bunny-bottomcut.obj", 1.120, 1.59},
+    {"spot-ballcut.obj", 1.141, 1.42}, {"lilium.obj", 1.012, 1.02},
+    {"inspired_mesh.obj", 1.002, 1.01}, {"snail.obj", 1.019, 1.04},
+    {"alligator.obj", 1.000, 1.00}, {"bump-domain.obj", 1.000, 1.00}, {"grid.obj", 1.000, 1.00},
+};
+
+static void check_peer_quality(const char *name, const cm_stats *st)
+{
+    for (size_t i = 0; i < sizeof bff / sizeof *bff; i++) {
+        if (strcmp(bff[i].mesh, name) != 0) continue;
+        CHECK_LE(st->qc_mean, bff[i].mean + 0.0005);
+        CHECK_LE(st->qc_p99_faces, bff[i].p99 + 0.005);
+        CHECK_EQ_INT(st->interior_harmonic, 1);
+        if (st->qc_mean > bff[i].mean + 0.0005 || st->qc_p99_faces > bff[i].p99 + 0.005)
+            fprintf(stderr, "%s: QC mean %.4f p99 (faces) %.4f against BFF %.3f / %.2f\n", name,
+                    st->qc_mean, st->qc_p99_faces, bff[i].mean, bff[i].p99);
+    }
+}
 
 /* The shared mesh dir/name, or NULL (a failed check, the reason printed). */
 static cm_mesh *read_mesh(const char *dir, const char *name)
@@ -47,10 +74,11 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
         }
         const cm_stats *st = cm_result_stats(r);
         if (run == 0) {
-            printf("%-20s %-9s F=%-6lld QC mean %.4f p99 %.4f max %.4g | flips %lld (before repair %lld, "
+            printf("%-20s %-9s F=%-6lld QC mean %.4f p99 %.4f (faces %.4f) max %.4g | flips %lld (before repair %lld, "
                    "moved %lld) crossings %lld | minangle %.3g deg | QP %d it res %.1e active %lld/%lld | "
                    "Newton %d(+%d) it grad %.1e | layout %.1e | %.2f s\n",
-                   name, cm_boundary_name(kind), (long long)st->triangles, st->qc_mean, st->qc_p99, st->qc_max,
+                   name, cm_boundary_name(kind), (long long)st->triangles, st->qc_mean, st->qc_p99,
+                   st->qc_p99_faces, st->qc_max,
                    (long long)st->flipped_faces, (long long)st->flipped_before_repair,
                    (long long)st->repaired_vertices, (long long)st->boundary_self_intersections,
                    st->min_uv_angle * 180 / M_PI, st->qp_iterations, st->qp_primal_residual,
@@ -59,6 +87,7 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
                    st->layout_residual, st->time_total);
             CHECK_EQ_INT(st->flipped_faces, 0);
             CHECK_EQ_INT(st->collapsed_faces, 0);
+            if (kind == CM_BOUNDARY_NATURAL) check_peer_quality(name, st);
             CHECK(st->min_uv_angle > 0);
             CHECK(st->theta_min > 0 && st->theta_max < M_PI);
             CHECK_LE(st->qp_primal_residual, 1e-9);

@@ -66,7 +66,9 @@ static void test_defaults(void)
         CHECK_EQ_INT(s->options.unweighted_angles, 0);
         CHECK(s->options.angle_margin == 0 && s->options.theta_margin == 0);
         char *t = cm_spec_canonical_text(s);
-        CHECK(t && !strcmp(t, "{\"boundary\":\"natural\",\"normalize\":false,\"triangulation\":\"intrinsic\"}"));
+        CHECK_EQ_INT(s->options.interior, CM_INTERIOR_AUTO);
+        CHECK(t && !strcmp(t, "{\"boundary\":\"natural\",\"interior\":\"auto\",\"normalize\":false,"
+                              "\"triangulation\":\"intrinsic\"}"));
         free(t);
         cm_spec_free(s);
     }
@@ -111,7 +113,7 @@ static void test_polygon(void)
     CHECK(t && !strcmp(t, "{\"boundary\":\"polygon\",\"corners\":[{\"turning\":90.0,\"vertex\":12},"
                           "{\"point\":[0.10000000000000001,-0.20000000000000001,3.0],\"turning\":90.0},"
                           "{\"turning\":135.5,\"vertex\":3},{\"turning\":44.5,\"vertex\":7}],"
-                          "\"normalize\":true,\"output\":\"obj\",\"triangulation\":\"input\",\"weld\":false}"));
+                          "\"interior\":\"auto\",\"normalize\":true,\"output\":\"obj\",\"triangulation\":\"input\",\"weld\":false}"));
     if (t) fprintf(stderr, "canonical: %s\n", t);
     free(t);
     cm_spec_free(s);
@@ -234,7 +236,7 @@ static void test_solver(void)
     CHECK(s->options.angle_margin == 0.002);
     CHECK(s->options.theta_margin == 5e-5);
     char *t = cm_spec_canonical_text(s);
-    CHECK(t && !strcmp(t, "{\"boundary\":\"disk\",\"keep_folded\":true,\"normalize\":false,"
+    CHECK(t && !strcmp(t, "{\"boundary\":\"disk\",\"interior\":\"auto\",\"keep_folded\":true,\"normalize\":false,"
                           "\"solver\":{\"angle_margin\":0.002,\"theta_margin\":5.0000000000000002e-5,"
                           "\"unweighted\":true},\"triangulation\":\"intrinsic\"}"));
     if (t) fprintf(stderr, "canonical: %s\n", t);
@@ -441,6 +443,25 @@ static void test_errors(void)
     CHECK(parse("{\"boundary\":\"polygon\",\"corners\":[{\"vertex\":1,\"turning\":120},{\"vertex\":2,\"turning\":120},"
                 "{\"vertex\":1,\"turning\":120}]}", &err) == NULL);
     CHECK_EQ_INT(err.index, 2);
+    /* interior: auto (default), harmonic or circle, canonical each way */
+    {
+        cm_spec *s = parse("{\"interior\":\"circle\"}", &err);
+        CHECK(s != NULL);
+        if (s) {
+            CHECK_EQ_INT(s->options.interior, CM_INTERIOR_CIRCLE);
+            char *t = cm_spec_canonical_text(s);
+            CHECK(t && strstr(t, "\"interior\":\"circle\"") != NULL);
+            free(t);
+            cm_spec_free(s);
+        }
+    }
+    {
+        cm_spec *s = parse("{\"interior\":\"harmonic\"}", &err);
+        CHECK(s != NULL);
+        if (s) CHECK_EQ_INT(s->options.interior, CM_INTERIOR_HARMONIC);
+        cm_spec_free(s);
+    }
+    EXPECT_ERROR("{\"interior\": \"tutte\"}", CM_ERR_BAD_OPTION, "$.interior: expected one of auto, harmonic, circle, got \"tutte\"");
     /* the boundary is checked before the others */
     EXPECT_ERROR("{\"zzz\": 1, \"boundary\": \"hex\"}", CM_ERR_BAD_OPTION, "$.boundary: ");
     /* the first offending member in document order */
@@ -463,7 +484,7 @@ static void test_schema(void)
     CHECK(json_is_object(sc));
     CHECK(json_is_false(json_object_get(sc, "additionalProperties")));
     json_t *props = json_object_get(sc, "properties");
-    const char *members[] = {"boundary", "corners", "kappa", "center", "triangulation", "normalize",
+    const char *members[] = {"boundary", "corners", "kappa", "center", "triangulation", "interior", "normalize",
                              "weld", "gltf", "output", "keep_folded", "solver"};
     CHECK_EQ_INT(json_object_size(props), sizeof members / sizeof members[0]);
     for (size_t i = 0; i < sizeof members / sizeof members[0]; i++)

@@ -1,0 +1,269 @@
+/* harmonic.c - the interior vertices on the input's faces (harmonic.h).
+ *
+ * L is the cotan Laplacian of the input faces in 3D restricted to the free
+ * vertices: w_ij = (cot a + cot b) / 2 over the one or two corners opposite
+ * edge ij, L_ii = sum_j w_ij over every neighbour, L_ij = -w_ij between two
+ * free vertices; b_i = sum over fixed neighbours j of w_ij uv_j. L_ii is the
+ * Dirichlet energy of vertex i's hat function, so it is positive even when
+ * some w_ij are negative, and L (the energy with the boundary held) is
+ * positive definite for a connected disk. Measured on the shared meshes
+ * with natural boundary (area-weighted QC mean / p99 by face count, circle
+ * pattern vertices -> these): bunny-bottomcut 1.1257 / 1.663 -> 1.1196 /
+ * 1.587, spot-ballcut 1.1420 / 1.446 -> 1.1399 / 1.416, camelhead QC max
+ * 26.6 -> 5.97, i.e. BFF's figures (which extends its boundary curve the same
+ * way); lilium and snail unchanged to 3 digits.
+ *
+ * Tolerances: each coordinate is solved, then refined with the same
+ * factor (at most MAX_REFINE times) until max |b - L x| <= REFINE_TOL max
+ * |b|; the residual reached is reported. A factorization that is not
+ * positive definite (rounding on extreme meshes) or a degenerate 3D face
+ * keeps the given positions.
+ */
+#include "harmonic.h"
+#include "distortion.h"
+#include "error.h"
+#include "sparse.h"
+#include <float.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define REFINE_TOL 1e-12
+#define MAX_REFINE 3
+#define BAD_FACTOR 2.0   /* repair.c's bound: twice the statistics' collapse bound */
+
+typedef struct entry { int32_t row, col; double val; } entry;
+
+/* Faces with area <= BAD_FACTOR CM_ROUNDING_FACTOR eps M P (NaN counts). */
+static int64_t count_bad(const double *uv, const int32_t *tri, int32_t nf)
+{
+    double umax = 0;
+    for (size_t h = 0; h < 3 * (size_t)nf; h++)
+        for (int k = 0; k < 2; k++) {
+            double u = fabs(uv[2 * (size_t)tri[h] + k]);
+            if (isfinite(u)) umax = fmax(umax, u);
+        }
+    double tau = BAD_FACTOR * CM_ROUNDING_FACTOR * DBL_EPSILON * umax;
+    int64_t n = 0;
+    for (int32_t f = 0; f < nf; f++) {
+        const int32_t *t = tri + 3 * (size_t)f;
+        n += !(cm_uv_signed_area(uv, t[0], t[1], t[2]) > tau * cm_uv_perimeter(uv, t[0], t[1], t[2]));
+    }
+    return n;
+}
+
+/* cot of the corner at p between the edges to q and r; 0 and *ok = 0 when
+ * the triangle is degenerate. */
+static double cot_corner(const double *p, const double *q, const double *r, int *ok)
+{
+    double a[3], b[3];
+    for (int k = 0; k < 3; k++) { a[k] = q[k] - p[k]; b[k] = r[k] - p[k]; }
+    double cx = a[1] * b[2] - a[2] * b[1], cy = a[2] * b[0] - a[0] * b[2], cz = a[0] * b[1] - a[1] * b[0];
+    double s = sqrt(cx * cx + cy * cy + cz * cz), c = a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    if (!(s > 0) || !isfinite(c / s)) { *ok = 0; return 0.0; }
+    return c / s;
+}
+
+struct cm_harmonic {
+    int32_t nv, ni;
+    int32_t *idx;            /* nv: unknown of a free vertex, -1 fixed, -2 in no face */
+    cm_sparse *sp;           /* L, factored; NULL: unusable (degenerate face, not PD) */
+    size_t ncpl;             /* couplings of free vertices to fixed neighbours: */
+    int32_t *cpl_row, *cpl_v;/*   b[cpl_row] += cpl_w * uv[cpl_v] */
+    double *cpl_w;
+    int64_t negative_weights;
+};
+
+void cm_harmonic_free(cm_harmonic *h)
+{
+    if (!h) return;
+    cm_sparse_free(h->sp);
+    free(h->idx);
+    free(h->cpl_row);
+    free(h->cpl_v);
+    free(h->cpl_w);
+    free(h);
+}
+
+/* L's upper triangle from the entries (bucketed by column, each column
+ * sorted by row and merged), into a new cm_sparse. */
+static cm_status build_matrix(cm_harmonic *h, const entry *ent, size_t ne, cm_error *err)
+{
+    int32_t ni = h->ni;
+    int32_t *colptr = calloc((size_t)ni + 2, sizeof *colptr);
+    int32_t *rowidx = malloc((ne + 1) * sizeof *rowidx);
+    int32_t *fill = malloc(((size_t)ni + 1) * sizeof *fill);
+    double *val = malloc((ne + 1) * sizeof *val);
+    cm_status st = CM_OK;
+    if (!colptr || !rowidx || !fill || !val) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %zu entries)", ne);
+        goto out;
+    }
+    for (size_t p = 0; p < ne; p++) colptr[ent[p].col + 1]++;
+    for (int32_t c = 0; c < ni; c++) colptr[c + 1] += colptr[c];
+    memcpy(fill, colptr, (size_t)ni * sizeof *fill);
+    for (size_t p = 0; p < ne; p++) {
+        int32_t q = fill[ent[p].col]++;
+        rowidx[q] = ent[p].row;
+        val[q] = ent[p].val;
+    }
+    int32_t nz = 0;
+    for (int32_t c = 0; c < ni; c++) {
+        int32_t lo = colptr[c], hi = colptr[c + 1];
+        for (int32_t p = lo + 1; p < hi; p++) {          /* insertion sort by row */
+            int32_t r = rowidx[p], q = p;
+            double w = val[p];
+            while (q > lo && rowidx[q - 1] > r) { rowidx[q] = rowidx[q - 1]; val[q] = val[q - 1]; q--; }
+            rowidx[q] = r;
+            val[q] = w;
+        }
+        colptr[c] = nz;
+        for (int32_t p = lo; p < hi; p++) {
+            if (nz > colptr[c] && rowidx[nz - 1] == rowidx[p]) { val[nz - 1] += val[p]; continue; }
+            rowidx[nz] = rowidx[p];
+            val[nz] = val[p];
+            nz++;
+        }
+        for (int32_t p = colptr[c]; p < nz; p++)
+            h->negative_weights += rowidx[p] != c && val[p] > 0;   /* L_ij = -w_ij > 0 */
+    }
+    colptr[ni] = nz;
+    st = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, ni, ni, colptr, rowidx, &h->sp, err);
+    if (st == CM_OK) memcpy(cm_sparse_values(h->sp), val, (size_t)nz * sizeof *val);
+out:
+    free(colptr);
+    free(rowidx);
+    free(fill);
+    free(val);
+    return st;
+}
+
+cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                             const uint8_t *fixed, cm_harmonic **out, cm_error *err)
+{
+    *out = NULL;
+    cm_harmonic *h = calloc(1, sizeof *h);
+    entry *ent = NULL;
+    cm_status st = CM_OK;
+    if (!h) goto nomem;
+    h->nv = nv;
+    h->idx = malloc((nv ? (size_t)nv : 1) * sizeof *h->idx);
+    if (!h->idx) goto nomem;
+    for (int32_t v = 0; v < nv; v++) h->idx[v] = -2;
+    for (size_t k = 0; k < 3 * (size_t)nf; k++) h->idx[tri[k]] = -1;
+    for (int32_t v = 0; v < nv; v++)
+        if (h->idx[v] == -1 && !(fixed && fixed[v])) h->idx[v] = h->ni++;
+    if (h->ni == 0) { *out = h; return CM_OK; }
+    /* per corner k of face (i, j, k): half of edge ij's weight on both
+     * diagonals and on the off-diagonal, or on a coupling to a fixed vertex */
+    ent = malloc((9 * (size_t)nf + 1) * sizeof *ent);
+    h->cpl_row = malloc((2 * 3 * (size_t)nf + 1) * sizeof *h->cpl_row);
+    h->cpl_v = malloc((2 * 3 * (size_t)nf + 1) * sizeof *h->cpl_v);
+    h->cpl_w = malloc((2 * 3 * (size_t)nf + 1) * sizeof *h->cpl_w);
+    if (!ent || !h->cpl_row || !h->cpl_v || !h->cpl_w) goto nomem;
+    size_t ne = 0;
+    int ok = 1;
+    for (int32_t f = 0; f < nf && ok; f++)
+        for (int c = 0; c < 3; c++) {
+            int32_t k = tri[3 * f + c], i = tri[3 * f + (c + 1) % 3], j = tri[3 * f + (c + 2) % 3];
+            double w = 0.5 * cot_corner(pos3 + 3 * (size_t)k, pos3 + 3 * (size_t)i, pos3 + 3 * (size_t)j, &ok);
+            int32_t a = h->idx[i], b = h->idx[j];
+            if (a >= 0) ent[ne++] = (entry){a, a, w};
+            if (b >= 0) ent[ne++] = (entry){b, b, w};
+            if (a >= 0 && b >= 0) ent[ne++] = (entry){a < b ? a : b, a < b ? b : a, -w};
+            else if (a >= 0 || b >= 0) {
+                h->cpl_row[h->ncpl] = a >= 0 ? a : b;
+                h->cpl_v[h->ncpl] = a >= 0 ? j : i;
+                h->cpl_w[h->ncpl++] = w;
+            }
+        }
+    /* a degenerate 3D face (bridge splits keep faces valid, but a caller
+     * may not): unusable, the given positions stay */
+    if (ok && (st = build_matrix(h, ent, ne, err)) != CM_OK) goto fail;
+    free(ent);
+    ent = NULL;
+    if (h->sp) {
+        st = cm_sparse_factor(h->sp, 0.0, err);
+        if (st == CM_ERR_NOT_CONVERGED) {   /* not positive definite in rounding */
+            cm_error_clear(err);
+            cm_sparse_free(h->sp);
+            h->sp = NULL;
+            st = CM_OK;
+        }
+        if (st != CM_OK) goto fail;
+    }
+    *out = h;
+    return CM_OK;
+nomem:
+    st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %d faces)", (int)nf);
+fail:
+    free(ent);
+    cm_harmonic_free(h);
+    return st;
+}
+
+cm_status cm_harmonic_apply(cm_harmonic *h, const int32_t *tri, int32_t nf, double *uv,
+                            cm_harmonic_report *rep, cm_error *err)
+{
+    memset(rep, 0, sizeof *rep);
+    int32_t ni = h->ni, nv = h->nv;
+    rep->interior_vertices = ni;
+    rep->negative_weights = h->negative_weights;
+    rep->bad_before = count_bad(uv, tri, nf);
+    rep->bad_after = -1;
+    if (ni == 0 || !h->sp) return CM_OK;
+    cm_status st = CM_OK;
+    double *b = malloc((size_t)ni * sizeof *b), *x = malloc((size_t)ni * sizeof *x);
+    double *res = malloc((size_t)ni * sizeof *res), *uvh = malloc(2 * (size_t)nv * sizeof *uvh);
+    if (!b || !x || !res || !uvh) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %d unknowns)", (int)ni);
+        goto out;
+    }
+    memcpy(uvh, uv, 2 * (size_t)nv * sizeof *uvh);
+    for (int c = 0; c < 2; c++) {
+        memset(b, 0, (size_t)ni * sizeof *b);
+        for (size_t k = 0; k < h->ncpl; k++) b[h->cpl_row[k]] += h->cpl_w[k] * uv[2 * (size_t)h->cpl_v[k] + c];
+        double bm = 0, rel = 0;
+        for (int32_t i = 0; i < ni; i++) bm = fmax(bm, fabs(b[i]));
+        if ((st = cm_sparse_solve(h->sp, b, x, err)) != CM_OK) goto out;
+        for (int pass = 0;; pass++) {
+            cm_sparse_multiply(h->sp, x, res);
+            double rm = 0;
+            for (int32_t i = 0; i < ni; i++) {
+                res[i] = b[i] - res[i];
+                rm = fmax(rm, fabs(res[i]));
+            }
+            rel = bm > 0 ? rm / bm : rm;
+            if (!(rel > REFINE_TOL) || pass == MAX_REFINE) break;
+            if ((st = cm_sparse_solve(h->sp, res, res, err)) != CM_OK) goto out;
+            for (int32_t i = 0; i < ni; i++) x[i] += res[i];
+            rep->refinements++;
+        }
+        rep->residual = fmax(rep->residual, rel);
+        for (int32_t v = 0; v < nv; v++)
+            if (h->idx[v] >= 0) uvh[2 * (size_t)v + c] = x[h->idx[v]];
+    }
+    rep->bad_after = count_bad(uvh, tri, nf);
+    if (rep->bad_after == 0 || rep->bad_after < rep->bad_before) {
+        memcpy(uv, uvh, 2 * (size_t)nv * sizeof *uv);
+        rep->used = 1;
+    }
+out:
+    free(b);
+    free(x);
+    free(res);
+    free(uvh);
+    return st;
+}
+
+cm_status cm_harmonic_interior(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                               const uint8_t *fixed, double *uv, cm_harmonic_report *rep,
+                               cm_error *err)
+{
+    cm_harmonic *h = NULL;
+    memset(rep, 0, sizeof *rep);
+    cm_status st = cm_harmonic_create(pos3, nv, tri, nf, fixed, &h, err);
+    if (st == CM_OK) st = cm_harmonic_apply(h, tri, nf, uv, rep, err);
+    cm_harmonic_free(h);
+    return st;
+}
