@@ -32,7 +32,6 @@
 #define MAX_REFINE 3
 #define BAD_FACTOR 2.0   /* repair.c's bound: twice the statistics' collapse bound */
 
-typedef struct entry { int32_t row, col; double val; } entry;
 
 /* Faces with area <= BAD_FACTOR CM_ROUNDING_FACTOR eps M P (NaN counts). */
 static int64_t count_bad(const double *uv, const int32_t *tri, int32_t nf)
@@ -85,32 +84,73 @@ void cm_harmonic_free(cm_harmonic *h)
     free(h);
 }
 
-/* L's upper triangle from the entries (bucketed by column, each column
- * sorted by row and merged), into a new cm_sparse. */
-static cm_status build_matrix(cm_harmonic *h, const entry *ent, size_t ne, cm_error *err)
+/* Corner c of face f, (i, j, k) with k at the corner: half the weight of
+ * edge ij (0 and *ok = 0 on a degenerate face). */
+static double half_weight(const double *pos3, const int32_t *t, int c, int32_t *i, int32_t *j, int *ok)
+{
+    int32_t k = t[c];
+    *i = t[(c + 1) % 3];
+    *j = t[(c + 2) % 3];
+    return 0.5 * cot_corner(pos3 + 3 * (size_t)k, pos3 + 3 * (size_t)*i, pos3 + 3 * (size_t)*j, ok);
+}
+
+/* L's upper triangle in two passes over the faces, without a triplet
+ * list (at 1.1M faces that list was 160 MB beside the angle QP's peak):
+ * count the off-diagonals per column, fill them (duplicates included: an
+ * interior edge comes from both its faces) with the diagonal summed apart,
+ * then sort each short column by row, merge, and append the diagonal (the
+ * largest row of its column). The couplings to fixed vertices are sized
+ * exactly. Returns 0 when a face is degenerate (nothing built). */
+static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t nf, cm_error *err,
+                 cm_status *st)
 {
     int32_t ni = h->ni;
-    int32_t *colptr = calloc((size_t)ni + 2, sizeof *colptr);
-    int32_t *rowidx = malloc((ne + 1) * sizeof *rowidx);
-    int32_t *fill = malloc(((size_t)ni + 1) * sizeof *fill);
-    double *val = malloc((ne + 1) * sizeof *val);
-    cm_status st = CM_OK;
-    if (!colptr || !rowidx || !fill || !val) {
-        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %zu entries)", ne);
-        goto out;
-    }
-    for (size_t p = 0; p < ne; p++) colptr[ent[p].col + 1]++;
-    for (int32_t c = 0; c < ni; c++) colptr[c + 1] += colptr[c];
+    int32_t *colptr = calloc((size_t)ni + 2, sizeof *colptr), *rowidx = NULL, *fill = NULL;
+    double *diag = calloc((size_t)ni + 1, sizeof *diag), *val = NULL;
+    int ok = 1, built = 0;
+    *st = CM_OK;
+    if (!colptr || !diag) goto nomem;
+    size_t ncpl = 0;
+    for (int32_t f = 0; f < nf && ok; f++)
+        for (int c = 0; c < 3; c++) {
+            int32_t i, j;
+            half_weight(pos3, tri + 3 * (size_t)f, c, &i, &j, &ok);
+            int32_t a = h->idx[i], b = h->idx[j];
+            if (a >= 0 && b >= 0) colptr[(a > b ? a : b) + 1]++;
+            else ncpl += a >= 0 || b >= 0;
+        }
+    if (!ok) goto out;   /* a degenerate 3D face: the given positions stay */
+    for (int32_t c = 0; c < ni; c++) colptr[c + 1] += colptr[c] + 1;   /* + the diagonal */
+    size_t cap = (size_t)colptr[ni];
+    rowidx = malloc((cap + 1) * sizeof *rowidx);
+    val = malloc((cap + 1) * sizeof *val);
+    fill = malloc(((size_t)ni + 1) * sizeof *fill);
+    h->cpl_row = malloc((ncpl + 1) * sizeof *h->cpl_row);
+    h->cpl_v = malloc((ncpl + 1) * sizeof *h->cpl_v);
+    h->cpl_w = malloc((ncpl + 1) * sizeof *h->cpl_w);
+    if (!rowidx || !val || !fill || !h->cpl_row || !h->cpl_v || !h->cpl_w) goto nomem;
     memcpy(fill, colptr, (size_t)ni * sizeof *fill);
-    for (size_t p = 0; p < ne; p++) {
-        int32_t q = fill[ent[p].col]++;
-        rowidx[q] = ent[p].row;
-        val[q] = ent[p].val;
-    }
+    for (int32_t f = 0; f < nf; f++)
+        for (int c = 0; c < 3; c++) {
+            int32_t i, j;
+            double w = half_weight(pos3, tri + 3 * (size_t)f, c, &i, &j, &ok);
+            int32_t a = h->idx[i], b = h->idx[j];
+            if (a >= 0) diag[a] += w;
+            if (b >= 0) diag[b] += w;
+            if (a >= 0 && b >= 0) {
+                int32_t q = fill[a > b ? a : b]++;
+                rowidx[q] = a < b ? a : b;
+                val[q] = -w;
+            } else if (a >= 0 || b >= 0) {
+                h->cpl_row[h->ncpl] = a >= 0 ? a : b;
+                h->cpl_v[h->ncpl] = a >= 0 ? j : i;
+                h->cpl_w[h->ncpl++] = w;
+            }
+        }
     int32_t nz = 0;
     for (int32_t c = 0; c < ni; c++) {
-        int32_t lo = colptr[c], hi = colptr[c + 1];
-        for (int32_t p = lo + 1; p < hi; p++) {          /* insertion sort by row */
+        int32_t lo = colptr[c], hi = fill[c];   /* the off-diagonals */
+        for (int32_t p = lo + 1; p < hi; p++) {   /* insertion sort by row */
             int32_t r = rowidx[p], q = p;
             double w = val[p];
             while (q > lo && rowidx[q - 1] > r) { rowidx[q] = rowidx[q - 1]; val[q] = val[q - 1]; q--; }
@@ -124,18 +164,26 @@ static cm_status build_matrix(cm_harmonic *h, const entry *ent, size_t ne, cm_er
             val[nz] = val[p];
             nz++;
         }
-        for (int32_t p = colptr[c]; p < nz; p++)
-            h->negative_weights += rowidx[p] != c && val[p] > 0;   /* L_ij = -w_ij > 0 */
+        for (int32_t p = colptr[c]; p < nz; p++) h->negative_weights += val[p] > 0;   /* L_ij = -w_ij > 0 */
+        rowidx[nz] = c;
+        val[nz++] = diag[c];
     }
     colptr[ni] = nz;
-    st = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, ni, ni, colptr, rowidx, &h->sp, err);
-    if (st == CM_OK) memcpy(cm_sparse_values(h->sp), val, (size_t)nz * sizeof *val);
+    *st = cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, ni, ni, colptr, rowidx, &h->sp, err);
+    if (*st == CM_OK) {
+        memcpy(cm_sparse_values(h->sp), val, (size_t)nz * sizeof *val);
+        built = 1;
+    }
+    goto out;
+nomem:
+    *st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %d faces)", (int)nf);
 out:
     free(colptr);
     free(rowidx);
     free(fill);
     free(val);
-    return st;
+    free(diag);
+    return built;
 }
 
 cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
@@ -143,46 +191,19 @@ cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri,
 {
     *out = NULL;
     cm_harmonic *h = calloc(1, sizeof *h);
-    entry *ent = NULL;
     cm_status st = CM_OK;
-    if (!h) goto nomem;
+    if (!h) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior)");
     h->nv = nv;
     h->idx = malloc((nv ? (size_t)nv : 1) * sizeof *h->idx);
-    if (!h->idx) goto nomem;
+    if (!h->idx) {
+        cm_harmonic_free(h);
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %d vertices)", (int)nv);
+    }
     for (int32_t v = 0; v < nv; v++) h->idx[v] = -2;
     for (size_t k = 0; k < 3 * (size_t)nf; k++) h->idx[tri[k]] = -1;
     for (int32_t v = 0; v < nv; v++)
         if (h->idx[v] == -1 && !(fixed && fixed[v])) h->idx[v] = h->ni++;
-    if (h->ni == 0) { *out = h; return CM_OK; }
-    /* per corner k of face (i, j, k): half of edge ij's weight on both
-     * diagonals and on the off-diagonal, or on a coupling to a fixed vertex */
-    ent = malloc((9 * (size_t)nf + 1) * sizeof *ent);
-    h->cpl_row = malloc((2 * 3 * (size_t)nf + 1) * sizeof *h->cpl_row);
-    h->cpl_v = malloc((2 * 3 * (size_t)nf + 1) * sizeof *h->cpl_v);
-    h->cpl_w = malloc((2 * 3 * (size_t)nf + 1) * sizeof *h->cpl_w);
-    if (!ent || !h->cpl_row || !h->cpl_v || !h->cpl_w) goto nomem;
-    size_t ne = 0;
-    int ok = 1;
-    for (int32_t f = 0; f < nf && ok; f++)
-        for (int c = 0; c < 3; c++) {
-            int32_t k = tri[3 * f + c], i = tri[3 * f + (c + 1) % 3], j = tri[3 * f + (c + 2) % 3];
-            double w = 0.5 * cot_corner(pos3 + 3 * (size_t)k, pos3 + 3 * (size_t)i, pos3 + 3 * (size_t)j, &ok);
-            int32_t a = h->idx[i], b = h->idx[j];
-            if (a >= 0) ent[ne++] = (entry){a, a, w};
-            if (b >= 0) ent[ne++] = (entry){b, b, w};
-            if (a >= 0 && b >= 0) ent[ne++] = (entry){a < b ? a : b, a < b ? b : a, -w};
-            else if (a >= 0 || b >= 0) {
-                h->cpl_row[h->ncpl] = a >= 0 ? a : b;
-                h->cpl_v[h->ncpl] = a >= 0 ? j : i;
-                h->cpl_w[h->ncpl++] = w;
-            }
-        }
-    /* a degenerate 3D face (bridge splits keep faces valid, but a caller
-     * may not): unusable, the given positions stay */
-    if (ok && (st = build_matrix(h, ent, ne, err)) != CM_OK) goto fail;
-    free(ent);
-    ent = NULL;
-    if (h->sp) {
+    if (h->ni > 0 && build(h, pos3, tri, nf, err, &st)) {
         st = cm_sparse_factor(h->sp, 0.0, err);
         if (st == CM_ERR_NOT_CONVERGED) {   /* not positive definite in rounding */
             cm_error_clear(err);
@@ -190,16 +211,13 @@ cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri,
             h->sp = NULL;
             st = CM_OK;
         }
-        if (st != CM_OK) goto fail;
+    }
+    if (st != CM_OK) {
+        cm_harmonic_free(h);
+        return st;
     }
     *out = h;
     return CM_OK;
-nomem:
-    st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (harmonic interior, %d faces)", (int)nf);
-fail:
-    free(ent);
-    cm_harmonic_free(h);
-    return st;
 }
 
 cm_status cm_harmonic_apply(cm_harmonic *h, const int32_t *tri, int32_t nf, double *uv,

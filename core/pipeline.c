@@ -83,10 +83,11 @@ typedef struct run {
     double *uv_nat;            /* disk: the natural map's UVs per input vertex */
     cm_ear_cut *cuts;          /* sharp ears cut out of the solver (ears.h) */
     int32_t n_cuts;
-    pthread_t prep_thread;     /* cm_newton_prepare, while the angle QP runs */
+    pthread_t prep_thread;     /* cm_newton_prepare while the angle QP runs, then
+                                  cm_harmonic_create while Newton runs */
     int prep_running;
+    int prep_phase;            /* 0: Newton's analysis, 1: the harmonic factorization */
     cm_sparse *prep;           /* its result (NULL if it failed: Newton analyses itself) */
-    int prep_newton;           /* the thread runs cm_newton_prepare */
     cm_harmonic *harm;         /* the input's cotan Laplacian, factored (same thread) */
     cm_status harm_status;     /* its creation's status, and error */
     cm_error harm_err;
@@ -95,10 +96,14 @@ typedef struct run {
 } run;
 
 /* The Newton Hessian's analysis depends on the triangulation only, and
- * the harmonic interior's factorization on the 3D mesh only, so both run
- * on the second core during the angle QP (which, like them, only reads
- * R->t, R->out_tri and R->pos_out): on 1.1M faces the analysis took 1.5 s
- * of Newton's 7; the harmonic factorization is 1.1 s at 363K faces. */
+ * the harmonic interior's factorization on the 3D mesh only, so they run on
+ * the second core: the analysis during the angle QP (which, like it, only
+ * reads R->t; on 1.1M faces it took 1.5 s of Newton's 7), the harmonic
+ * factorization (1.1 s at 363K faces) during Newton and the layout, which
+ * only read R->out_tri and R->pos_out as it does. Not during the QP: its
+ * factor (~450 MB at 1.1M faces) on top of the QP's peak took the whole
+ * run from 1.39 to 1.85 GB there; after the QP, 1.39 -> ~1.6 GB (measured,
+ * see the README). */
 #define PREPARE_MIN_FACES 50000 /* Newton: below, the analysis costs less than a thread is worth */
 
 static void *prepare_main(void *arg)
@@ -106,8 +111,8 @@ static void *prepare_main(void *arg)
     run *R = arg;
     cm_error e;
     memset(&e, 0, sizeof e);
-    if (R->prep_newton && cm_newton_prepare(R->t, &R->prep, &e) != CM_OK) R->prep = NULL;
-    if (R->harm_fixed)
+    if (R->prep_phase == 0 && cm_newton_prepare(R->t, &R->prep, &e) != CM_OK) R->prep = NULL;
+    if (R->prep_phase == 1)
         R->harm_status = cm_harmonic_create(R->pos_out, R->res->nv, R->out_tri, R->res->nf,
                                             R->harm_fixed, &R->harm, &R->harm_err);
     return NULL;
@@ -677,11 +682,13 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         if (!R.harm_fixed) { s = NOMEM(); goto fail; }
         for (int32_t i = 0; i < R.topo->n_boundary; i++) R.harm_fixed[R.topo->boundary_loop[i]] = 1;
     }
-    R.prep_newton = R.t->nf >= PREPARE_MIN_FACES;
-    if ((R.prep_newton || R.harm_fixed) && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
+    if (R.t->nf >= PREPARE_MIN_FACES && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
         R.prep_running = 1;
     STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));
     prepare_join(&R);
+    R.prep_phase = 1;
+    if (R.harm_fixed && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
+        R.prep_running = 1;
     STAGE(CM_STAGE_ENERGY, stage_energy(&R, err));
     STAGE(CM_STAGE_LAYOUT, stage_layout(&R, err));
     STAGE(CM_STAGE_LAYOUT, assemble(&R, err));
