@@ -95,7 +95,7 @@ static double half_weight(const double *pos3, const int32_t *t, int c, int32_t *
 }
 
 /* L's upper triangle in two passes over the faces, without a triplet
- * list (at 1.1M faces that list was 160 MB beside the angle QP's peak):
+ * list (at 1.1M faces that list would be 160 MB beside Newton's factor):
  * count the off-diagonals per column, fill them (duplicates included: an
  * interior edge comes from both its faces) with the diagonal summed apart,
  * then sort each short column by row, merge, and append the diagonal (the

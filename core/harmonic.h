@@ -28,7 +28,7 @@ typedef struct cm_harmonic_report {
 
 /* The factored cotan Laplacian of one mesh's free vertices: it depends on
  * the 3D positions and the faces only, so the pipeline builds it on its
- * second core while the angle QP runs. Opaque. */
+ * second core while Newton runs. Opaque. */
 typedef struct cm_harmonic cm_harmonic;
 
 /* L for the faces tri[3*nf] over the positions pos3[3*nv], free = every
