@@ -223,6 +223,21 @@ else
     bad "--boundary disk: expected exit 0" "$(what)"
 fi
 
+run "$TMP/sample.obj" "$TMP/circle.obj" --interior circle --stats "$TMP/circle.json"
+if [[ $rc -eq 0 ]] && grep -q '"interior": *"circle"' "$TMP/circle.json" \
+    && grep -q '"interior": *"harmonic"' "$TMP/stats.json"; then
+    ok "--interior circle: the circle pattern's vertices (default natural: harmonic)"
+else
+    bad "--interior circle: expected exit 0 and layout.interior circle / harmonic by default" "$(what)"
+fi
+
+run "$TMP/sample.obj" "$TMP/tutte.obj" --interior tutte
+if [[ $rc -eq 1 && ! -e "$TMP/tutte.obj" ]] && grep -q "unknown interior 'tutte'" <<<"$err_text"; then
+    ok "unknown --interior: exit 1, named, no output"
+else
+    bad "unknown --interior: expected exit 1 naming it and no output file" "$(what)"
+fi
+
 # --- file errors -----------------------------------------------------------------
 run "$TMP/no-such-input.obj" "$TMP/y.obj"
 if [[ $rc -eq 2 ]] && grep -q 'no-such-input.obj' <<<"$err_text"; then
