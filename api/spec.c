@@ -872,7 +872,7 @@ json_t *cm_spec_schema(void)
         "center", center,
         "triangulation", "type", "string", "enum", "intrinsic", "input", "default", "intrinsic",
             "description", "intrinsic: run on the intrinsic Delaunay triangulation; input: on the "
-                           "mesh's own triangles (the paper's plain mode)",
+                           "mesh's own triangles (with interior circle, the paper's plain method)",
         "interior", "type", "string", "enum", "auto", "harmonic", "circle", "default", "auto",
             "description", "auto: harmonic for the natural boundary, circle for the others; harmonic: "
                            "the interior vertices cotan-harmonic on the mesh's own faces between the "

@@ -120,7 +120,8 @@ typedef enum cm_boundary_kind {
 
 typedef enum cm_triangulation {
     CM_TRIANGULATION_INTRINSIC_DELAUNAY = 0, /* default: stage 0 edge flips */
-    CM_TRIANGULATION_INPUT = 1               /* the paper's plain mode */
+    CM_TRIANGULATION_INPUT = 1               /* the input's own triangles (with
+                                                CM_INTERIOR_CIRCLE: the paper's plain method) */
 } cm_triangulation;
 
 /* Where the interior vertices go once the circle pattern has given the
