@@ -152,9 +152,9 @@ static const member ST_LAYOUT[] = {
     {"method", 'l', "traversal, or least_squares when the traversal was above 1e-9"},
     {"interior", 'h', "harmonic: the interior vertices placed cotan-harmonically on the input's faces "
                       "between the circle pattern's boundary (least conformal distortion there; the "
-                      "default for the natural boundary); circle: the circle pattern's own vertices "
-                      "(the default for the others, asked for, or the harmonic positions would have "
-                      "folded)"},
+                      "default for the natural boundary, and for the others where its QC mean, p99 "
+                      "and max are all no worse); circle: the circle pattern's own vertices (asked "
+                      "for, not better, or the harmonic positions would have folded)"},
     {"interior_harmonic_bad", 'i', "faces flipped or unresolved under the harmonic positions (-1: not "
                                    "tried); above 0 the circle pattern's vertices were kept unless they "
                                    "had more"},

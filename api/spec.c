@@ -874,7 +874,8 @@ json_t *cm_spec_schema(void)
             "description", "intrinsic: run on the intrinsic Delaunay triangulation; input: on the "
                            "mesh's own triangles (with interior circle, the paper's plain method)",
         "interior", "type", "string", "enum", "auto", "harmonic", "circle", "default", "auto",
-            "description", "auto: harmonic for the natural boundary, circle for the others; harmonic: "
+            "description", "auto: harmonic for the natural boundary; for the others harmonic where its "
+                           "QC mean, p99 and max are all no worse than circle's, else circle; harmonic: "
                            "the interior vertices cotan-harmonic on the mesh's own faces between the "
                            "circle pattern's boundary (least conformal distortion there; the circle "
                            "pattern's vertices when that would fold); circle: the circle pattern's own "

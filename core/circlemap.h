@@ -127,9 +127,9 @@ typedef enum cm_triangulation {
 /* Where the interior vertices go once the circle pattern has given the
  * boundary (harmonic.h). */
 typedef enum cm_interior {
-    CM_INTERIOR_AUTO = 0,      /* default: harmonic for the natural boundary, circle
-                                  for the prescribed ones (measured: their corners
-                                  and crowding suit the circle pattern better) */
+    CM_INTERIOR_AUTO = 0,      /* default: harmonic for the natural boundary; for the
+                                  prescribed ones harmonic only where its QC mean,
+                                  p99 and max are all no worse than circle's */
     CM_INTERIOR_HARMONIC = 1,  /* cotan-harmonic on the input's faces, the least
                                   conformal distortion there; the circle pattern's
                                   own vertices if it would fold */

@@ -524,8 +524,9 @@ static cm_status assemble(run *R, cm_error *err)
 
 /* The circle pattern's boundary with the interior cotan-harmonic on the
  * input's faces (harmonic.h), unless the options ask for the circle
- * pattern's own vertices. Welded duplicates (in no face) copy their
- * representative's UV again. */
+ * pattern's own vertices or (auto, prescribed boundary) those are no
+ * worse. Welded duplicates (in no face) copy their representative's UV
+ * again. */
 static cm_status stage_interior(run *R, cm_error *err)
 {
     cm_result *res = R->res;
@@ -541,10 +542,43 @@ static cm_status stage_interior(run *R, cm_error *err)
     if (!R->harm && (s = cm_harmonic_create(R->pos_out, res->nv, res->tri, res->nf, R->harm_fixed,
                                             &R->harm, err)) != CM_OK)
         return s;   /* the thread did not start */
+    /* auto with a prescribed boundary: the harmonic interior only where it is
+     * no worse in QC mean, p99 and max than the circle pattern's vertices.
+     * Measured (circle -> harmonic): natural better on every shared mesh
+     * (bunny-bottomcut 1.1257 / 1.688 / 4.16 -> 1.1196 / 1.584 / 2.16), so
+     * it is taken there unless it folds; prescribed boundaries mixed:
+     * camelhead's disk 1.0784 / 1.294 / 27.7 -> 1.0782 / 1.275 / 5.98 and
+     * rectangle 1.0815 / 1.347 / 26.6 -> 1.0809 / 1.324 / 5.97, lilium's disk
+     * max 1.68 -> 1.12, but alligator's rectangle 1.169 / 2.262 / 5.55 ->
+     * 1.195 / 2.964 / 9.45 and grid's disk p99 2.50 -> 2.76: at corners
+     * and in crowded parts the circle pattern can do better than a harmonic
+     * fill between its boundary vertices. */
+    int compare = R->opts.interior == CM_INTERIOR_AUTO && R->opts.boundary != CM_BOUNDARY_NATURAL;
+    double *uv_circle = NULL;
+    if (compare) {
+        uv_circle = malloc(2 * (size_t)res->nv * sizeof *uv_circle);
+        if (!uv_circle) return NOMEM();
+        memcpy(uv_circle, res->uv, 2 * (size_t)res->nv * sizeof *uv_circle);
+    }
     cm_harmonic_report rep;
-    if ((s = cm_harmonic_apply(R->harm, res->tri, res->nf, res->uv, &rep, err)) != CM_OK) return s;
+    s = cm_harmonic_apply(R->harm, res->tri, res->nf, res->uv, &rep, err);
     cm_harmonic_free(R->harm);
     R->harm = NULL;
+    if (s == CM_OK && compare && rep.used) {
+        cm_stats hq, cq;
+        memset(&hq, 0, sizeof hq);
+        memset(&cq, 0, sizeof cq);
+        /* res->face_qc is scratch until the statistics stage */
+        s = cm_distortion_compute(R->pos_out, res->tri, res->nf, res->uv, res->face_qc, &hq, err);
+        if (s == CM_OK)
+            s = cm_distortion_compute(R->pos_out, res->tri, res->nf, uv_circle, res->face_qc, &cq, err);
+        if (s == CM_OK && !(hq.qc_mean <= cq.qc_mean && hq.qc_p99 <= cq.qc_p99 && hq.qc_max <= cq.qc_max)) {
+            memcpy(res->uv, uv_circle, 2 * (size_t)res->nv * sizeof *res->uv);
+            rep.used = 0;
+        }
+    }
+    free(uv_circle);
+    if (s != CM_OK) return s;
     st->interior_harmonic = rep.used;
     st->interior_harmonic_bad = rep.interior_vertices > 0 ? rep.bad_after : 0;
     st->interior_negative_weights = rep.negative_weights;
@@ -668,16 +702,9 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
     /* Worth a thread only where the analysis is a large part of the run. */
     if ((s = output_positions(&R, err)) != CM_OK) goto fail;   /* no STAGE: progress stays monotonic */
-    /* auto: harmonic for the natural boundary only. Measured (QC mean / p99
-     * / max, circle -> harmonic): natural better on every shared mesh
-     * (bunny-bottomcut 1.1257 / 1.688 / 4.16 -> 1.1196 / 1.584 / 2.16);
-     * rectangles mostly worse (alligator 1.169 / 2.262 / 5.55 -> 1.195 /
-     * 2.964 / 9.45, spot-ballcut max 10.1 -> 59, lilium p99 1.113 -> 1.153)
-     * and disks mixed (camelhead max 27.7 -> 5.98, grid p99 2.50 -> 2.76):
-     * at corners and in crowded parts the circle pattern's own vertices do
-     * better than a harmonic fill between them. */
-    if (R.opts.interior == CM_INTERIOR_HARMONIC ||
-        (R.opts.interior == CM_INTERIOR_AUTO && R.opts.boundary == CM_BOUNDARY_NATURAL)) {
+    /* Every boundary but with --interior circle tries the harmonic interior
+     * (stage_interior decides). */
+    if (R.opts.interior != CM_INTERIOR_CIRCLE) {
         R.harm_fixed = calloc((size_t)R.res->nv + 1, 1);
         if (!R.harm_fixed) { s = NOMEM(); goto fail; }
         for (int32_t i = 0; i < R.topo->n_boundary; i++) R.harm_fixed[R.topo->boundary_loop[i]] = 1;

@@ -441,8 +441,9 @@ static void test_large_threaded(void)
 /* A jittered grid lifted onto a bump, triangulated as it comes (not
  * Delaunay): natural boundary takes the harmonic interior by default and
  * is more conformal on these faces than the circle pattern's vertices; a
- * rectangle keeps the circle pattern's by default, and asked for harmonic
- * keeps its boundary vertices' UVs bit for bit. */
+ * rectangle takes by default whichever of the two is no worse in QC mean,
+ * p99 and max (the same bytes as that one asked for), and asked for
+ * harmonic keeps its boundary vertices' UVs bit for bit. */
 static void test_interior(void)
 {
     int n = 16;
@@ -494,14 +495,25 @@ static void test_interior(void)
     cm_result_free(ra);
     cm_result_free(rc);
     ra = rc = NULL;
+    cm_result *rauto = NULL;
     o.boundary = CM_BOUNDARY_RECTANGLE;
     o.interior = CM_INTERIOR_AUTO;
+    CHECK_EQ_INT(cm_parameterize(m, &o, &rauto, &err), CM_OK);
+    o.interior = CM_INTERIOR_CIRCLE;
     CHECK_EQ_INT(cm_parameterize(m, &o, &rc, &err), CM_OK);
     o.interior = CM_INTERIOR_HARMONIC;
     CHECK_EQ_INT(cm_parameterize(m, &o, &ra, &err), CM_OK);
-    if (ra && rc) {
-        CHECK_EQ_INT(cm_result_stats(rc)->interior_harmonic, 0);
-        CHECK_EQ_INT(cm_result_stats(ra)->interior_harmonic, 1);
+    if (ra && rc && rauto) {
+        const cm_stats *h = cm_result_stats(ra), *c = cm_result_stats(rc), *a = cm_result_stats(rauto);
+        int better = h->qc_mean <= c->qc_mean && h->qc_p99 <= c->qc_p99 && h->qc_max <= c->qc_max;
+        printf("interior rectangle: harmonic %.5f / %.4f / %.4g, circle %.5f / %.4f / %.4g: auto takes %s\n",
+               h->qc_mean, h->qc_p99, h->qc_max, c->qc_mean, c->qc_p99, c->qc_max,
+               a->interior_harmonic ? "harmonic" : "circle");
+        CHECK_EQ_INT(a->interior_harmonic, better);
+        const cm_result *chosen = better ? ra : rc;
+        CHECK(memcmp(cm_result_uv(rauto), cm_result_uv(chosen),
+                     2 * cm_result_vertex_count(chosen) * sizeof(double)) == 0);
+        CHECK_EQ_INT(h->interior_harmonic, 1);
         size_t nb = 0;
         const int32_t *loop = cm_result_boundary_loop(ra, &nb);
         const double *ua = cm_result_uv(ra), *uc = cm_result_uv(rc);
@@ -512,6 +524,7 @@ static void test_interior(void)
     }
     cm_result_free(ra);
     cm_result_free(rc);
+    cm_result_free(rauto);
     o.interior = (cm_interior)7;
     CHECK_EQ_INT(cm_parameterize(m, &o, &ra, &err), CM_ERR_BAD_OPTION);
     cm_mesh_free(m);
