@@ -64,6 +64,22 @@ static int float_valid(const double *u0, const double *u1, const double *u2)
     return cm_uv_signed_area(p, 0, 1, 2) > 0;
 }
 
+double cm_uv_bad_tau(const double *uv, const int32_t *tri, int32_t nf)
+{
+    double umax = 0;
+    for (size_t h = 0; h < 3 * (size_t)nf; h++) {
+        double u = fabs(uv[2 * (size_t)tri[h]]), w = fabs(uv[2 * (size_t)tri[h] + 1]);
+        if (isfinite(u)) umax = fmax(umax, u);
+        if (isfinite(w)) umax = fmax(umax, w);
+    }
+    return CM_BAD_FACTOR * CM_ROUNDING_FACTOR * DBL_EPSILON * umax;
+}
+
+int cm_uv_face_bad(const double *uv, const int32_t *t, double tau)
+{
+    return !(cm_uv_signed_area(uv, t[0], t[1], t[2]) > tau * cm_uv_perimeter(uv, t[0], t[1], t[2]));
+}
+
 double cm_uv_perimeter(const double *uv, int32_t a, int32_t b, int32_t c)
 {
     const double *u0 = uv + 2 * (size_t)a, *u1 = uv + 2 * (size_t)b, *u2 = uv + 2 * (size_t)c;

@@ -25,6 +25,15 @@ int64_t cm_boundary_self_intersections(const double *uv, const int32_t *loop, in
  * distortion.c's collapse bound, which repair.c keeps a factor 2 above. */
 #define CM_ROUNDING_FACTOR 8.0
 
+/* repair.c's and harmonic.c's "bad" face: flipped, or not resolved with a
+ * margin, i.e. area <= tau P with tau = CM_BAD_FACTOR CM_ROUNDING_FACTOR eps
+ * M (twice the collapse bound above). cm_uv_bad_tau gives tau for the
+ * faces tri[3*nf], M the largest finite |UV coordinate| of their vertices;
+ * cm_uv_face_bad tests face t[0..2] (NaN is bad). */
+#define CM_BAD_FACTOR 2.0
+double cm_uv_bad_tau(const double *uv, const int32_t *tri, int32_t nf);
+int cm_uv_face_bad(const double *uv, const int32_t *t, double tau);
+
 /* Signed area of UV triangle (a,b,c). */
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c);
 

@@ -23,31 +23,19 @@
 #include "distortion.h"
 #include "error.h"
 #include "sparse.h"
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define REFINE_TOL 1e-12
 #define MAX_REFINE 3
-#define BAD_FACTOR 2.0   /* repair.c's bound: twice the statistics' collapse bound */
 
-
-/* Faces with area <= BAD_FACTOR CM_ROUNDING_FACTOR eps M P (NaN counts). */
+/* Faces bad by repair.c's bound (distortion.h). */
 static int64_t count_bad(const double *uv, const int32_t *tri, int32_t nf)
 {
-    double umax = 0;
-    for (size_t h = 0; h < 3 * (size_t)nf; h++)
-        for (int k = 0; k < 2; k++) {
-            double u = fabs(uv[2 * (size_t)tri[h] + k]);
-            if (isfinite(u)) umax = fmax(umax, u);
-        }
-    double tau = BAD_FACTOR * CM_ROUNDING_FACTOR * DBL_EPSILON * umax;
+    double tau = cm_uv_bad_tau(uv, tri, nf);
     int64_t n = 0;
-    for (int32_t f = 0; f < nf; f++) {
-        const int32_t *t = tri + 3 * (size_t)f;
-        n += !(cm_uv_signed_area(uv, t[0], t[1], t[2]) > tau * cm_uv_perimeter(uv, t[0], t[1], t[2]));
-    }
+    for (int32_t f = 0; f < nf; f++) n += cm_uv_face_bad(uv, tri + 3 * (size_t)f, tau);
     return n;
 }
 
@@ -241,23 +229,13 @@ cm_status cm_harmonic_apply(cm_harmonic *h, const int32_t *tri, int32_t nf, doub
     for (int c = 0; c < 2; c++) {
         memset(b, 0, (size_t)ni * sizeof *b);
         for (size_t k = 0; k < h->ncpl; k++) b[h->cpl_row[k]] += h->cpl_w[k] * uv[2 * (size_t)h->cpl_v[k] + c];
-        double bm = 0, rel = 0;
-        for (int32_t i = 0; i < ni; i++) bm = fmax(bm, fabs(b[i]));
-        if ((st = cm_sparse_solve(h->sp, b, x, err)) != CM_OK) goto out;
-        for (int pass = 0;; pass++) {
-            cm_sparse_multiply(h->sp, x, res);
-            double rm = 0;
-            for (int32_t i = 0; i < ni; i++) {
-                res[i] = b[i] - res[i];
-                rm = fmax(rm, fabs(res[i]));
-            }
-            rel = bm > 0 ? rm / bm : rm;
-            if (!(rel > REFINE_TOL) || pass == MAX_REFINE) break;
-            if ((st = cm_sparse_solve(h->sp, res, res, err)) != CM_OK) goto out;
-            for (int32_t i = 0; i < ni; i++) x[i] += res[i];
-            rep->refinements++;
-        }
-        rep->residual = fmax(rep->residual, rel);
+        double rel = 0;
+        int ok, steps = 0;
+        if ((st = cm_sparse_solve_refined_report(h->sp, b, x, REFINE_TOL, MAX_REFINE, res, &ok, &rel,
+                                                 &steps, err)) != CM_OK)
+            goto out;
+        rep->refinements += steps;
+        rep->residual = fmax(rep->residual, rel);   /* kept when not ok: reported, judged by the faces */
         for (int32_t v = 0; v < nv; v++)
             if (h->idx[v] >= 0) uvh[2 * (size_t)v + c] = x[h->idx[v]];
     }

@@ -700,7 +700,6 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         cm_result_free(rn);
     }
     STAGE(CM_STAGE_INTRINSIC, stage_intrinsic(&R, err));
-    /* Worth a thread only where the analysis is a large part of the run. */
     if ((s = output_positions(&R, err)) != CM_OK) goto fail;   /* no STAGE: progress stays monotonic */
     /* Every boundary but with --interior circle tries the harmonic interior
      * (stage_interior decides). */
@@ -709,6 +708,7 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         if (!R.harm_fixed) { s = NOMEM(); goto fail; }
         for (int32_t i = 0; i < R.topo->n_boundary; i++) R.harm_fixed[R.topo->boundary_loop[i]] = 1;
     }
+    /* Newton's analysis is worth a thread only where it is a large part of the run. */
     if (R.t->nf >= PREPARE_MIN_FACES && pthread_create(&R.prep_thread, NULL, prepare_main, &R) == 0)
         R.prep_running = 1;
     STAGE(CM_STAGE_ANGLES, stage_angles(&R, err));

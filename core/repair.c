@@ -75,12 +75,10 @@
 #include "progress.h"
 #include "error.h"
 #include "distortion.h"
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define BAD_FACTOR 2.0       /* bad: area <= BAD_FACTOR * the collapse bound of distortion.h */
 #define MAX_RINGS 8
 #define MAX_REGION 200000      /* vertices; larger regions are not attempted */
 #define GS_TOL 1e-13           /* relative to the region's UV extent */
@@ -132,8 +130,7 @@ static double area(const ctx *c, int32_t f)
 
 static int bad(const ctx *c, int32_t f) /* NaN is bad */
 {
-    const int32_t *t = c->tri + 3 * (size_t)f;
-    return !(area(c, f) > c->tau * cm_uv_perimeter(c->uv, t[0], t[1], t[2]));
+    return cm_uv_face_bad(c->uv, c->tri + 3 * (size_t)f, c->tau);
 }
 
 static int is_fixed(const ctx *c, int32_t v)
@@ -725,14 +722,7 @@ cm_status cm_repair_flips_params(const double *pos3, int32_t nv, const int32_t *
     if (budget == 0) budget = WORK_BASE + WORK_PER_FACE * nf;
     c.work_left = budget;
     rep->work_budget = budget;
-    double umax = 0;
-    for (size_t h = 0; h < 3 * (size_t)nf; h++) {
-        double u = fabs(uv[2 * (size_t)tri[h]]), w = fabs(uv[2 * (size_t)tri[h] + 1]);
-        if (isfinite(u)) umax = fmax(umax, u);
-        if (isfinite(w)) umax = fmax(umax, w);
-    }
-    /* distortion.h: a face is resolved when its area > CM_ROUNDING_FACTOR eps M P. */
-    c.tau = BAD_FACTOR * CM_ROUNDING_FACTOR * DBL_EPSILON * umax;
+    c.tau = cm_uv_bad_tau(uv, tri, nf);   /* distortion.h */
     rep->flipped_before = count_flipped(&c);
     int64_t nbad = 0;
     for (int32_t f = 0; f < nf; f++) nbad += bad(&c, f);

@@ -156,6 +156,13 @@ cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *er
 cm_status cm_sparse_solve_refined(cm_sparse *s, const double *b, double *x, double rtol,
                                   int max_refinements, double *res, int *ok, cm_error *err)
 {
+    return cm_sparse_solve_refined_report(s, b, x, rtol, max_refinements, res, ok, NULL, NULL, err);
+}
+
+cm_status cm_sparse_solve_refined_report(cm_sparse *s, const double *b, double *x, double rtol,
+                                         int max_refinements, double *res, int *ok,
+                                         double *residual, int *refinements, cm_error *err)
+{
     int32_t n = s->dim;
     double bm = 0;
     *ok = 0;
@@ -168,6 +175,8 @@ cm_status cm_sparse_solve_refined(cm_sparse *s, const double *b, double *x, doub
             res[v] = b[v] - res[v];
             rm = fmax(rm, fabs(res[v]));
         }
+        if (residual) *residual = bm > 0 ? rm / bm : rm;
+        if (refinements) *refinements = k;
         if (rm <= rtol * bm) { *ok = 1; break; }
         if (k == max_refinements) break;
         if ((st = cm_sparse_solve(s, res, res, err)) != CM_OK) break;

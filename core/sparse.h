@@ -64,6 +64,12 @@ void cm_sparse_multiply(const cm_sparse *s, const double *x, double *y);
 cm_status cm_sparse_solve_refined(cm_sparse *s, const double *b, double *x, double rtol,
                                   int max_refinements, double *res, int *ok, cm_error *err);
 
+/* The same, also giving the last max |b - A x| / max |b| (the absolute
+ * residual when b = 0) and the refinement steps taken; either may be NULL. */
+cm_status cm_sparse_solve_refined_report(cm_sparse *s, const double *b, double *x, double rtol,
+                                         int max_refinements, double *res, int *ok,
+                                         double *residual, int *refinements, cm_error *err);
+
 /* Nonzeros in the factor L (after the first factorization), for reports. */
 double cm_sparse_factor_nnz(const cm_sparse *s);
 #endif
