@@ -56,7 +56,7 @@ static json_t *ref(const char *section, const char *name)
 /* One member of a statistics group: 'i' integer, 'n' number or null (the
  * stats writer sends null for a non-finite value, e.g. QC max over a
  * flipped face), 'c' count that must be >= 0, 'm' the angle QP's method,
- * 'l' the layout's method, 'h' the interior's. */
+ * 'l' the layout's method, 'h' the interior's, 'w' the spread's weights or null. */
 typedef struct member {
     const char *name;
     char kind;
@@ -76,6 +76,9 @@ static json_t *member_schema(const member *m)
         return json_pack("{s:s,s:s}", "type", "boolean", "description", m->description);
     if (m->kind == 'h')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "harmonic", "circle",
+                         "description", m->description);
+    if (m->kind == 'w')
+        return json_pack("{s:[s,s],s:[s,s,n],s:s}", "type", "string", "null", "enum", "cotan", "positive",
                          "description", m->description);
     if (m->kind == 'l')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "traversal", "least_squares",
@@ -167,6 +170,14 @@ static const member ST_REPAIR[] = {
     {"budget_exhausted", 'b', "the repair's region solves used up their work budget (2e8 + 200 per face "
                               "Gauss-Seidel row updates, well under a second; the faces left got single-vertex "
                               "moves only)"},
+    {"spread", 'n', "crowding fallback (disk, rectangle, polygon; spec crowding spread): the share "
+                    "lambda of arc-length spacing mixed into the conformal boundary parameter, the "
+                    "least-QC-mean of 1e-3 .. 1 that left no face bad; null: not used"},
+    {"spread_weights", 'w', "the interior's weights in the crowding fallback: cotan, or positive "
+                            "(cotangents floored at 0.01, an embedding for a convex boundary); null: "
+                            "not used"},
+    {"spread_bad_before", 'i', "bad (flipped or collapsed) faces of the conformal map the fallback "
+                               "replaced or could not replace; -1: not tried"},
 };
 static const member ST_QC[] = {
     {"mean", 'n', "area-weighted mean"},

@@ -320,6 +320,7 @@ static cm_status get_enum(const json_t *v, const spec_path *p, const char *const
 static const char *const BOUNDARY_NAMES[] = {"natural", "curvature", "polygon", "rectangle", "disk"};
 static const char *const TRIANGULATION_NAMES[] = {"intrinsic", "input"};
 static const char *const INTERIOR_NAMES[] = {"auto", "harmonic", "circle"};
+static const char *const CROWDING_NAMES[] = {"spread", "refuse"};
 static const char *const OUTPUT_NAMES[] = {"glb", "gltf", "obj"};
 
 /* What the value member of a vertex reference means for each list. */
@@ -686,6 +687,9 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
             st = parse_gltf(v, &path, s, err);
         } else if (!strcmp(key, "keep_folded")) {
             st = get_bool(v, &path, &s->options.keep_folded, err);
+        } else if (!strcmp(key, "crowding")) {
+            st = get_enum(v, &path, CROWDING_NAMES, 2, &k, err);
+            s->options.crowding = k ? CM_CROWDING_REFUSE : CM_CROWDING_SPREAD;
         } else if (!strcmp(key, "solver")) {
             st = parse_solver(v, &path, s, err);
         } else if (!strcmp(key, "output")) {
@@ -693,7 +697,7 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
                 snprintf(s->output, sizeof s->output, "%s", OUTPUT_NAMES[k]);
         } else {
             st = bad(err, &path, -1, "unknown field (expected boundary, corners, kappa, center, "
-                     "triangulation, interior, normalize, weld, gltf, output, keep_folded, solver)");
+                     "triangulation, interior, normalize, weld, gltf, output, keep_folded, crowding, solver)");
         }
         if (st != CM_OK) goto done;
     }
@@ -756,10 +760,11 @@ json_t *cm_spec_to_json(const cm_spec *s)
         fail |= json_object_set_new(j, "gltf", json_pack("{s:i,s:i}", "mesh", s->mesh_index,
                                                          "primitive", s->primitive_index));
     if (curv) fail |= json_object_set_new(j, "kappa", list);
-    /* keep_folded and solver only when they differ from the defaults: a spec
-     * written before they existed keeps its canonical text, so job records
-     * and Idempotency-Key hashes made then still match. */
+    /* keep_folded, crowding and solver only when they differ from the
+     * defaults: a spec written before they existed keeps its canonical text,
+     * so job records and Idempotency-Key hashes made then still match. */
     if (o->keep_folded) fail |= json_object_set_new(j, "keep_folded", json_true());
+    if (o->crowding == CM_CROWDING_REFUSE) fail |= json_object_set_new(j, "crowding", json_string("refuse"));
     fail |= json_object_set_new(j, "normalize", json_boolean(o->normalize));
     if (s->output[0]) fail |= json_object_set_new(j, "output", json_string(s->output));
     if (o->unweighted_angles || o->angle_margin > 0 || o->theta_margin > 0) {
@@ -895,6 +900,15 @@ json_t *cm_spec_schema(void)
             "description", "return the map even if flipped or collapsed faces remain after repair "
                            "(the statistics count them); false: such a job fails with code \"folded\"",
         "solver", solver);
+    if (props)
+        json_object_set_new(props, "crowding", json_pack("{s:s,s:[s,s],s:s,s:s}",
+            "type", "string", "enum", "spread", "refuse", "default", "spread",
+            "description", "disk, rectangle and polygon only: when the conformal map is crowded below "
+                           "double precision (long protrusions, ragged cuts), spread: the boundary is "
+                           "moved along its sides towards arc-length spacing and the interior placed "
+                           "harmonically, the try with the least QC mean that leaves no face bad "
+                           "(statistics repair.spread says which); refuse: the job fails with code "
+                           "\"folded\" (unless keep_folded)"));
     json_t *rules = json_pack("[o,o,o,o,o]",
         when("natural", json_pack("{s:{s:b,s:b,s:b}}", "properties", "corners", 0, "kappa", 0, "center", 0)),
         when("curvature", json_pack("{s:[s],s:{s:b,s:b,s:{s:i}}}", "required", "kappa",

@@ -84,6 +84,12 @@ static const char usage_text[] =
     "                     weights 1/alpha^2, which protect small angles)\n"
     "  --angle-margin R   positivity margin of the angle QP, radians (default 1e-3)\n"
     "  --theta-margin R   Delaunay margin: every theta >= R, radians (default 1e-4)\n"
+    "  --crowding C       spread (default) | refuse: a disk, rectangle or polygon map\n"
+    "                     crowded below double precision (long protrusions, ragged\n"
+    "                     cuts) gets its boundary spread towards arc length and its\n"
+    "                     interior harmonic, the try with the least QC mean that\n"
+    "                     leaves no face bad (statistics repair.spread; a warning\n"
+    "                     on stderr), or is refused like a folded map\n"
     "  --keep-folded      write the map even if flipped or collapsed faces remain\n"
     "                     after repair (default: exit 5, nothing written)\n"
     "  --stats FILE       write the statistics document (JSON); '-' for stdout\n"
@@ -362,6 +368,12 @@ int main(int argc, char **argv)
             }
         } else if (!strcmp(a, "--unweighted")) opts.unweighted_angles = 1;
         else if (!strcmp(a, "--keep-folded")) opts.keep_folded = 1;
+        else if (!strcmp(a, "--crowding") && has_next) {
+            const char *k = argv[++i];
+            if (!strcmp(k, "spread")) opts.crowding = CM_CROWDING_SPREAD;
+            else if (!strcmp(k, "refuse")) opts.crowding = CM_CROWDING_REFUSE;
+            else { fprintf(stderr, "circlemap: unknown crowding '%s' (spread or refuse)\n", k); return EXIT_USAGE; }
+        }
         else if (!strcmp(a, "--angle-margin") && has_next) opts.angle_margin = atof(argv[++i]);
         else if (!strcmp(a, "--theta-margin") && has_next) opts.theta_margin = atof(argv[++i]);
         else if (!strcmp(a, "--boundary") && has_next) {
@@ -514,6 +526,15 @@ int main(int argc, char **argv)
                 (long long)st->triangles, st->qc_mean, st->qc_p99, st->qc_max,
                 (long long)st->flipped_faces, (long long)st->boundary_self_intersections,
                 st->time_total);
+    /* the map is valid but not conformal where it was crowded: say so
+     * (even with -q, like the float warning below) */
+    if (st->spread_lambda > 0)
+        fprintf(stderr,
+                "circlemap: warning: the conformal %s map was crowded below double precision (%lld "
+                "faces bad); its boundary was spread (lambda %g towards arc length%s): QC mean %.4f, "
+                "max %.4g (--crowding refuse refuses instead)\n",
+                cm_boundary_name(opts.boundary), (long long)st->spread_bad_before, st->spread_lambda,
+                st->spread_positive_weights ? ", positive interior weights" : "", st->qc_mean, st->qc_max);
     /* glTF stores TEXCOORD_0 as floats: say when that degrades the map
      * (even with -q: the file is not what the statistics describe) */
     if (out_format != FMT_OBJ && st->float32_invalid_faces > 0)

@@ -136,6 +136,15 @@ typedef enum cm_interior {
     CM_INTERIOR_CIRCLE = 2     /* the circle pattern's vertices (the paper's layout) */
 } cm_interior;
 
+/* What a prescribed-boundary map (disk, rectangle, polygon) does when the
+ * conformal map is crowded below double precision (spread.h). */
+typedef enum cm_crowding {
+    CM_CROWDING_SPREAD = 0,    /* default: give every boundary edge a share of
+                                  its side and place the interior harmonically,
+                                  the least change that leaves no face bad */
+    CM_CROWDING_REFUSE = 1     /* CM_ERR_FOLDED (or the folded map with keep_folded) */
+} cm_crowding;
+
 /* A vertex named by index or by a 3D point (nearest vertex; nearest
  * boundary vertex where a boundary vertex is required). */
 typedef struct cm_vertex_ref {
@@ -198,6 +207,7 @@ typedef struct cm_options {
                                           left after repair is CM_ERR_FOLDED (no
                                           result); nonzero: return it anyway, the
                                           statistics count the defects */
+    cm_crowding crowding;              /* 0: spread (prescribed boundaries only) */
 } cm_options;
 
 /* ---- results ----------------------------------------------------------- */
@@ -262,6 +272,10 @@ typedef struct cm_stats {
     /* repair */
     int64_t flipped_before_repair;
     int64_t repaired_vertices;
+    /* crowding fallback (spread.h), prescribed boundaries */
+    double spread_lambda;               /* uniform share given to the boundary (0: not used) */
+    int spread_positive_weights;        /* 1: the interior needed positive weights */
+    int64_t spread_bad_before;          /* bad faces of the conformal map it replaced (-1: not tried) */
     /* output quality (on the input's own faces) */
     int64_t flipped_faces;
     int64_t collapsed_faces;            /* |UV area| within the rounding error of

@@ -74,12 +74,13 @@ void cm_harmonic_free(cm_harmonic *h)
 
 /* Corner c of face f, (i, j, k) with k at the corner: half the weight of
  * edge ij (0 and *ok = 0 on a degenerate face). */
-static double half_weight(const double *pos3, const int32_t *t, int c, int32_t *i, int32_t *j, int *ok)
+static double half_weight(const double *pos3, const int32_t *t, int c, double cot_floor, int32_t *i,
+                          int32_t *j, int *ok)
 {
     int32_t k = t[c];
     *i = t[(c + 1) % 3];
     *j = t[(c + 2) % 3];
-    return 0.5 * cot_corner(pos3 + 3 * (size_t)k, pos3 + 3 * (size_t)*i, pos3 + 3 * (size_t)*j, ok);
+    return 0.5 * fmax(cot_floor, cot_corner(pos3 + 3 * (size_t)k, pos3 + 3 * (size_t)*i, pos3 + 3 * (size_t)*j, ok));
 }
 
 /* L's upper triangle in two passes over the faces, without a triplet
@@ -89,8 +90,8 @@ static double half_weight(const double *pos3, const int32_t *t, int c, int32_t *
  * then sort each short column by row, merge, and append the diagonal (the
  * largest row of its column). The couplings to fixed vertices are sized
  * exactly. Returns 0 when a face is degenerate (nothing built). */
-static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t nf, cm_error *err,
-                 cm_status *st)
+static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t nf, double cot_floor,
+                 cm_error *err, cm_status *st)
 {
     int32_t ni = h->ni;
     int32_t *colptr = calloc((size_t)ni + 2, sizeof *colptr), *rowidx = NULL, *fill = NULL;
@@ -102,7 +103,7 @@ static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t
     for (int32_t f = 0; f < nf && ok; f++)
         for (int c = 0; c < 3; c++) {
             int32_t i, j;
-            half_weight(pos3, tri + 3 * (size_t)f, c, &i, &j, &ok);
+            half_weight(pos3, tri + 3 * (size_t)f, c, cot_floor, &i, &j, &ok);
             int32_t a = h->idx[i], b = h->idx[j];
             if (a >= 0 && b >= 0) colptr[(a > b ? a : b) + 1]++;
             else ncpl += a >= 0 || b >= 0;
@@ -121,7 +122,7 @@ static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t
     for (int32_t f = 0; f < nf; f++)
         for (int c = 0; c < 3; c++) {
             int32_t i, j;
-            double w = half_weight(pos3, tri + 3 * (size_t)f, c, &i, &j, &ok);
+            double w = half_weight(pos3, tri + 3 * (size_t)f, c, cot_floor, &i, &j, &ok);
             int32_t a = h->idx[i], b = h->idx[j];
             if (a >= 0) diag[a] += w;
             if (b >= 0) diag[b] += w;
@@ -177,6 +178,13 @@ out:
 cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
                              const uint8_t *fixed, cm_harmonic **out, cm_error *err)
 {
+    return cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, -INFINITY, out, err);
+}
+
+cm_status cm_harmonic_create_floored(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                                     const uint8_t *fixed, double cot_floor, cm_harmonic **out,
+                                     cm_error *err)
+{
     *out = NULL;
     cm_harmonic *h = calloc(1, sizeof *h);
     cm_status st = CM_OK;
@@ -191,7 +199,7 @@ cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri,
     for (size_t k = 0; k < 3 * (size_t)nf; k++) h->idx[tri[k]] = -1;
     for (int32_t v = 0; v < nv; v++)
         if (h->idx[v] == -1 && !(fixed && fixed[v])) h->idx[v] = h->ni++;
-    if (h->ni > 0 && build(h, pos3, tri, nf, err, &st)) {
+    if (h->ni > 0 && build(h, pos3, tri, nf, cot_floor, err, &st)) {
         st = cm_sparse_factor(h->sp, 0.0, err);
         if (st == CM_ERR_NOT_CONVERGED) {   /* not positive definite in rounding */
             cm_error_clear(err);

@@ -38,6 +38,13 @@ typedef struct cm_harmonic cm_harmonic;
  * rounding): cm_harmonic_apply then changes nothing. Errors: out of memory. */
 cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
                              const uint8_t *fixed, cm_harmonic **out, cm_error *err);
+/* The same with every corner's cotangent raised to at least cot_floor
+ * (-INFINITY: the plain cotan Laplacian). With cot_floor > 0 every weight
+ * is positive: an embedding for a convex boundary (Tutte, Floater), at the
+ * price of conformality at the obtuse corners (spread.h). */
+cm_status cm_harmonic_create_floored(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                                     const uint8_t *fixed, double cot_floor, cm_harmonic **out,
+                                     cm_error *err);
 void cm_harmonic_free(cm_harmonic *h); /* accepts NULL */
 
 /* uv[2*nv] in/out (the same nv and faces as at create): the free

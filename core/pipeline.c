@@ -26,11 +26,13 @@
 #include "newton.h"
 #include "progress.h"
 #include "repair.h"
+#include "spread.h"
 #include "result.h"
 #include "topology.h"
 #include "tri.h"
 #include <math.h>
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -522,6 +524,20 @@ static cm_status assemble(run *R, cm_error *err)
     return CM_OK;
 }
 
+/* Welded duplicates (in no face) take their representative's UV again
+ * after a stage that moved vertices of res->uv. */
+static void copy_welded(run *R)
+{
+    const int32_t *weld = R->mesh->weld_rep;
+    double *uv = R->res->uv;
+    if (!weld) return;
+    for (int32_t v = 0; v < R->mesh->nv; v++)
+        if (weld[v] != v) {
+            uv[2 * v] = uv[2 * weld[v]];
+            uv[2 * v + 1] = uv[2 * weld[v] + 1];
+        }
+}
+
 /* The circle pattern's boundary with the interior cotan-harmonic on the
  * input's faces (harmonic.h), unless the options ask for the circle
  * pattern's own vertices or (auto, prescribed boundary) those are no
@@ -583,13 +599,7 @@ static cm_status stage_interior(run *R, cm_error *err)
     st->interior_harmonic_bad = rep.interior_vertices > 0 ? rep.bad_after : 0;
     st->interior_negative_weights = rep.negative_weights;
     st->interior_residual = rep.residual;
-    const int32_t *weld = R->mesh->weld_rep;
-    if (weld && rep.used)
-        for (int32_t v = 0; v < R->mesh->nv; v++)
-            if (weld[v] != v) {
-                res->uv[2 * v] = res->uv[2 * weld[v]];
-                res->uv[2 * v + 1] = res->uv[2 * weld[v] + 1];
-            }
+    if (rep.used) copy_welded(R);
     return CM_OK;
 }
 
@@ -611,6 +621,33 @@ static cm_status stage_repair(run *R, cm_error *err)
     st->flipped_before_repair = rep.flipped_before;
     st->repaired_vertices = rep.moved_vertices;
     st->repair_budget_exhausted = rep.budget_exhausted;
+    return s;
+}
+
+/* The crowding fallback (spread.h) for a disk or polygon map that still
+ * has bad faces: the sides are straight between the corners (the vertices
+ * whose prescribed turning is not 0), or the unit circle, held at the
+ * removed vertex. */
+static cm_status stage_spread(run *R, cm_error *err)
+{
+    cm_result *res = R->res;
+    cm_stats *st = &res->stats;
+    int disk = R->opts.boundary == CM_BOUNDARY_DISK;
+    uint8_t *corner = calloc((size_t)res->nv + 1, 1);
+    if (!corner) return NOMEM();
+    for (int32_t i = 0; i < res->n_boundary; i++) {
+        int32_t v = res->boundary_loop[i];
+        corner[v] = disk ? v == R->plan->removed_vertex : fabs(R->plan->vrow_target[v] - M_PI) > 1e-12;
+    }
+    if (disk && R->plan->removed_vertex < 0 && res->n_boundary > 0) corner[res->boundary_loop[0]] = 1;
+    cm_spread_report rep;
+    cm_status s = cm_spread_boundary(R->pos_out, res->nv, res->tri, res->nf, res->boundary_loop,
+                                     res->n_boundary, corner, disk, 0.0, 0.0, res->uv, &rep, err);
+    free(corner);
+    st->spread_bad_before = rep.bad_before;
+    st->spread_lambda = rep.lambda;
+    st->spread_positive_weights = rep.positive_weights;
+    if (s == CM_OK && rep.lambda > 0) copy_welded(R);
     return s;
 }
 
@@ -655,6 +692,8 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown boundary kind %d", (int)R.opts.boundary);
     if (R.opts.interior < CM_INTERIOR_AUTO || R.opts.interior > CM_INTERIOR_CIRCLE)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown interior %d", (int)R.opts.interior);
+    if (R.opts.crowding != CM_CROWDING_SPREAD && R.opts.crowding != CM_CROWDING_REFUSE)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown crowding %d", (int)R.opts.crowding);
     if (R.opts.triangulation != CM_TRIANGULATION_INTRINSIC_DELAUNAY &&
         R.opts.triangulation != CM_TRIANGULATION_INPUT)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "unknown triangulation %d", (int)R.opts.triangulation);
@@ -663,6 +702,7 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     if (!R.res) return NOMEM();
     cm_stats *st = &R.res->stats;
     st->disk_center_vertex = st->disk_removed_vertex = -1;
+    st->spread_bad_before = -1;
     for (int j = 0; j < 4; j++) st->corner_vertices[j] = -1;
 
     STAGE(CM_STAGE_TOPOLOGY, cm_topology_build(mesh, 1, &R.topo, err));
@@ -725,19 +765,38 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
                                                      R.res->face_qc, st, err));
     st->boundary_self_intersections =
         cm_boundary_self_intersections(R.res->uv, R.res->boundary_loop, R.res->n_boundary);
+    /* Crowded below double precision (a disk or polygon of a mesh with long
+     * protrusions or a ragged cut): the least spread of the boundary that
+     * gives a valid map, unless refused. */
+    if ((st->flipped_faces > 0 || st->collapsed_faces > 0) && R.opts.crowding == CM_CROWDING_SPREAD &&
+        (R.opts.boundary == CM_BOUNDARY_DISK || R.opts.boundary == CM_BOUNDARY_RECTANGLE ||
+         R.opts.boundary == CM_BOUNDARY_POLYGON)) {
+        /* timed as the repair it extends; no STAGE: progress stays monotonic */
+        double t0 = cm_now();
+        s = stage_spread(&R, err);
+        if (s == CM_OK && st->spread_lambda > 0)
+            s = cm_distortion_compute(R.pos_out, R.res->tri, R.res->nf, R.res->uv, R.res->face_qc, st, err);
+        st->time_stage[CM_STAGE_REPAIR] += cm_now() - t0;
+        if (s != CM_OK) goto fail;
+        st->boundary_self_intersections =
+            cm_boundary_self_intersections(R.res->uv, R.res->boundary_loop, R.res->n_boundary);
+    }
     /* A folded map is not a parameterization: refuse it unless asked to
      * keep it (on crowded disk/rectangle maps of ragged meshes, see the
      * README's known limitations, the repair cannot always unfold). */
     if ((st->flipped_faces > 0 || st->collapsed_faces > 0) && !R.opts.keep_folded) {
         double lo = INFINITY, hi = -INFINITY;
         for (int32_t f = 0; f < R.t->nf; f++) { lo = fmin(lo, R.rho[f]); hi = fmax(hi, R.rho[f]); }
+        char spread[96] = "";
+        if (st->spread_bad_before >= 0)
+            snprintf(spread, sizeof spread, " and boundary spreading (its best try left faces bad)");
         s = cm_fail(err, CM_ERR_FOLDED, 0, -1,
                     "the %s map folds or crowds: %lld flipped faces and %lld faces smaller than "
                     "the rounding error of their UV coordinates (collapsed) of %lld remain after "
-                    "repair (conformal crowding: log circumradii span %.3g; the natural boundary "
+                    "repair%s (conformal crowding: log circumradii span %.3g; the natural boundary "
                     "avoids this); keep_folded / --keep-folded returns the map anyway",
                     cm_boundary_name(R.opts.boundary), (long long)st->flipped_faces,
-                    (long long)st->collapsed_faces, (long long)R.res->nf, hi - lo);
+                    (long long)st->collapsed_faces, (long long)R.res->nf, spread, hi - lo);
         goto fail;
     }
     if (R.opts.normalize) normalize_uv(R.res);

@@ -14,6 +14,9 @@
 #   - --normalize puts every vt in the unit square, touching its size 1;
 #   - -q prints nothing on stdout;
 #   - --boundary disk maps too (exit 0, one vt per v);
+#   - a crowded disk (a 60 x 3 strip) is spread by default with a warning,
+#     refused with exit 5 under --crowding refuse; an unknown --crowding
+#     exits 1;
 #   - a missing input exits 2 and names the file; an unwritable output
 #     exits 6.
 # Exit codes are listed in tests/cli/README.md.
@@ -229,6 +232,33 @@ if [[ $rc -eq 0 ]] && grep -q '"interior": *"circle"' "$TMP/circle.json" \
     ok "--interior circle: the circle pattern's vertices (default natural: harmonic)"
 else
     bad "--interior circle: expected exit 0 and layout.interior circle / harmonic by default" "$(what)"
+fi
+
+# a 60 x 3 planar strip: its conformal disk map crowds below double
+# precision at the ends, so by default the boundary is spread (a warning
+# on stderr, repair.spread in the stats); --crowding refuse exits 5
+awk 'BEGIN { W = 60; H = 3;
+  for (j = 0; j <= H; j++) for (i = 0; i <= W; i++) printf "v %d %d 0\n", i, j;
+  for (j = 0; j < H; j++) for (i = 0; i < W; i++) { a = j * (W + 1) + i + 1; b = a + 1; c = a + W + 2; d = a + W + 1;
+    printf "f %d %d %d\nf %d %d %d\n", a, b, c, a, c, d } }' > "$TMP/strip.obj"
+run "$TMP/strip.obj" "$TMP/strip-uv.obj" --boundary disk -q --stats "$TMP/strip.json"
+if [[ $rc -eq 0 && -s "$TMP/strip-uv.obj" ]] && grep -q "boundary was spread" <<<"$err_text" \
+    && grep -q '"spread_weights": *"' "$TMP/strip.json"; then
+    ok "crowded disk: spread by default, with a warning even with -q"
+else
+    bad "crowded disk: expected exit 0, the spread warning and repair.spread_weights" "$(what)"
+fi
+run "$TMP/strip.obj" "$TMP/strip-refused.obj" --boundary disk -q --crowding refuse
+if [[ $rc -eq 5 && ! -e "$TMP/strip-refused.obj" ]] && grep -q "crowds" <<<"$err_text"; then
+    ok "--crowding refuse: exit 5, no output"
+else
+    bad "--crowding refuse: expected exit 5 and no output" "$(what)"
+fi
+run "$TMP/strip.obj" "$TMP/strip-bogus.obj" --crowding squeeze
+if [[ $rc -eq 1 ]] && grep -q "unknown crowding 'squeeze'" <<<"$err_text"; then
+    ok "unknown --crowding: exit 1, named"
+else
+    bad "unknown --crowding: expected exit 1 naming it" "$(what)"
 fi
 
 run "$TMP/sample.obj" "$TMP/tutte.obj" --interior tutte

@@ -5,7 +5,8 @@
 # path; the margins a job ran with are the ones its statistics report; the
 # canonical spec tells keep_folded apart for Idempotency-Key; and on
 # bunny-bottomcut (../shared, skipped with exit 77 without it) a disk job
-# whose map stays folded fails with code "folded" unless keep_folded is
+# with "crowding":"refuse", whose map stays folded, fails with code
+# "folded" unless keep_folded is
 # true, when it succeeds with the defects counted in its statistics.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 need_tools
@@ -73,12 +74,18 @@ if [[ -z "$M" || ! -f "$M/bunny-bottomcut.obj" ]]; then
     echo "test_spec_solver: ../shared/data/meshes/bunny-bottomcut.obj not found: the keep_folded part is skipped"
     exit 77
 fi
-submit_obj "$M/bunny-bottomcut.obj" '{"boundary":"disk","keep_folded":false}'
+# (its conformal disk map is crowded below double precision: by default the
+# crowding fallback spreads it into a valid map; "crowding":"refuse" keeps
+# the conformal map, which folds)
+submit_obj "$M/bunny-bottomcut.obj" '{"boundary":"disk","keep_folded":false,"crowding":"refuse"}'
 expect_eq "bunny disk accepted" "$CODE" 202
 F=$JOB
-submit_obj "$M/bunny-bottomcut.obj" '{"boundary":"disk","keep_folded":true}'
+submit_obj "$M/bunny-bottomcut.obj" '{"boundary":"disk","keep_folded":true,"crowding":"refuse"}'
 expect_eq "bunny disk keep_folded accepted" "$CODE" 202
 KF=$JOB
+submit_obj "$M/bunny-bottomcut.obj" '{"boundary":"disk"}'
+expect_eq "bunny disk (default crowding) accepted" "$CODE" 202
+SP=$JOB
 expect_eq "folded map refused" "$(wait_final "$F" 300)" failed
 req GET "/v1/jobs/$F"
 expect_eq "error code" "$(body_get error.code)" folded
@@ -93,6 +100,13 @@ note "bunny-bottomcut disk kept with $FL flipped and $CO collapsed faces"
 req GET "/v1/jobs/$KF/result"
 expect_eq "the kept map's result" "$CODE" 200
 expect_eq "one vt per vertex of the result" "$(vt_count "$CM_T/body")" "$(vertex_count "$CM_T/body")"
+expect_eq "crowded map spread" "$(wait_final "$SP" 300)" succeeded
+req GET "/v1/jobs/$SP/stats"
+expect_eq "spread: no flipped face" "$(body_get quality.flipped_faces)" 0
+expect_eq "spread: no collapsed face" "$(body_get quality.collapsed_faces)" 0
+LAMBDA=$(body_get repair.spread)
+[[ "$LAMBDA" =~ ^[0-9.e+-]+$ ]] || fail "repair.spread should be a number, got '$LAMBDA'"
+note "bunny-bottomcut disk spread with lambda $LAMBDA"
 stop_daemon TERM
 expect_eq "exit status" "$DAEMON_RC" 0
 finish

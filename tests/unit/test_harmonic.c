@@ -4,7 +4,8 @@
  * jittered, non-Delaunay grid); positions that would fold are not used;
  * positions that repair a fold are; a degenerate 3D face, vertices in no
  * face and a mesh without free vertices leave the UVs alone; create/apply
- * reused for a second boundary. */
+ * reused for a second boundary; floored cotangents leave no negative
+ * weight and embed a grid with its boundary on a circle. */
 #include "harmonic.h"
 #include "testlib.h"
 #include <math.h>
@@ -124,6 +125,42 @@ static void test_affine(void)
     free_grid(&g);
 }
 
+/* Floored cotangents (cm_harmonic_create_floored): no negative weight is
+ * left, and with the boundary on a circle (convex) the map of the jittered,
+ * non-Delaunay grid is an embedding: every face positively oriented. The
+ * plain weights are negative there (test_affine). */
+static void test_floored(void)
+{
+    grid g = make_grid(14);
+    double c = 6.5;   /* the grid's centre */
+    for (int32_t v = 0; v < g.nv; v++) {
+        double x = g.pos[3 * v] - c, y = g.pos[3 * v + 1] - c, a = atan2(y, x);
+        g.uv[2 * v] = g.fixed[v] ? cos(a) : 0.0;
+        g.uv[2 * v + 1] = g.fixed[v] ? sin(a) : 0.0;
+    }
+    cm_harmonic *h = NULL;
+    cm_error err;
+    memset(&err, 0, sizeof err);
+    CHECK_EQ_INT(cm_harmonic_create_floored(g.pos, g.nv, g.tri, g.nf, g.fixed, 0.01, &h, &err), CM_OK);
+    cm_harmonic_report rep;
+    if (h) {
+        CHECK_EQ_INT(cm_harmonic_apply(h, g.tri, g.nf, g.uv, &rep, &err), CM_OK);
+        CHECK_EQ_INT(rep.negative_weights, 0);
+        CHECK_EQ_INT(rep.used, 1);
+        CHECK_EQ_INT(rep.bad_after, 0);
+        CHECK_LE(rep.residual, 1e-12);
+        int64_t negative = 0;
+        for (int32_t f = 0; f < g.nf; f++) {
+            const double *p = g.uv + 2 * g.tri[3 * f], *q = g.uv + 2 * g.tri[3 * f + 1],
+                         *r = g.uv + 2 * g.tri[3 * f + 2];
+            negative += (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]) <= 0;
+        }
+        CHECK_EQ_INT(negative, 0);
+    }
+    cm_harmonic_free(h);
+    free_grid(&g);
+}
+
 /* A square fan in 3D (spokes of weight 1) with a non-convex UV boundary:
  * the harmonic centre, the corners' average, lies behind the reflex corner
  * B and flips its faces (A, B, c), (B, C, c); the given centre is in the
@@ -201,6 +238,7 @@ static void test_left_alone(void)
 int main(void)
 {
     test_affine();
+    test_floored();
     test_fold_not_used();
     test_fold_repaired();
     test_left_alone();

@@ -227,6 +227,96 @@ static void test_disk(void)
     cm_mesh_free(m);
 }
 
+static void check_same_bytes(const cm_mesh *m, const cm_result *r1, const cm_result *r2);
+
+/* The mesh of a (w+1) x (h+1) vertex grid with positions pos (row by row),
+ * each square cut along its diagonal (i, j)-(i+1, j+1). */
+static cm_mesh *grid_mesh(int w, int h, const double *pos)
+{
+    int32_t nv = (w + 1) * (h + 1), nf = 2 * w * h;
+    int32_t *tri = malloc(3 * (size_t)nf * sizeof *tri);
+    int32_t f = 0;
+    for (int j = 0; j < h; j++)
+        for (int i = 0; i < w; i++) {
+            int32_t a = j * (w + 1) + i, b = a + 1, c = a + w + 2, d = a + w + 1;
+            int32_t q[6] = {a, b, c, a, c, d};
+            memcpy(tri + 3 * f, q, sizeof q);
+            f += 2;
+        }
+    cm_mesh *m = NULL;
+    cm_error err;
+    CHECK_EQ_INT(cm_mesh_create(pos, (size_t)nv, tri, (size_t)nf, &m, &err), CM_OK);
+    free(tri);
+    return m;
+}
+
+/* A planar strip of w x h unit squares. */
+static cm_mesh *strip(int w, int h)
+{
+    double *pos = calloc(3 * (size_t)(w + 1) * (size_t)(h + 1), sizeof *pos);
+    for (int j = 0; j <= h; j++)
+        for (int i = 0; i <= w; i++) {
+            pos[3 * (j * (w + 1) + i)] = i;
+            pos[3 * (j * (w + 1) + i) + 1] = j;
+        }
+    cm_mesh *m = grid_mesh(w, h, pos);
+    free(pos);
+    return m;
+}
+
+/* A 60 x 3 strip's conformal disk map shrinks its ends like exp(-pi 10)
+ * per ten squares, far below double precision at the tips: by default the
+ * crowding fallback (spread.h) returns a valid disk map, boundary on the
+ * unit circle, no face flipped or collapsed, the same bytes twice; with
+ * crowding refuse the map is refused as folded; an unknown value is a bad
+ * option. */
+static void test_crowded_strip(void)
+{
+    cm_mesh *m = strip(60, 3);
+    cm_options o;
+    memset(&o, 0, sizeof o);
+    o.boundary = CM_BOUNDARY_DISK;
+    cm_result *r = NULL, *r2 = NULL;
+    cm_error err;
+    cm_status s = cm_parameterize(m, &o, &r, &err);
+    if (s != CM_OK) fprintf(stderr, "crowded strip: %s\n", err.message);
+    CHECK_EQ_INT(s, CM_OK);
+    if (r) {
+        const cm_stats *st = cm_result_stats(r);
+        printf("crowded strip disk: spread lambda %g (%s weights) replaced %lld bad faces: QC mean %.4f "
+               "max %.4g, flipped %lld, collapsed %lld\n", st->spread_lambda,
+               st->spread_positive_weights ? "positive" : "cotan", (long long)st->spread_bad_before,
+               st->qc_mean, st->qc_max, (long long)st->flipped_faces, (long long)st->collapsed_faces);
+        CHECK(st->spread_lambda > 0);
+        CHECK(st->spread_bad_before > 0);
+        CHECK_EQ_INT(st->flipped_faces, 0);
+        CHECK_EQ_INT(st->collapsed_faces, 0);
+        CHECK_EQ_INT(st->boundary_self_intersections, 0);
+        size_t nb = 0;
+        const int32_t *loop = cm_result_boundary_loop(r, &nb);
+        const double *uv = cm_result_uv(r);
+        double e = 0;
+        for (size_t i = 0; i < nb; i++) e = fmax(e, fabs(hypot(uv[2 * loop[i]], uv[2 * loop[i] + 1]) - 1));
+        CHECK(nb == 2 * (60 + 3));
+        CHECK_LE(e, 1e-9);
+        s = cm_parameterize(m, &o, &r2, &err);
+        CHECK_EQ_INT(s, CM_OK);
+        if (r2) check_same_bytes(m, r, r2);
+    }
+    cm_result_free(r);
+    cm_result_free(r2);
+    r = NULL;
+    o.crowding = CM_CROWDING_REFUSE;
+    s = cm_parameterize(m, &o, &r, &err);
+    CHECK_EQ_INT(s, CM_ERR_FOLDED);
+    CHECK(r == NULL);
+    o.crowding = (cm_crowding)7;
+    s = cm_parameterize(m, &o, &r, &err);
+    CHECK_EQ_INT(s, CM_ERR_BAD_OPTION);
+    CHECK(strstr(err.message, "crowding") != NULL);
+    cm_mesh_free(m);
+}
+
 /* The boundary loop of an output, in order (from the result's view of the
  * input: boundary edges of the triangles). */
 static int32_t *boundary_loop(const cm_mesh *m, int32_t *n_out)
@@ -447,9 +537,8 @@ static void test_large_threaded(void)
 static void test_interior(void)
 {
     int n = 16;
-    int32_t nv = n * n, nf = 2 * (n - 1) * (n - 1);
+    int32_t nv = n * n;
     double *pos = malloc(3 * (size_t)nv * sizeof *pos);
-    int32_t *tri = malloc(3 * (size_t)nf * sizeof *tri);
     for (int j = 0; j < n; j++)
         for (int i = 0; i < n; i++) {
             double *p = pos + 3 * (j * n + i);
@@ -459,20 +548,10 @@ static void test_interior(void)
             double x = p[0] / (n - 1) - 0.5, y = p[1] / (n - 1) - 0.5;
             p[2] = 6.0 * exp(-12.0 * (x * x + y * y));
         }
-    int32_t f = 0;
-    for (int j = 0; j + 1 < n; j++)
-        for (int i = 0; i + 1 < n; i++) {
-            int32_t a = j * n + i, b = a + 1, c = a + n + 1, d = a + n;
-            int32_t q[6] = {a, b, c, a, c, d};
-            memcpy(tri + 3 * f, q, sizeof q);
-            f += 2;
-        }
-    cm_mesh *m = NULL;
-    cm_error err;
-    CHECK_EQ_INT(cm_mesh_create(pos, (size_t)nv, tri, (size_t)nf, &m, &err), CM_OK);
+    cm_mesh *m = grid_mesh(n - 1, n - 1, pos);
     free(pos);
-    free(tri);
     if (!m) return;
+    cm_error err;
     cm_options o;
     memset(&o, 0, sizeof o);
     cm_result *ra = NULL, *rc = NULL;
@@ -536,6 +615,7 @@ int main(void)
     test_interior();
     test_disk();
     test_rectangle_and_polygon();
+    test_crowded_strip();
     test_large_threaded();
     test_cancel_and_determinism();
     return cm_test_finish("pipeline");

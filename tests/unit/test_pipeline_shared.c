@@ -4,7 +4,9 @@
  * the circle for the disk, and the same output bytes on a second run.
  * With natural boundary, the quality target: QC mean and p99 no worse than
  * BFF's in PEERS.md (figures below; its p99 is by face count, measured).
- * The known failures (list below) must be refused with a clear error.
+ * Maps crowded below double precision (list below) take the crowding
+ * fallback and must beat the peer that also maps them; with crowding
+ * refuse they are refused with a clear error.
  * Skipped (77) without the shared data. */
 #include "circlemap.h"
 #include "testlib.h"
@@ -53,6 +55,32 @@ static cm_mesh *read_mesh(const char *dir, const char *name)
     return m;
 }
 
+/* Maps whose conformal version is crowded below double precision and that
+ * take the crowding fallback (spread.h) by default, with DCP-circle's QC
+ * mean from PEERS.md (CGAL's discrete conformal map with the boundary on a
+ * circle by arc length: the peer that also gives these a valid disk; BFF's
+ * disk mode flips on both). Every other map must not need the fallback.
+ *  - alligator, disk: the legs and tail behind narrow necks shrink
+ *    exponentially with the neck's length over its width (18 flipped, 1475
+ *    collapsed faces in the conformal map; tools/disk_crowding.py sizes
+ *    them at 2e-15 from the Green's function alone);
+ *  - bunny-bottomcut, disk: the comb of ears and 330-degree notches on its
+ *    cut (vertices 3009-3034) crowds below double precision (4 flipped, 26
+ *    collapsed). */
+static const struct { const char *mesh; cm_boundary_kind kind; double peer_mean; } spread_cases[] = {
+    {"alligator.obj", CM_BOUNDARY_DISK, 10.7}, {"bunny-bottomcut.obj", CM_BOUNDARY_DISK, 2.77},
+};
+
+static int spread_case(const char *mesh, cm_boundary_kind kind, double *peer_mean)
+{
+    for (size_t i = 0; i < sizeof spread_cases / sizeof *spread_cases; i++)
+        if (spread_cases[i].kind == kind && strcmp(spread_cases[i].mesh, mesh) == 0) {
+            *peer_mean = spread_cases[i].peer_mean;
+            return 1;
+        }
+    return 0;
+}
+
 static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
 {
     cm_mesh *m = read_mesh(dir, name);
@@ -87,6 +115,20 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
                    st->layout_residual, st->time_total);
             CHECK_EQ_INT(st->flipped_faces, 0);
             CHECK_EQ_INT(st->collapsed_faces, 0);
+            double peer_mean = 0;
+            if (spread_case(name, kind, &peer_mean)) {
+                printf("%-20s %-9s spread lambda %g (%s weights), %lld bad faces replaced; QC mean %.4f "
+                       "against DCP-circle's %.2f\n", name, cm_boundary_name(kind), st->spread_lambda,
+                       st->spread_positive_weights ? "positive" : "cotan", (long long)st->spread_bad_before,
+                       st->qc_mean, peer_mean);
+                CHECK(st->spread_lambda > 0);
+                CHECK(st->spread_bad_before > 0);
+                CHECK_LE(st->qc_mean, peer_mean);
+                CHECK_EQ_INT(st->float32_invalid_faces, 0);
+            } else {
+                CHECK(st->spread_lambda == 0);
+                CHECK_EQ_INT(st->spread_bad_before, -1);
+            }
             if (kind == CM_BOUNDARY_NATURAL) check_peer_quality(name, st);
             CHECK(st->min_uv_angle > 0);
             CHECK(st->theta_min > 0 && st->theta_max < M_PI);
@@ -127,29 +169,9 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
     cm_mesh_free(m);
 }
 
-/* Cases that do not work yet (see the README's "Known limitations" and the
- * issue note): they are listed on every run, run to check that they fail
- * cleanly, and counted, so the gap stays visible. Each needs a better
- * construction, not a looser check.
- *  - alligator, disk: conformal crowding, the map's own (legs and tail
- *    behind narrow necks shrink exponentially with the neck's length over
- *    its width; 18 flipped, 1475 collapsed faces);
- *  - bunny-bottomcut, disk: the comb of ears and 330-degree notches on its
- *    cut (vertices 3009-3034) crowds below double precision (4 flipped, 26
- *    collapsed), though its rectangle map, whose corners fall on that comb,
- *    now succeeds.
- * Fixed on 2026-12-14 by the relative angle margin (pipeline.c) and the
- * ear cut (ears.h), with the repair's criterion made that of distortion.c:
- * spot-ballcut disk and rectangle, bunny-bottomcut rectangle. */
-static const struct { const char *mesh; cm_boundary_kind kind; } known_failures[] = {
-    {"alligator.obj", CM_BOUNDARY_DISK}, {"bunny-bottomcut.obj", CM_BOUNDARY_DISK},
-};
-
-/* A known failure must fail cleanly: a non-OK status (the folded map is
- * refused, CM_ERR_FOLDED, unless keep_folded), with a message, never a
- * silent result with defects. If one starts to succeed, the check fails
- * too: then take it off the list so that the full checks run on it. */
-static void run_known_failure(const char *dir, const char *name, cm_boundary_kind kind)
+/* With crowding refuse, a spread case is the clean refusal it was before
+ * the fallback: CM_ERR_FOLDED with a message, no result. */
+static void run_refused(const char *dir, const char *name, cm_boundary_kind kind)
 {
     cm_mesh *m = read_mesh(dir, name);
     if (!m) return;
@@ -158,22 +180,16 @@ static void run_known_failure(const char *dir, const char *name, cm_boundary_kin
     cm_options o;
     memset(&o, 0, sizeof o);
     o.boundary = kind;
+    o.crowding = CM_CROWDING_REFUSE;
     cm_result *r = NULL;
     cm_status s = cm_parameterize(m, &o, &r, &err);
-    printf("%-20s %-9s KNOWN FAILURE: %s: %s\n", name, cm_boundary_name(kind), cm_status_name(s),
-           s == CM_OK ? "succeeded: take it off the list" : err.message);
-    CHECK(s == CM_ERR_FOLDED || s == CM_ERR_INFEASIBLE || s == CM_ERR_NOT_CONVERGED);
-    CHECK(s == CM_OK || strlen(err.message) > 0);
-    CHECK(r == NULL || s == CM_OK);
+    printf("%-20s %-9s crowding refuse: %s: %s\n", name, cm_boundary_name(kind), cm_status_name(s),
+           s == CM_OK ? "succeeded" : err.message);
+    CHECK_EQ_INT(s, CM_ERR_FOLDED);
+    CHECK(strstr(err.message, "crowd") != NULL);
+    CHECK(r == NULL);
     cm_result_free(r);
     cm_mesh_free(m);
-}
-
-static int is_known_failure(const char *mesh, cm_boundary_kind kind)
-{
-    for (size_t i = 0; i < sizeof known_failures / sizeof *known_failures; i++)
-        if (known_failures[i].kind == kind && strcmp(known_failures[i].mesh, mesh) == 0) return 1;
-    return 0;
 }
 
 int main(void)
@@ -184,16 +200,16 @@ int main(void)
         return CM_TEST_SKIP;
     }
     const cm_boundary_kind kinds[] = {CM_BOUNDARY_NATURAL, CM_BOUNDARY_DISK, CM_BOUNDARY_RECTANGLE};
-    int known = 0;
+    int spread = 0;
     for (size_t i = 0; i < sizeof disk_meshes / sizeof *disk_meshes; i++)
         for (int k = 0; k < 3; k++) {
-            if (is_known_failure(disk_meshes[i], kinds[k])) {
-                run_known_failure(dir, disk_meshes[i], kinds[k]);
-                known++;
-                continue;
+            double peer = 0;
+            if (spread_case(disk_meshes[i], kinds[k], &peer)) {
+                run_refused(dir, disk_meshes[i], kinds[k]);
+                spread++;
             }
             run_one(dir, disk_meshes[i], kinds[k]);
         }
-    printf("pipeline_shared: %d known failures, each refused with a clear error\n", known);
+    printf("pipeline_shared: %d maps took the crowding fallback (refused with crowding refuse)\n", spread);
     return cm_test_finish("pipeline_shared");
 }

@@ -462,6 +462,29 @@ static void test_errors(void)
         cm_spec_free(s);
     }
     EXPECT_ERROR("{\"interior\": \"tutte\"}", CM_ERR_BAD_OPTION, "$.interior: expected one of auto, harmonic, circle, got \"tutte\"");
+    /* crowding: spread (default, absent from the canonical text, so older
+     * job records keep their hashes) or refuse (written) */
+    {
+        cm_spec *s = parse("{\"boundary\":\"disk\",\"crowding\":\"refuse\"}", &err);
+        cm_spec *d = parse("{\"boundary\":\"disk\",\"crowding\":\"spread\"}", &err);
+        cm_spec *n = parse("{\"boundary\":\"disk\"}", &err);
+        CHECK(s && d && n);
+        if (s && d && n) {
+            CHECK_EQ_INT(s->options.crowding, CM_CROWDING_REFUSE);
+            CHECK_EQ_INT(d->options.crowding, CM_CROWDING_SPREAD);
+            CHECK_EQ_INT(n->options.crowding, CM_CROWDING_SPREAD);
+            char *ts = cm_spec_canonical_text(s), *td = cm_spec_canonical_text(d), *tn = cm_spec_canonical_text(n);
+            CHECK(ts && strstr(ts, "\"crowding\":\"refuse\"") != NULL);
+            CHECK(td && tn && !strcmp(td, tn) && !strstr(td, "crowding"));
+            free(ts);
+            free(td);
+            free(tn);
+        }
+        cm_spec_free(s);
+        cm_spec_free(d);
+        cm_spec_free(n);
+    }
+    EXPECT_ERROR("{\"crowding\": \"squeeze\"}", CM_ERR_BAD_OPTION, "$.crowding: expected one of spread, refuse, got \"squeeze\"");
     /* the boundary is checked before the others */
     EXPECT_ERROR("{\"zzz\": 1, \"boundary\": \"hex\"}", CM_ERR_BAD_OPTION, "$.boundary: ");
     /* the first offending member in document order */
@@ -485,7 +508,7 @@ static void test_schema(void)
     CHECK(json_is_false(json_object_get(sc, "additionalProperties")));
     json_t *props = json_object_get(sc, "properties");
     const char *members[] = {"boundary", "corners", "kappa", "center", "triangulation", "interior", "normalize",
-                             "weld", "gltf", "output", "keep_folded", "solver"};
+                             "weld", "gltf", "output", "keep_folded", "crowding", "solver"};
     CHECK_EQ_INT(json_object_size(props), sizeof members / sizeof members[0]);
     for (size_t i = 0; i < sizeof members / sizeof members[0]; i++)
         CHECK(json_object_get(props, members[i]) != NULL);

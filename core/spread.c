@@ -1,0 +1,200 @@
+/* spread.c - the last resort for crowded prescribed-boundary maps (spread.h). */
+#include "spread.h"
+#include "distortion.h"
+#include "error.h"
+#include "harmonic.h"
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Cotangents below this count as this in the positive weights: 0.01 is an
+ * angle of 89.4 degrees, so acute corners keep their cotan weight and only
+ * the obtuse ones (the non-Delaunay edges) change. */
+#define POSITIVE_COT_FLOOR 0.01
+
+static const double LAMBDAS[] = {1e-3, 1e-2, 0.03, 0.1, 0.3, 1.0};
+#define N_LAMBDAS (sizeof LAMBDAS / sizeof LAMBDAS[0])
+
+/* The sides of the loop: side s runs from loop position start[s] (a
+ * corner) over len[s] edges to the next corner (the whole loop when there
+ * is one corner). Returns the number of sides. */
+static int32_t find_sides(const int32_t *loop, int32_t n, const uint8_t *corner, int32_t *start,
+                          int32_t *len)
+{
+    int32_t ns = 0;
+    for (int32_t k = 0; k < n; k++)
+        if (corner[loop[k]]) start[ns++] = k;
+    for (int32_t s = 0; s < ns; s++) {
+        int32_t m = (start[(s + 1) % ns] - start[s] + n) % n;
+        len[s] = m == 0 ? n : m;
+    }
+    return ns;
+}
+
+/* v[k] over each side's edges scaled to sum 1 (equal shares if all 0). */
+static void normalize_sides(double *v, int32_t n, const int32_t *start, const int32_t *len, int32_t ns)
+{
+    for (int32_t s = 0; s < ns; s++) {
+        double sum = 0.0;
+        for (int32_t j = 0; j < len[s]; j++) sum += v[(start[s] + j) % n];
+        for (int32_t j = 0; j < len[s]; j++)
+            v[(start[s] + j) % n] = sum > 0 ? v[(start[s] + j) % n] / sum : 1.0 / len[s];
+    }
+}
+
+/* The conformal map's parameter along each side, as steps: step[k] from
+ * loop[k] to loop[k + 1], angles on the disk, lengths along the segment
+ * between the corners otherwise; negative steps (rounding, a fold of the
+ * boundary) count as 0. orient: +1 counter-clockwise loop, -1 clockwise. */
+static void side_steps(const double *uv, const int32_t *loop, int32_t n, const int32_t *start,
+                       const int32_t *len, int32_t ns, int disk, double cx, double cy, int orient,
+                       double *step)
+{
+    for (int32_t k = 0; k < n && disk; k++) {
+        const double *p = uv + 2 * (size_t)loop[k], *q = uv + 2 * (size_t)loop[(k + 1) % n];
+        double d = orient * (atan2(q[1] - cy, q[0] - cx) - atan2(p[1] - cy, p[0] - cx));
+        d = fmod(d + 4.0 * M_PI, 2.0 * M_PI);   /* in [0, 2 pi) */
+        /* a rounding step backwards wraps to just below 2 pi: it is 0 */
+        step[k] = d > 2.0 * M_PI - 1e-6 ? 0.0 : d;
+    }
+    for (int32_t s = 0; s < ns && !disk; s++) {
+        int32_t a = start[s], m = len[s];
+        const double *A = uv + 2 * (size_t)loop[a], *B = uv + 2 * (size_t)loop[(a + m) % n];
+        double ex = B[0] - A[0], ey = B[1] - A[1], ll = ex * ex + ey * ey, prev = 0.0;
+        for (int32_t j = 1; j <= m; j++) {
+            const double *p = uv + 2 * (size_t)loop[(a + j) % n];
+            double t = j == m ? 1.0 : (ll > 0 ? ((p[0] - A[0]) * ex + (p[1] - A[1]) * ey) / ll : 0.0);
+            step[(a + j - 1) % n] = fmax(0.0, t - prev);
+            prev = fmax(prev, t);
+        }
+    }
+    normalize_sides(step, n, start, len, ns);
+}
+
+/* arc[k]: the 3D length of boundary edge k as a share of its side's, the
+ * uniform parameter the spread mixes in. */
+static void side_arcs(const double *pos3, const int32_t *loop, int32_t n, const int32_t *start,
+                      const int32_t *len, int32_t ns, double *arc)
+{
+    for (int32_t k = 0; k < n; k++) {
+        const double *p = pos3 + 3 * (size_t)loop[k], *q = pos3 + 3 * (size_t)loop[(k + 1) % n];
+        arc[k] = sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]));
+    }
+    normalize_sides(arc, n, start, len, ns);
+}
+
+/* Boundary positions for lambda: the corners stay, every other vertex moves
+ * along its side to the mixed parameter. */
+static void place_boundary(const double *uv0, const int32_t *loop, int32_t n, const int32_t *start,
+                           const int32_t *len, int32_t ns, int disk, double cx, double cy, int orient,
+                           const double *step, const double *arc, double lambda, double *uv)
+{
+    for (int32_t s = 0; s < ns; s++) {
+        int32_t a = start[s], m = len[s];
+        const double *A = uv0 + 2 * (size_t)loop[a], *B = uv0 + 2 * (size_t)loop[(a + m) % n];
+        double r = hypot(A[0] - cx, A[1] - cy), phi0 = atan2(A[1] - cy, A[0] - cx);
+        /* the side's extent in its parameter: the whole circle for one
+         * corner, the arc to the next corner otherwise */
+        double span = 2.0 * M_PI;
+        if (disk && m < n) span = fmod(orient * (atan2(B[1] - cy, B[0] - cx) - phi0) + 4.0 * M_PI, 2.0 * M_PI);
+        double t = 0.0;
+        for (int32_t j = 1; j < m; j++) {
+            t += (1.0 - lambda) * step[(a + j - 1) % n] + lambda * arc[(a + j - 1) % n];
+            double *p = uv + 2 * (size_t)loop[(a + j) % n];
+            if (disk) {
+                double phi = phi0 + orient * span * t;
+                p[0] = cx + r * cos(phi);
+                p[1] = cy + r * sin(phi);
+            } else {
+                p[0] = A[0] + t * (B[0] - A[0]);
+                p[1] = A[1] + t * (B[1] - A[1]);
+            }
+        }
+    }
+}
+
+cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                             const int32_t *loop, int32_t nloop, const uint8_t *corner, int disk,
+                             double cx, double cy, double *uv, cm_spread_report *rep,
+                             cm_error *err)
+{
+    memset(rep, 0, sizeof *rep);
+    rep->bad_before = rep->bad_after = -1;
+    int32_t ncorner = 0;
+    for (int32_t k = 0; k < nloop; k++) ncorner += corner[loop[k]] != 0;
+    if (nloop < 3 || ncorner == 0)
+        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "spread: a loop of %d vertices with %d corners",
+                       (int)nloop, (int)ncorner);
+    cm_status st = CM_OK;
+    cm_harmonic *hc[2] = {NULL, NULL};   /* cotan, positive weights */
+    uint8_t *fixed = calloc((size_t)nv + 1, 1);
+    double *step = malloc((size_t)nloop * sizeof *step), *arc = malloc((size_t)nloop * sizeof *arc);
+    double *uvt = malloc(2 * (size_t)nv * sizeof *uvt), *best = malloc(2 * (size_t)nv * sizeof *best);
+    double *qc = malloc(((size_t)nf + 1) * sizeof *qc);
+    int32_t *start = malloc((size_t)nloop * sizeof *start), *len = malloc((size_t)nloop * sizeof *len);
+    double best_mean = INFINITY;
+    if (!fixed || !step || !arc || !uvt || !best || !qc || !start || !len) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (boundary spread, %d vertices)", (int)nv);
+        goto out;
+    }
+    for (int32_t k = 0; k < nloop; k++) fixed[loop[k]] = 1;
+    double area2 = 0.0;   /* the loop's orientation in the UV plane */
+    for (int32_t k = 0; k < nloop; k++) {
+        const double *p = uv + 2 * (size_t)loop[k], *q = uv + 2 * (size_t)loop[(k + 1) % nloop];
+        area2 += (p[0] - cx) * (q[1] - cy) - (q[0] - cx) * (p[1] - cy);
+    }
+    int orient = area2 < 0 ? -1 : 1;
+    double tau = cm_uv_bad_tau(uv, tri, nf);
+    rep->bad_before = 0;
+    for (int32_t f = 0; f < nf; f++) rep->bad_before += cm_uv_face_bad(uv, tri + 3 * (size_t)f, tau);
+    int32_t ns = find_sides(loop, nloop, corner, start, len);
+    side_steps(uv, loop, nloop, start, len, ns, disk, cx, cy, orient, step);
+    side_arcs(pos3, loop, nloop, start, len, ns, arc);
+    /* every rung is tried: a small lambda keeps the conformal proportions of
+     * the boundary but stretches the crowded arcs' neighbourhoods
+     * anisotropically (measured, QC mean: bunny-bottomcut's disk 483 at
+     * 1e-3), so the valid try with the least QC mean is kept */
+    for (size_t li = 0; li < N_LAMBDAS; li++) {
+        for (int w = 0; w < 2; w++) {
+            if (!hc[w]) {
+                st = cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, w ? POSITIVE_COT_FLOOR : -INFINITY,
+                                                &hc[w], err);
+                if (st != CM_OK) goto out;
+            }
+            memcpy(uvt, uv, 2 * (size_t)nv * sizeof *uvt);
+            place_boundary(uv, loop, nloop, start, len, ns, disk, cx, cy, orient, step, arc, LAMBDAS[li], uvt);
+            cm_harmonic_report hr;
+            if ((st = cm_harmonic_apply(hc[w], tri, nf, uvt, &hr, err)) != CM_OK) goto out;
+            rep->tries++;
+            if (hr.bad_after >= 0 && (rep->bad_after < 0 || hr.bad_after < rep->bad_after))
+                rep->bad_after = hr.bad_after;
+            if (!hr.used || hr.bad_after != 0) continue;
+            cm_stats ds;
+            memset(&ds, 0, sizeof ds);
+            if ((st = cm_distortion_compute(pos3, tri, nf, uvt, qc, &ds, err)) != CM_OK) goto out;
+            if (ds.qc_mean < best_mean) {
+                best_mean = ds.qc_mean;
+                memcpy(best, uvt, 2 * (size_t)nv * sizeof *best);
+                rep->lambda = LAMBDAS[li];
+                rep->positive_weights = w;
+            }
+            break;   /* the cotan weights were valid: the positive ones are not needed */
+        }
+    }
+    if (rep->lambda > 0) {
+        memcpy(uv, best, 2 * (size_t)nv * sizeof *uv);
+        rep->bad_after = 0;
+    }
+out:
+    cm_harmonic_free(hc[0]);
+    cm_harmonic_free(hc[1]);
+    free(fixed);
+    free(step);
+    free(arc);
+    free(uvt);
+    free(best);
+    free(qc);
+    free(start);
+    free(len);
+    return st;
+}

@@ -1,0 +1,55 @@
+/* spread.h - the last resort for crowded prescribed-boundary maps (internal).
+ *
+ * A conformal map onto a disk or a polygon shrinks long protrusions and thin
+ * teeth of the boundary exponentially in their length-to-width ratio (the
+ * alligator's legs and tail, bunny-bottomcut's comb of ears): below double
+ * precision no method that writes doubles can resolve them, and the map is
+ * left with collapsed or flipped faces. This builds a valid map of the same
+ * shape instead, as close to the conformal one as the ladder below allows:
+ *
+ *  1. The boundary vertices stay on the same shape and in the same order,
+ *     but each side (the run between two corners; the disk's whole circle,
+ *     one vertex held) is reparameterized: with s the conformal map's
+ *     parameter along it (angle, or length along the straight side; steps
+ *     that rounding made negative count as 0) and u the uniform one (by
+ *     vertex count), the new parameter is (1 - lambda) s + lambda u, so
+ *     every boundary edge gets at least lambda times its uniform share and
+ *     the uncrowded arcs keep their conformal proportions.
+ *  2. The interior vertices are the cotan-harmonic extension on the input's
+ *     faces (harmonic.h); where negative cotan weights fold it, the same
+ *     with every corner's cotangent raised to POSITIVE_COT_FLOOR: positive
+ *     symmetric weights, for which Tutte's and Floater's theorems make the
+ *     map an embedding whenever the boundary is convex (a disk, a rectangle,
+ *     any polygon without reflex corners).
+ *  3. lambda runs through 1e-3, 1e-2, 0.1, 1; the first lambda (and the
+ *     cotan weights before the positive ones) that leaves no face bad by
+ *     repair.c's bound (area within the rounding error of its coordinates,
+ *     or flipped) is kept.
+ * The result is not conformal where the conformal map was crowded; the
+ * statistics say how far it is from it (QC per face) and the report says
+ * which lambda and weights it took.
+ */
+#ifndef CM_SPREAD_H
+#define CM_SPREAD_H
+#include "circlemap.h"
+
+typedef struct cm_spread_report {
+    double lambda;           /* uniform share of the kept boundary (0: nothing kept) */
+    int positive_weights;    /* 1: the floored cotan weights were needed */
+    int64_t bad_before;      /* faces bad in the given map */
+    int64_t bad_after;       /* faces bad in the best try (0 when kept) */
+    int tries;               /* harmonic solves done */
+} cm_spread_report;
+
+/* uv[2*nv] in/out over pos3[3*nv] and tri[3*nf]; loop[nloop] the boundary
+ * in order, corner[nv] (1: the vertex keeps its UV and ends a side; at
+ * least one on the loop); disk != 0: the sides are arcs of the circle
+ * through the loop's vertices about centre (cx, cy), else straight
+ * segments between their corners. uv changes only when a try leaves no
+ * face bad (rep->lambda > 0). Deterministic; allocates only temporaries.
+ * Errors: out of memory, a loop without a corner (internal). */
+cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
+                             const int32_t *loop, int32_t nloop, const uint8_t *corner, int disk,
+                             double cx, double cy, double *uv, cm_spread_report *rep,
+                             cm_error *err);
+#endif
