@@ -176,6 +176,8 @@ static const member ST_REPAIR[] = {
     {"spread_weights", 'w', "the interior's weights in the crowding fallback: cotan, or positive "
                             "(cotangents floored at 0.01, an embedding for a convex boundary); null: "
                             "not used"},
+    {"spread_corners_redrawn", 'b', "the crowding fallback redrew a polygon's corners (same turning angles, "
+                                    "side lengths from the 3D boundary) because the conformal ones were crowded"},
     {"spread_bad_before", 'i', "bad (flipped or collapsed) faces of the conformal map the fallback "
                                "replaced or could not replace; -1: not tried"},
 };

@@ -57,7 +57,7 @@ typedef struct cm_angle_report {
     int method;                 /* CM_ANGLE_METHOD_*: the one whose result this is */
     int active_set_iterations;  /* run by the active set (also when it fell back) */
     int factorizations;         /* numeric Cholesky factorizations, both methods */
-    int reused_factorizations;  /* active-set solves done by PCG with an earlier factor */
+    int reused_factorizations;  /* active-set iterations solved through an earlier factor (low-rank update) */
     int analyses;               /* symbolic analyses (new sparsity patterns) */
     int fallback;               /* CM_ANGLE_FALLBACK_* */
     double factor_nnz;          /* nonzeros of the last Cholesky factor */

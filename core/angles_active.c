@@ -66,22 +66,30 @@
  * larger and its factor much denser, for the few percent of edges that
  * ever become active.
  *
- * Reuse: after a small change of W (at most half the PCG budget) the new S
- * is solved by conjugate gradients preconditioned with the factor of the
- * old one: a low-rank change, so a few iterations, each one solve. The
- * budget is PCG_FIXED_BUDGET iterations (a factorization costs about 8-25
- * solves on these meshes; a measured ratio would make the output depend on
- * the machine's load, and outputs must be reproducible); when PCG does not reach
- * its tolerance within it, S is factored after all.
+ * Reuse: after a small change of W (at most LOWRANK_MAX_CHANGES members,
+ * the pattern kept) S differs from the last factored S0 in a few rows:
+ * S = S0 + E M E' with M of rank about 2 per change (a fixed corner
+ * changes one face's 3 x 3 block, a Delaunay row toggles between an
+ * identity row and its couplings). lowrank.h solves with S through S0's
+ * factor by the Woodbury identity: one blocked solve for the r columns of
+ * the change (r / 3 single solves, measured), then one solve per
+ * right-hand side. A factorization costs about 12 single solves on 1.45M
+ * faces (1.8 s against 0.15 s), so LOWRANK_MAX_RANK = 24 bounds the cost
+ * below a factorization's. The change is always taken against S0, so it
+ * accumulates over reused iterations until it outgrows the bounds; the
+ * iteration is then solved by a new factorization. (Replaced 2026-12-15:
+ * conjugate gradients preconditioned by S0's factor with a fixed budget
+ * of 10 iterations, which on 1.45M faces failed at 5 changes and then paid
+ * the 10 solves on top of the factorization.)
  *
  * Tolerances: an inequality outside W is violated when beyond its bound by
  * more than 1e-14 rad; a multiplier is of the wrong sign when below -1e-14
  * rad in the units of its corners (multiplier / (2w), with the largest
  * 1/(2w) among the corners it touches). Each solve is refined (up to 3
  * times with the same factor) until the equalities of W hold to 1e-14 rad;
- * above 1e-9 rad after that, W is inconsistent. PCG stops at a residual of
- * 5e-15 rad (the residual of S's rows is that of the equalities of W). The
- * residuals are reported as the interior point's (angles.c) and must meet
+ * above 1e-9 rad after that, W is inconsistent; an iteration solved by a
+ * low-rank update that stays above 1e-14 rad is solved again after a
+ * factorization. The residuals are reported as the interior point's (angles.c) and must meet
  * params->tolerance.
  * Giving up (CM_ERR_NOT_CONVERGED, rep->fallback says why): the iteration
  * cap min(50, max_iterations); oscillation or a working set seen before
@@ -92,8 +100,8 @@
  * pattern change reallocates (the pattern arrays and the cm_sparse).
  * Progress and cancellation: besides the report at the top of each
  * iteration, one iteration reports (and can be canceled) after building a
- * new pattern, before and after each factorization, before every solve and
- * at every PCG iteration after the first: on 1.45M faces one iteration
+ * new pattern, before and after each factorization or low-rank update and
+ * before every solve: on 1.45M faces one iteration
  * takes seconds, and a job's time limit must stop it within about one
  * factorization (CHOLMOD itself cannot be interrupted; the first one also
  * does the symbolic analysis). The reports change nothing else, so the
@@ -102,6 +110,7 @@
  */
 #include "angles.h"
 #include "error.h"
+#include "lowrank.h"
 #include "sparse.h"
 #include <math.h>
 #include <stdlib.h>
@@ -118,10 +127,9 @@
 #define EXPECTED_ITERATIONS 6.0  /* for the progress fraction only */
 #define PATTERN_SLACK 0.1        /* radians: edges this close to their bound join S's pattern */
 #define STALL_ITERATIONS 5       /* without a new least infeasible count: oscillation */
-#define PCG_TOL 5e-15            /* radians, max residual of S y = b */
-#define PCG_MAX_ITERATIONS 40
-#define PCG_FIXED_BUDGET 10      /* PCG iterations allowed before refactoring (about the
-                                    factor/solve cost ratio measured on the shared meshes) */
+#define LOWRANK_MAX_CHANGES 12   /* working-set changes for which a low-rank update is tried */
+#define LOWRANK_MAX_ROWS 400     /* rows of S a low-rank change may touch (dense M: m^2) */
+#define LOWRANK_MAX_RANK 24      /* its rank: r blocked solves of n doubles each */
 
 typedef struct as {
     const cm_tri *t;
@@ -147,10 +155,8 @@ typedef struct as {
     double *a, *y, *dy, *yf, *dyf, *bty, *dbty;  /* iterate, multipliers, B'y */
     double *rhs, *grow, *gface, *sf, *rsum;
     uint64_t hash, *hist;    /* working-set hash, one per iteration */
-    int reuse;               /* solve by PCG with the factor of an earlier S */
-    int pcg_iterations, pcg_failed, pcg_cap;
-    double t_factor, t_solve;  /* seconds of the last factorization, of the fastest solve */
-    double *pr, *pz, *pp, *psp;  /* n: PCG vectors */
+    double *val0;            /* S's values at its last factorization (S0) */
+    cm_lowrank *lr;          /* this iteration solves through S0's factor, or NULL */
     const cm_progress *progress; /* may be NULL */
     int it;                  /* current iteration, for the reports */
     double frac;             /* fraction of the last report */
@@ -172,11 +178,12 @@ static cm_status inner_tick(as *q, double sub, const char *where, cm_error *err)
 
 static void as_free(as *q)
 {
+    cm_lowrank_free(q->lr);
     cm_sparse_free(q->sp);
     void *p[] = {q->w, q->dd, q->hrow, q->hedge, q->edge_h, q->row_at_most, q->row_rhs, q->row_scale,
                  q->erow, q->pat_edge, q->fixed, q->ract, q->eact, q->redundant, q->colptr, q->rowidx,
                  q->diag, q->fslot_ptr, q->fslot, q->a, q->y, q->dy, q->yf, q->dyf, q->bty, q->dbty,
-                 q->rhs, q->grow, q->gface, q->sf, q->rsum, q->hist, q->pr, q->pz, q->pp, q->psp};
+                 q->rhs, q->grow, q->gface, q->sf, q->rsum, q->hist, q->val0};
     for (size_t i = 0; i < sizeof p / sizeof p[0]; i++) free(p[i]);
 }
 
@@ -303,6 +310,9 @@ static cm_status build_pattern(as *q, cm_error *err)
     free(fill);
     free(q->rowidx);
     q->rowidx = ri;
+    double *v0 = realloc(q->val0, ((size_t)nz + 1) * sizeof *v0);
+    if (!v0) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (angle QP pattern, %d entries)", (int)nz);
+    q->val0 = v0;
     cm_sparse_free(q->sp);
     q->sp = NULL;
     return cm_sparse_create(CM_SPARSE_SYMMETRIC_UPPER, n, n, cp, ri, &q->sp, err);
@@ -369,72 +379,6 @@ static double eq_residual(as *q, const double *x)
     return worst;
 }
 
-/* out = S x from the upper triangle in S's value array. */
-static void s_mul(const as *q, const double *x, double *out)
-{
-    const double *val = cm_sparse_values(q->sp);
-    memset(out, 0, (size_t)q->n * sizeof *out);
-    for (int32_t j = 0; j < q->n; j++) {
-        double xj = x[j], acc = 0.0;
-        for (int32_t p = q->colptr[j]; p < q->colptr[j + 1]; p++) {
-            int32_t i = q->rowidx[p];
-            acc += val[p] * x[i];
-            if (i != j) out[i] += val[p] * xj;
-        }
-        out[j] += acc;
-    }
-}
-
-/* S x = b by conjugate gradients preconditioned with the factor of an
- * earlier S (a few rows and faces differ: a low-rank change, so few
- * iterations). Stops at max |residual| <= PCG_TOL; *ok = 0 when that is
- * not reached in q->pcg_cap iterations. */
-static cm_status pcg(as *q, const double *b, double *x, int *ok, cm_error *err)
-{
-    int32_t n = q->n;
-    double *r = q->pr, *z = q->pz, *p = q->pp, *sp = q->psp;
-    cm_status st;
-    *ok = 0;
-    /* start: x as given when it is the previous iterate's y (it already
-     * solves every row away from the changes), else the preconditioned b */
-    if (x != q->y) {
-        if ((st = cm_sparse_solve(q->sp, b, x, err)) != CM_OK) return st;
-    } else {
-        for (int32_t i = 0; i < n; i++)
-            if (!row_active(q, i) || q->redundant[i]) x[i] = 0.0;
-    }
-    s_mul(q, x, sp);
-    double rz = 0.0, rmax = 0.0;
-    for (int32_t i = 0; i < n; i++) { r[i] = b[i] - sp[i]; rmax = fmax(rmax, fabs(r[i])); }
-    if (rmax <= PCG_TOL) { *ok = 1; return CM_OK; }
-    if ((st = cm_sparse_solve(q->sp, r, z, err)) != CM_OK) return st;
-    for (int32_t i = 0; i < n; i++) { p[i] = z[i]; rz += r[i] * z[i]; }
-    for (int k = 0; k < q->pcg_cap; k++) {
-        /* one solve with the factor per iteration: 0.2-0.5 s on 1.45M faces */
-        if (k > 0 && (st = inner_tick(q, 0.2, "PCG", err)) != CM_OK) return st;
-        q->pcg_iterations++;
-        s_mul(q, p, sp);
-        double psp = 0.0;
-        for (int32_t i = 0; i < n; i++) psp += p[i] * sp[i];
-        if (!(psp > 0.0)) return CM_OK;  /* not positive definite: refactor */
-        double al = rz / psp;
-        rmax = 0.0;
-        for (int32_t i = 0; i < n; i++) {
-            x[i] += al * p[i];
-            r[i] -= al * sp[i];
-            rmax = fmax(rmax, fabs(r[i]));
-        }
-        if (rmax <= PCG_TOL) { *ok = 1; return CM_OK; }
-        if ((st = cm_sparse_solve(q->sp, r, z, err)) != CM_OK) return st;
-        double rz1 = 0.0;
-        for (int32_t i = 0; i < n; i++) rz1 += r[i] * z[i];
-        double be = rz1 / rz;
-        rz = rz1;
-        for (int32_t i = 0; i < n; i++) p[i] = z[i] + be * p[i];
-    }
-    return CM_OK;
-}
-
 /* Solve (B D B') [ysol_R; ysol_f] = [grow; gface] through S (factored) and
  * give bt = B' ysol per corner. Rows outside W and redundant rows get 0. */
 static cm_status solve(as *q, double *ysol, double *yfs, double *bt, cm_error *err)
@@ -452,17 +396,9 @@ static cm_status solve(as *q, double *ysol, double *yfs, double *bt, cm_error *e
         if (q->redundant[r]) rhs[r] = 0.0;
     if (q->n > 0) {
         cm_status st;
-        if ((st = inner_tick(q, q->reuse ? 0.2 : 0.8, "solve", err)) != CM_OK) return st;
-        if (q->reuse) {
-            int ok;
-            if ((st = pcg(q, rhs, ysol, &ok, err)) != CM_OK) return st;
-            if (!ok) q->pcg_failed = 1;
-        } else {
-            double t0 = cm_now();
-            if ((st = cm_sparse_solve(q->sp, rhs, ysol, err)) != CM_OK) return st;
-            double el = cm_now() - t0;
-            if (q->t_solve == 0.0 || el < q->t_solve) q->t_solve = el;
-        }
+        if ((st = inner_tick(q, q->lr ? 0.2 : 0.8, "solve", err)) != CM_OK) return st;
+        st = q->lr ? cm_lowrank_solve(q->lr, rhs, ysol, err) : cm_sparse_solve(q->sp, rhs, ysol, err);
+        if (st != CM_OK) return st;
     }
     for (int32_t f = 0; f < q->nf; f++) {
         double acc = 0.0;
@@ -536,14 +472,10 @@ static cm_status setup(as *q, const uint8_t *kind, const double *target, int32_t
     q->rsum = xalloc(nvr, sizeof *q->rsum);
     q->redundant = calloc(cap ? cap : 1, 1);
     q->hist = xalloc(MAX_ITERATIONS + 1, sizeof *q->hist);
-    q->pr = xalloc(cap, sizeof *q->pr);
-    q->pz = xalloc(cap, sizeof *q->pz);
-    q->pp = xalloc(cap, sizeof *q->pp);
-    q->psp = xalloc(cap, sizeof *q->psp);
     if (!q->row_at_most || !q->row_rhs || !q->row_scale || !q->erow || !q->pat_edge || !q->fixed ||
         !q->ract || !q->eact || !q->colptr || !q->diag || !q->fslot_ptr || !q->a || !q->bty ||
         !q->dbty || !q->y || !q->dy || !q->rhs || !q->grow || !q->yf || !q->dyf || !q->gface ||
-        !q->sf || !q->rsum || !q->redundant || !q->hist || !q->pr || !q->pz || !q->pp || !q->psp)
+        !q->sf || !q->rsum || !q->redundant || !q->hist)
         goto nomem;
     for (int32_t v = 0; v < nv; v++) {
         int32_t r = vrow[v];
@@ -588,7 +520,7 @@ static cm_status solve_working_set(as *q, double *eq_res, cm_error *err)
     for (int32_t h = 0; h < q->nh; h++)
         if (!q->fixed[h]) q->a[h] -= q->dd[h] * q->bty[h];
     double res = eq_residual(q, q->a);
-    for (int pass = 0; pass < MAX_REFINE && res > REFINE_TOL && !q->pcg_failed; pass++) {
+    for (int pass = 0; pass < MAX_REFINE && res > REFINE_TOL; pass++) {
         if ((st = solve(q, q->dy, q->dyf, q->dbty, err)) != CM_OK) return st;
         for (int32_t r = 0; r < q->n; r++) q->y[r] += q->dy[r];
         for (int32_t f = 0; f < q->nf; f++) q->yf[f] += q->dyf[f];
@@ -814,12 +746,10 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
             st = cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled in the angle QP at iteration %d", it);
             goto out;
         }
-        /* a small change of W with the pattern kept: try the old factor
-         * as a preconditioner before paying for a new one */
-        /* A fixed budget, not one measured from timings: the result must not
-         * depend on how busy the machine is (outputs are bit-reproducible). */
-        q.pcg_cap = PCG_FIXED_BUDGET;
-        q.reuse = !grow_pattern && it > 0 && q.n > 0 && q.pcg_cap >= 4 && changes <= q.pcg_cap / 2;
+        /* a small change of W with the pattern kept: solve through the old
+         * factor by a low-rank update before paying for a new one */
+        int reuse = !grow_pattern && it > 0 && q.n > 0 && cm_sparse_has_factor(q.sp) &&
+                    changes <= LOWRANK_MAX_CHANGES;
         if (grow_pattern) {
             if ((st = build_pattern(&q, err)) != CM_OK) goto out;
             rep->analyses++;
@@ -831,26 +761,31 @@ cm_status cm_angles_active_set(const cm_tri *t, const double *alpha,
             goto out;
         }
         double eq_res = INFINITY;
-        if (q.reuse) {
-            q.pcg_failed = 0;
-            if ((st = solve_working_set(&q, &eq_res, err)) != CM_OK) goto out;
-            if (q.pcg_failed || eq_res > REFINE_TOL) eq_res = INFINITY;
-            else rep->reused_factorizations++;
-            q.reuse = 0;
-            q.pcg_failed = 0;
+        if (reuse) {
+            int32_t rank = 0;
+            if ((st = inner_tick(&q, 0.1, "before a low-rank update", err)) != CM_OK) goto out;
+            st = cm_lowrank_create(q.sp, q.n, q.colptr, q.rowidx, q.val0, cm_sparse_values(q.sp),
+                                   LOWRANK_MAX_ROWS, LOWRANK_MAX_RANK, &q.lr, &rank, err);
+            if (st != CM_OK) goto out;
+            if (q.lr) {
+                if ((st = solve_working_set(&q, &eq_res, err)) != CM_OK) goto out;
+                if (eq_res > REFINE_TOL) eq_res = INFINITY;   /* not accurate enough: factor */
+                else rep->reused_factorizations++;
+                cm_lowrank_free(q.lr);
+                q.lr = NULL;
+            }
         }
         if (eq_res == INFINITY) {
             if (q.n > 0) {
                 if ((st = inner_tick(&q, 0.4, "before a factorization", err)) != CM_OK) goto out;
                 rep->factorizations++;
-                double tf = cm_now();
                 st = cm_sparse_factor(q.sp, 0.0, err);
-                q.t_factor = cm_now() - tf;
                 if (st == CM_ERR_NOT_CONVERGED) {
                     st = give_up(rep, CM_ANGLE_FALLBACK_SINGULAR, err, "dependent working rows", it);
                     goto out;
                 }
                 if (st != CM_OK) goto out;
+                memcpy(q.val0, cm_sparse_values(q.sp), (size_t)q.colptr[q.n] * sizeof *q.val0);
                 rep->factor_nnz = cm_sparse_factor_nnz(q.sp);
                 if ((st = inner_tick(&q, 0.7, "after a factorization", err)) != CM_OK) goto out;
             }

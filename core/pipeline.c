@@ -634,16 +634,23 @@ static cm_status stage_spread(run *R, cm_error *err)
     cm_stats *st = &res->stats;
     int disk = R->opts.boundary == CM_BOUNDARY_DISK;
     uint8_t *corner = calloc((size_t)res->nv + 1, 1);
-    if (!corner) return NOMEM();
+    double *turning = disk ? NULL : calloc((size_t)res->nv + 1, sizeof *turning);
+    if (!corner || (!disk && !turning)) {
+        free(corner);
+        return NOMEM();
+    }
     for (int32_t i = 0; i < res->n_boundary; i++) {
         int32_t v = res->boundary_loop[i];
         corner[v] = disk ? v == R->plan->removed_vertex : fabs(R->plan->vrow_target[v] - M_PI) > 1e-12;
+        if (turning) turning[v] = M_PI - R->plan->vrow_target[v];
     }
     if (disk && R->plan->removed_vertex < 0 && res->n_boundary > 0) corner[res->boundary_loop[0]] = 1;
     cm_spread_report rep;
     cm_status s = cm_spread_boundary(R->pos_out, res->nv, res->tri, res->nf, res->boundary_loop,
-                                     res->n_boundary, corner, disk, 0.0, 0.0, res->uv, &rep, err);
+                                     res->n_boundary, corner, turning, disk, 0.0, 0.0, res->uv, &rep, err);
     free(corner);
+    free(turning);
+    st->spread_corners_redrawn = rep.corners_redrawn;
     st->spread_bad_before = rep.bad_before;
     st->spread_lambda = rep.lambda;
     st->spread_positive_weights = rep.positive_weights;

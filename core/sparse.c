@@ -153,6 +153,29 @@ cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *er
     return CM_OK;
 }
 
+cm_status cm_sparse_solve_many(cm_sparse *s, int32_t ncols, const double *B, double *X, cm_error *err)
+{
+    if (!s->factored) return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "sparse: solve before factor");
+    if (ncols <= 0) return CM_OK;
+    cholmod_dense b;   /* a view of the caller's B, which CHOLMOD only reads */
+    memset(&b, 0, sizeof b);
+    b.nrow = (size_t)s->dim;
+    b.ncol = (size_t)ncols;
+    b.nzmax = b.nrow * b.ncol;
+    b.d = b.nrow;
+    b.x = (void *)B;
+    b.xtype = CHOLMOD_REAL;
+    b.dtype = CHOLMOD_DOUBLE;
+    cholmod_dense *x = cholmod_solve(CHOLMOD_A, s->L, &b, &s->common);
+    if (!x)
+        return cm_fail(err, s->common.status == CHOLMOD_OUT_OF_MEMORY ? CM_ERR_NOMEM : CM_ERR_INTERNAL, 0, -1,
+                       "sparse: solve of %d columns failed (CHOLMOD status %d)", (int)ncols, s->common.status);
+    for (int32_t c = 0; c < ncols; c++)
+        memcpy(X + (size_t)c * s->dim, (double *)x->x + (size_t)c * x->d, (size_t)s->dim * sizeof(double));
+    cholmod_free_dense(&x, &s->common);
+    return CM_OK;
+}
+
 cm_status cm_sparse_solve_refined(cm_sparse *s, const double *b, double *x, double rtol,
                                   int max_refinements, double *res, int *ok, cm_error *err)
 {

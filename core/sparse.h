@@ -47,6 +47,12 @@ cm_status cm_sparse_factor(cm_sparse *s, double beta, cm_error *err);
  * (n_cols for symmetric, n_rows for AAT); x may alias b. */
 cm_status cm_sparse_solve(cm_sparse *s, const double *b, double *x, cm_error *err);
 
+/* The same for ncols right-hand sides at once, column-major (column c at
+ * B + c * dim): one pass over the factor for all of them, several times
+ * cheaper per column than single solves on large factors. X may alias B.
+ * Allocates CHOLMOD's result for the duration of the call. */
+cm_status cm_sparse_solve_many(cm_sparse *s, int32_t ncols, const double *B, double *X, cm_error *err);
+
 /* 1 if the last cm_sparse_factor succeeded (a solve may use its factor
  * after the values changed: a stale factor, e.g. as a preconditioner). */
 int cm_sparse_has_factor(const cm_sparse *s);

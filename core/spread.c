@@ -113,10 +113,78 @@ static void place_boundary(const double *uv0, const int32_t *loop, int32_t n, co
     }
 }
 
+/* The polygon redrawn with each side's length close to its 3D length: with
+ * the directions fixed by the turning angles (phi_{s+1} = phi_s + orient
+ * kappa at the corner between), the lengths L minimize
+ * sum_s ((L_s - A_s) / A_s)^2 subject to closure, sum_s L_s u_s = 0:
+ * L = A - D U' (U D U')^-1 U A with D = diag(A_s^2), a 2 x 2 solve. The
+ * first corner stays, the first side keeps its direction, the perimeter
+ * keeps the given polygon's. Writes the corners into uvc (a copy of uv);
+ * returns 0 (uvc untouched) when a side would shrink below a tenth of its
+ * share or the directions are degenerate. */
+static int redraw_corners(const double *pos3, const double *uv, const int32_t *loop, int32_t n,
+                          const int32_t *start, const int32_t *len, int32_t ns, const double *turning,
+                          int orient, double *uvc)
+{
+    if (ns < 3) return 0;
+    double *A = malloc((size_t)ns * sizeof *A), *ux = malloc((size_t)ns * sizeof *ux);
+    double *uy = malloc((size_t)ns * sizeof *uy);
+    int ok = A && ux && uy;
+    double perim = 0.0, m11 = 0, m12 = 0, m22 = 0, r1 = 0, r2 = 0, sumA = 0;
+    for (int32_t s = 0; s < ns && ok; s++) {
+        A[s] = 0.0;
+        for (int32_t j = 0; j < len[s]; j++) {
+            const double *p = pos3 + 3 * (size_t)loop[(start[s] + j) % n];
+            const double *q = pos3 + 3 * (size_t)loop[(start[s] + j + 1) % n];
+            A[s] += sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]));
+        }
+        sumA += A[s];
+        const double *a = uv + 2 * (size_t)loop[start[s]], *b = uv + 2 * (size_t)loop[(start[s] + len[s]) % n];
+        perim += hypot(b[0] - a[0], b[1] - a[1]);
+        double phi;
+        if (s == 0) phi = atan2(b[1] - a[1], b[0] - a[0]);
+        else phi = atan2(uy[s - 1], ux[s - 1]) + orient * turning[loop[start[s]]];
+        ux[s] = cos(phi);
+        uy[s] = sin(phi);
+        double d = A[s] * A[s];
+        m11 += d * ux[s] * ux[s];
+        m12 += d * ux[s] * uy[s];
+        m22 += d * uy[s] * uy[s];
+        r1 += A[s] * ux[s];
+        r2 += A[s] * uy[s];
+        ok = A[s] > 0;
+    }
+    double det = m11 * m22 - m12 * m12;
+    ok = ok && det > 1e-12 * (m11 + m22) * (m11 + m22) && perim > 0;
+    if (ok) {
+        double mu1 = -(m22 * r1 - m12 * r2) / det, mu2 = -(m11 * r2 - m12 * r1) / det, sumL = 0.0;
+        for (int32_t s = 0; s < ns && ok; s++) {
+            double L = A[s] + A[s] * A[s] * (mu1 * ux[s] + mu2 * uy[s]);
+            ok = L > 0.1 * A[s];
+            A[s] = L;   /* A now holds the lengths L */
+            sumL += L;
+        }
+        if (ok) {
+            double c = perim / sumL, x = uv[2 * (size_t)loop[start[0]]], y = uv[2 * (size_t)loop[start[0]] + 1];
+            for (int32_t s = 1; s < ns; s++) {
+                x += c * A[s - 1] * ux[s - 1];
+                y += c * A[s - 1] * uy[s - 1];
+                uvc[2 * (size_t)loop[start[s]]] = x;
+                uvc[2 * (size_t)loop[start[s]] + 1] = y;
+            }
+        }
+    }
+    (void)sumA;
+    free(A);
+    free(ux);
+    free(uy);
+    return ok;
+}
+
 cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
-                             const int32_t *loop, int32_t nloop, const uint8_t *corner, int disk,
-                             double cx, double cy, double *uv, cm_spread_report *rep,
-                             cm_error *err)
+                             const int32_t *loop, int32_t nloop, const uint8_t *corner,
+                             const double *turning, int disk, double cx, double cy, double *uv,
+                             cm_spread_report *rep, cm_error *err)
 {
     memset(rep, 0, sizeof *rep);
     rep->bad_before = rep->bad_after = -1;
@@ -130,20 +198,26 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
     uint8_t *fixed = calloc((size_t)nv + 1, 1);
     double *step = malloc((size_t)nloop * sizeof *step), *arc = malloc((size_t)nloop * sizeof *arc);
     double *uvt = malloc(2 * (size_t)nv * sizeof *uvt), *best = malloc(2 * (size_t)nv * sizeof *best);
+    double *uvc = malloc(2 * (size_t)nv * sizeof *uvc);
     double *qc = malloc(((size_t)nf + 1) * sizeof *qc);
     int32_t *start = malloc((size_t)nloop * sizeof *start), *len = malloc((size_t)nloop * sizeof *len);
     double best_mean = INFINITY;
-    if (!fixed || !step || !arc || !uvt || !best || !qc || !start || !len) {
+    if (!fixed || !step || !arc || !uvt || !best || !qc || !start || !len || !uvc) {
         st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (boundary spread, %d vertices)", (int)nv);
         goto out;
     }
     for (int32_t k = 0; k < nloop; k++) fixed[loop[k]] = 1;
-    double area2 = 0.0;   /* the loop's orientation in the UV plane */
-    for (int32_t k = 0; k < nloop; k++) {
-        const double *p = uv + 2 * (size_t)loop[k], *q = uv + 2 * (size_t)loop[(k + 1) % nloop];
-        area2 += (p[0] - cx) * (q[1] - cy) - (q[0] - cx) * (p[1] - cy);
+    /* The loop has the interior on its left, so it runs counter-clockwise
+     * where the faces are positively oriented: the majority by count (the
+     * loop's own signed area can have either sign when the crowded map
+     * folds its boundary, measured on a 60 x 3 strip's disk). */
+    int64_t positive = 0, negative = 0;
+    for (int32_t f = 0; f < nf; f++) {
+        double a = cm_uv_signed_area(uv, tri[3 * f], tri[3 * f + 1], tri[3 * f + 2]);
+        positive += a > 0;
+        negative += a < 0;
     }
-    int orient = area2 < 0 ? -1 : 1;
+    int orient = negative > positive ? -1 : 1;
     double tau = cm_uv_bad_tau(uv, tri, nf);
     rep->bad_before = 0;
     for (int32_t f = 0; f < nf; f++) rep->bad_before += cm_uv_face_bad(uv, tri + 3 * (size_t)f, tau);
@@ -154,15 +228,22 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
      * the boundary but stretches the crowded arcs' neighbourhoods
      * anisotropically (measured, QC mean: bunny-bottomcut's disk 483 at
      * 1e-3), so the valid try with the least QC mean is kept */
+    /* polygons: also with the corners redrawn (the conformal map's
+     * corners can be crowded themselves, leaving whole sides below
+     * rounding whatever their vertices do) */
+    memcpy(uvc, uv, 2 * (size_t)nv * sizeof *uvc);
+    int shapes = !disk && turning && redraw_corners(pos3, uv, loop, nloop, start, len, ns, turning, orient, uvc) ? 2 : 1;
+    for (int shape = 0; shape < shapes; shape++)
     for (size_t li = 0; li < N_LAMBDAS; li++) {
+        const double *base = shape ? uvc : uv;
         for (int w = 0; w < 2; w++) {
             if (!hc[w]) {
                 st = cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, w ? POSITIVE_COT_FLOOR : -INFINITY,
                                                 &hc[w], err);
                 if (st != CM_OK) goto out;
             }
-            memcpy(uvt, uv, 2 * (size_t)nv * sizeof *uvt);
-            place_boundary(uv, loop, nloop, start, len, ns, disk, cx, cy, orient, step, arc, LAMBDAS[li], uvt);
+            memcpy(uvt, base, 2 * (size_t)nv * sizeof *uvt);
+            place_boundary(base, loop, nloop, start, len, ns, disk, cx, cy, orient, step, arc, LAMBDAS[li], uvt);
             cm_harmonic_report hr;
             if ((st = cm_harmonic_apply(hc[w], tri, nf, uvt, &hr, err)) != CM_OK) goto out;
             rep->tries++;
@@ -177,6 +258,7 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
                 memcpy(best, uvt, 2 * (size_t)nv * sizeof *best);
                 rep->lambda = LAMBDAS[li];
                 rep->positive_weights = w;
+                rep->corners_redrawn = shape;
             }
             break;   /* the cotan weights were valid: the positive ones are not needed */
         }
@@ -193,6 +275,7 @@ out:
     free(arc);
     free(uvt);
     free(best);
+    free(uvc);
     free(qc);
     free(start);
     free(len);

@@ -21,10 +21,14 @@
  *     symmetric weights, for which Tutte's and Floater's theorems make the
  *     map an embedding whenever the boundary is convex (a disk, a rectangle,
  *     any polygon without reflex corners).
- *  3. lambda runs through 1e-3, 1e-2, 0.1, 1; the first lambda (and the
- *     cotan weights before the positive ones) that leaves no face bad by
+ *  3. lambda runs through 1e-3, 0.01, 0.03, 0.1, 0.3, 1 (the cotan weights
+ *     before the positive ones); of the tries that leave no face bad by
  *     repair.c's bound (area within the rounding error of its coordinates,
- *     or flipped) is kept.
+ *     or flipped) the one with the least QC mean is kept.
+ *  4. A polygon (rectangle) is tried as it is and redrawn: its corners can
+ *     be crowded too (whole sides below rounding), so the same turning
+ *     angles with side lengths from the 3D boundary (least squares under
+ *     closure) give a second shape for the same ladder.
  * The result is not conformal where the conformal map was crowded; the
  * statistics say how far it is from it (QC per face) and the report says
  * which lambda and weights it took.
@@ -36,20 +40,24 @@
 typedef struct cm_spread_report {
     double lambda;           /* uniform share of the kept boundary (0: nothing kept) */
     int positive_weights;    /* 1: the floored cotan weights were needed */
+    int corners_redrawn;     /* 1: a polygon's corners were moved (side lengths by arc length) */
     int64_t bad_before;      /* faces bad in the given map */
     int64_t bad_after;       /* faces bad in the best try (0 when kept) */
     int tries;               /* harmonic solves done */
 } cm_spread_report;
 
 /* uv[2*nv] in/out over pos3[3*nv] and tri[3*nf]; loop[nloop] the boundary
- * in order, corner[nv] (1: the vertex keeps its UV and ends a side; at
- * least one on the loop); disk != 0: the sides are arcs of the circle
- * through the loop's vertices about centre (cx, cy), else straight
- * segments between their corners. uv changes only when a try leaves no
+ * in order, corner[nv] (1: the vertex ends a side; at least one on the
+ * loop); disk != 0: the sides are arcs of the circle through the loop's
+ * vertices about centre (cx, cy) and the corners keep their UVs, else
+ * straight segments between their corners, and with turning[nv] (radians
+ * at the corners; NULL: the corners stay) the polygon is also tried
+ * redrawn with the same turning angles and side lengths as close to the
+ * 3D lengths of the sides as closure allows (the first corner held). uv changes only when a try leaves no
  * face bad (rep->lambda > 0). Deterministic; allocates only temporaries.
  * Errors: out of memory, a loop without a corner (internal). */
 cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
-                             const int32_t *loop, int32_t nloop, const uint8_t *corner, int disk,
-                             double cx, double cy, double *uv, cm_spread_report *rep,
-                             cm_error *err);
+                             const int32_t *loop, int32_t nloop, const uint8_t *corner,
+                             const double *turning, int disk, double cx, double cy, double *uv,
+                             cm_spread_report *rep, cm_error *err);
 #endif

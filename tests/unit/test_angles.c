@@ -323,7 +323,7 @@ static void compare_methods(const char *name, const cm_tri *t, const double *alp
     CHECK_EQ_INT(cm_angles_solve(t, alpha, kind, target, &prm, NULL, a0, th, &r0, &err), CM_OK);
     CHECK_EQ_INT(r0.method, CM_ANGLE_METHOD_ACTIVE_SET);
     CHECK_EQ_INT(r0.fallback, CM_ANGLE_FALLBACK_NONE);
-    /* each iteration is one factorization or one PCG solve with an old one */
+    /* each iteration is one factorization or a low-rank update of an old one */
     CHECK_EQ_INT(r0.factorizations + r0.reused_factorizations, r0.active_set_iterations);
     double dmax = 0;
     for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(a1[h] - a2[h]));
@@ -338,7 +338,7 @@ static void compare_methods(const char *name, const cm_tri *t, const double *alp
     CHECK_EQ_INT(r1.active_boundary, r2.active_boundary);
     for (int32_t h = 0; h < nh; h++) dmax = fmax(dmax, fabs(a0[h] - a1[h]));
     CHECK_LE(dmax, 1e-9);
-    printf("  %s: active set %d iterations (%d factorizations, %d by PCG, %d analyses), interior point %d; "
+    printf("  %s: active set %d iterations (%d factorizations, %d by low-rank update, %d analyses), interior point %d; "
            "max |a_as - a_ipm| %.2e, objectives %.15g vs %.15g\n", name, r1.iterations, r1.factorizations,
            r1.reused_factorizations, r1.analyses, r2.iterations, dmax, r1.objective, r2.objective);
     free(a1); free(a2); free(a0); free(th);
@@ -635,8 +635,8 @@ static void cancel_every_tick(const char *name, const cm_tri *t, const double *a
     int n = log.calls;
     CHECK(r0.iterations >= 2);
     CHECK(n >= per_iteration * r0.iterations + 2 * r0.factorizations);
-    if (force == CM_ANGLE_FORCE_ACTIVE_SET) CHECK(r0.reused_factorizations >= 1); /* PCG's reports too */
-    printf("%s (%d faces): %d iterations, %d factorizations, %d by PCG, %d progress reports "
+    if (force == CM_ANGLE_FORCE_ACTIVE_SET) CHECK(r0.reused_factorizations >= 1); /* the low-rank update's reports too */
+    printf("%s (%d faces): %d iterations, %d factorizations, %d by low-rank update, %d progress reports "
            "(%.1f per iteration)\n", name, (int)t->nf, r0.iterations, r0.factorizations,
            r0.reused_factorizations, n, (double)n / r0.iterations);
 
@@ -672,10 +672,11 @@ static void cancel_every_tick(const char *name, const cm_tri *t, const double *a
 /* Cancellation inside an iteration: on large meshes one iteration of
  * either method takes seconds (a factorization and several solves), so both
  * also report around each factorization and before each solve (the active
- * set also per PCG iteration). The reports are structural (the same count
- * per step whatever the size), so a small mesh shows them: a 24 x 24 grid
- * on a sphere (1058 faces) where the active set solves its second
- * iteration by PCG and the interior point takes ~10 iterations. */
+ * set also before a low-rank update). The reports are structural (the same
+ * count per step whatever the size), so a small mesh shows them: a 24 x 24
+ * grid on a sphere (1058 faces) where the active set solves its second
+ * iteration by a low-rank update and the interior point takes ~10
+ * iterations. */
 static void test_cancel_inner(void)
 {
     enum { N = 24 };

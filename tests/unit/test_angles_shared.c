@@ -81,7 +81,7 @@ static void solve_and_check(const char *name, const cm_tri *t, int unweighted, i
     CHECK_EQ_INT(st, CM_OK);
     if (st != CM_OK) fprintf(stderr, "  %s\n", err.message);
     if (must_active) CHECK_EQ_INT(rep.method, CM_ANGLE_METHOD_ACTIVE_SET);
-    printf("%s %s: %s, %d iterations (active set %d, fallback reason %d), %d factorizations + %d by PCG, "
+    printf("%s %s: %s, %d iterations (active set %d, fallback reason %d), %d factorizations + %d by low-rank update, "
            "%d analyses, factor nnz %.3g; %.3f s, objective %.10g\n"
            "  primal %.2e rad, dual %.2e rad, gap %.2e rad^2; active positivity %lld, Delaunay %lld, "
            "boundary %lld; min angle %.4g, theta [%.4g, %.4g]\n",

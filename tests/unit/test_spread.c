@@ -4,8 +4,9 @@
  * behind them: the shape of a conformal map crowded below double precision)
  * come back valid, with the boundary on the same circle or the same sides
  * in the same cyclic order, the held vertices bit for bit, deterministically;
- * a valid map is kept with the least lambda that keeps it best; a loop
- * without a held vertex is refused. */
+ * a rectangle thinner than rounding is redrawn from the turning angles and
+ * the sides' 3D lengths (and is not rescued without them); a valid map
+ * stays valid; a loop without a held vertex is refused. */
 #include "spread.h"
 #include "distortion.h"
 #include "testlib.h"
@@ -103,7 +104,7 @@ static void test_disk(void)
     memcpy(uv2, m.uv, 2 * sizeof(double) * (size_t)m.nv);
     cm_spread_report rep;
     cm_error err;
-    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, 1, 0, 0, m.uv,
+    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 1, 0, 0, m.uv,
                                      &rep, &err);
     CHECK_EQ_INT(s, CM_OK);
     printf("spread disk: lambda %g, %s weights, %d tries, bad %lld -> %lld\n", rep.lambda,
@@ -128,7 +129,7 @@ static void test_disk(void)
     CHECK_LE(fabs(turn - 2 * M_PI), 1e-9);
     /* deterministic */
     cm_spread_report rep2;
-    s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, 1, 0, 0, uv2, &rep2, &err);
+    s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 1, 0, 0, uv2, &rep2, &err);
     CHECK_EQ_INT(s, CM_OK);
     CHECK(memcmp(uv2, m.uv, 2 * sizeof(double) * (size_t)m.nv) == 0);
     free(uv2);
@@ -195,7 +196,7 @@ static void test_square(void)
     }
     cm_spread_report rep;
     cm_error err;
-    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, 0, 0, 0, m.uv,
+    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 0, 0, 0, m.uv,
                                      &rep, &err);
     CHECK_EQ_INT(s, CM_OK);
     printf("spread square: lambda %g, %s weights, bad %lld -> %lld\n", rep.lambda,
@@ -221,6 +222,55 @@ static void test_square(void)
     free_mesh(&m);
 }
 
+/* A square whose map is a rectangle thinner than rounding (every face
+ * collapsed, the corners themselves crowded): kept corners cannot help, the
+ * redrawn polygon (turning 90 degrees at each corner, sides by their 3D
+ * lengths) gives the square back: QC 1, the first corner held. Without the
+ * turning angles the corners stay and nothing valid is found. */
+static void test_redrawn_corners(void)
+{
+    int n = 9;
+    mesh m = square(n);
+    for (int32_t v = 0; v < m.nv; v++) {
+        m.uv[2 * v] = 1e-17 * m.pos[3 * v];
+        m.uv[2 * v + 1] = m.pos[3 * v + 1];
+    }
+    uint8_t *corner = calloc((size_t)m.nv, 1);
+    double *turning = calloc((size_t)m.nv, sizeof(double));
+    int32_t corners[4] = {0, n - 1, n * n - 1, (n - 1) * n};
+    for (int c = 0; c < 4; c++) {
+        corner[corners[c]] = 1;
+        turning[corners[c]] = M_PI / 2;
+    }
+    double *kept = malloc(2 * sizeof(double) * (size_t)m.nv);
+    memcpy(kept, m.uv, 2 * sizeof(double) * (size_t)m.nv);
+    cm_spread_report rep;
+    cm_error err;
+    CHECK_EQ_INT(cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 0, 0, 0, kept,
+                                    &rep, &err), CM_OK);
+    CHECK(rep.lambda == 0);   /* nothing valid with the corners where they are */
+    CHECK(rep.bad_after > 0);
+    CHECK_EQ_INT(cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, turning, 0, 0, 0, m.uv,
+                                    &rep, &err), CM_OK);
+    printf("spread redrawn: lambda %g, corners redrawn %d, bad %lld -> %lld\n", rep.lambda, rep.corners_redrawn,
+           (long long)rep.bad_before, (long long)rep.bad_after);
+    CHECK(rep.lambda > 0);
+    CHECK_EQ_INT(rep.corners_redrawn, 1);
+    CHECK_EQ_INT(rep.bad_before, m.nf);
+    CHECK_EQ_INT(bad_faces(&m, m.uv), 0);
+    CHECK(m.uv[0] == 0.0 && m.uv[1] == 0.0);
+    /* the square again, up to the scale (perimeter kept: 2 (n - 1) (1 + 1e-17)) */
+    double scale = m.uv[2 * corners[2] + 1] / (n - 1), e = 0;
+    for (int32_t v = 0; v < m.nv; v++)
+        e = fmax(e, hypot(m.uv[2 * v] - scale * m.pos[3 * v], m.uv[2 * v + 1] - scale * m.pos[3 * v + 1]));
+    CHECK_LE(fabs(scale - 0.5), 1e-12);
+    CHECK_LE(e, 1e-12);
+    free(kept);
+    free(turning);
+    free(corner);
+    free_mesh(&m);
+}
+
 /* A valid map stays valid: on the polar disk the identity's boundary is
  * uniform in angle and in arc length alike, so every try reproduces the
  * identity (the cotan Laplacian is exact on linear functions) to rounding. */
@@ -235,7 +285,7 @@ static void test_valid_kept(void)
     corner[m.loop[0]] = 1;
     cm_spread_report rep;
     cm_error err;
-    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, 1, 0, 0, m.uv,
+    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 1, 0, 0, m.uv,
                                      &rep, &err);
     CHECK_EQ_INT(s, CM_OK);
     CHECK_EQ_INT(rep.bad_before, 0);
@@ -256,7 +306,7 @@ static void test_no_corner(void)
     uint8_t *corner = calloc((size_t)m.nv, 1);
     cm_spread_report rep;
     cm_error err;
-    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, 1, 0, 0, m.uv,
+    cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 1, 0, 0, m.uv,
                                      &rep, &err);
     CHECK_EQ_INT(s, CM_ERR_INTERNAL);
     CHECK(strstr(err.message, "corner") != NULL);
@@ -268,6 +318,7 @@ int main(void)
 {
     test_disk();
     test_square();
+    test_redrawn_corners();
     test_valid_kept();
     test_no_corner();
     return cm_test_finish("spread");
