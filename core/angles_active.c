@@ -96,8 +96,10 @@
  * (CM_ANGLE_FALLBACK_CYCLE); a factorization that is not positive definite
  * or an inconsistent W (dependent rows; infeasible data usually shows this
  * way); residuals above the tolerance.
- * Memory: O(nf) arrays allocated before the loop; inside it only a
- * pattern change reallocates (the pattern arrays and the cm_sparse).
+ * Memory: O(nf) arrays allocated before the loop; inside it a pattern
+ * change reallocates (the pattern arrays, S0's values and the cm_sparse)
+ * and a reused iteration holds its low-rank update (n x r doubles, r <=
+ * LOWRANK_MAX_RANK: 167 MB at 1.45M faces, below the factor it saves).
  * Progress and cancellation: besides the report at the top of each
  * iteration, one iteration reports (and can be canceled) after building a
  * new pattern, before and after each factorization or low-rank update and

@@ -26,13 +26,12 @@
 #include "newton.h"
 #include "progress.h"
 #include "repair.h"
-#include "spread.h"
 #include "result.h"
+#include "spread.h"
 #include "topology.h"
 #include "tri.h"
 #include <math.h>
 #include <pthread.h>
-#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -794,9 +793,7 @@ cm_status cm_parameterize(const cm_mesh *mesh, const cm_options *opts,
     if ((st->flipped_faces > 0 || st->collapsed_faces > 0) && !R.opts.keep_folded) {
         double lo = INFINITY, hi = -INFINITY;
         for (int32_t f = 0; f < R.t->nf; f++) { lo = fmin(lo, R.rho[f]); hi = fmax(hi, R.rho[f]); }
-        char spread[96] = "";
-        if (st->spread_bad_before >= 0)
-            snprintf(spread, sizeof spread, " and boundary spreading (its best try left faces bad)");
+        const char *spread = st->spread_bad_before >= 0 ? " and boundary spreading (its best try left faces bad)" : "";
         s = cm_fail(err, CM_ERR_FOLDED, 0, -1,
                     "the %s map folds or crowds: %lld flipped faces and %lld faces smaller than "
                     "the rounding error of their UV coordinates (collapsed) of %lld remain after "

@@ -130,7 +130,7 @@ static int redraw_corners(const double *pos3, const double *uv, const int32_t *l
     double *A = malloc((size_t)ns * sizeof *A), *ux = malloc((size_t)ns * sizeof *ux);
     double *uy = malloc((size_t)ns * sizeof *uy);
     int ok = A && ux && uy;
-    double perim = 0.0, m11 = 0, m12 = 0, m22 = 0, r1 = 0, r2 = 0, sumA = 0;
+    double perim = 0.0, m11 = 0, m12 = 0, m22 = 0, r1 = 0, r2 = 0;
     for (int32_t s = 0; s < ns && ok; s++) {
         A[s] = 0.0;
         for (int32_t j = 0; j < len[s]; j++) {
@@ -138,7 +138,6 @@ static int redraw_corners(const double *pos3, const double *uv, const int32_t *l
             const double *q = pos3 + 3 * (size_t)loop[(start[s] + j + 1) % n];
             A[s] += sqrt((q[0] - p[0]) * (q[0] - p[0]) + (q[1] - p[1]) * (q[1] - p[1]) + (q[2] - p[2]) * (q[2] - p[2]));
         }
-        sumA += A[s];
         const double *a = uv + 2 * (size_t)loop[start[s]], *b = uv + 2 * (size_t)loop[(start[s] + len[s]) % n];
         perim += hypot(b[0] - a[0], b[1] - a[1]);
         double phi;
@@ -174,7 +173,6 @@ static int redraw_corners(const double *pos3, const double *uv, const int32_t *l
             }
         }
     }
-    (void)sumA;
     free(A);
     free(ux);
     free(uy);
