@@ -130,7 +130,9 @@
 #define PATTERN_SLACK 0.1        /* radians: edges this close to their bound join S's pattern */
 #define STALL_ITERATIONS 5       /* without a new least infeasible count: oscillation */
 #define LOWRANK_MAX_CHANGES 12   /* working-set changes for which a low-rank update is tried */
-#define LOWRANK_MAX_ROWS 400     /* rows of S a low-rank change may touch (dense M: m^2) */
+#define LOWRANK_MAX_ROWS 160     /* rows of S a low-rank change may touch: Jacobi on the dense
+                                    m x m M costs ~6 m^3 per sweep (measured m = 2-3 per change,
+                                    6-48 on the shared meshes and camelhead x64) */
 #define LOWRANK_MAX_RANK 24      /* its rank: r blocked solves of n doubles each */
 
 typedef struct as {
