@@ -273,7 +273,7 @@ typedef struct cm_stats {
     int64_t flipped_before_repair;
     int64_t repaired_vertices;
     /* crowding fallback (spread.h), prescribed boundaries */
-    double spread_lambda;               /* uniform share given to the boundary (0: not used) */
+    double spread_lambda;               /* arc-length share mixed into the boundary (0: not used) */
     int spread_positive_weights;        /* 1: the interior needed positive weights */
     int spread_corners_redrawn;         /* 1: polygon corners moved (side lengths by 3D arc length) */
     int64_t spread_bad_before;          /* bad faces of the conformal map it replaced (-1: not tried) */

@@ -72,7 +72,7 @@ static void side_steps(const double *uv, const int32_t *loop, int32_t n, const i
 }
 
 /* arc[k]: the 3D length of boundary edge k as a share of its side's, the
- * uniform parameter the spread mixes in. */
+ * arc-length parameter the spread mixes in. */
 static void side_arcs(const double *pos3, const int32_t *loop, int32_t n, const int32_t *start,
                       const int32_t *len, int32_t ns, double *arc)
 {

@@ -11,16 +11,19 @@
  *     but each side (the run between two corners; the disk's whole circle,
  *     one vertex held) is reparameterized: with s the conformal map's
  *     parameter along it (angle, or length along the straight side; steps
- *     that rounding made negative count as 0) and u the uniform one (by
- *     vertex count), the new parameter is (1 - lambda) s + lambda u, so
- *     every boundary edge gets at least lambda times its uniform share and
- *     the uncrowded arcs keep their conformal proportions.
+ *     that rounding made negative count as 0) and u the 3D arc length
+ *     along the side (both as fractions of the side), the new parameter is
+ *     (1 - lambda) s + lambda u, so every boundary edge gets at least
+ *     lambda times its arc-length share and for small lambda the uncrowded
+ *     arcs keep their conformal proportions.
  *  2. The interior vertices are the cotan-harmonic extension on the input's
  *     faces (harmonic.h); where negative cotan weights fold it, the same
  *     with every corner's cotangent raised to POSITIVE_COT_FLOOR: positive
  *     symmetric weights, for which Tutte's and Floater's theorems make the
- *     map an embedding whenever the boundary is convex (a disk, a rectangle,
- *     any polygon without reflex corners).
+ *     map an embedding whenever the boundary is strictly convex (a disk);
+ *     on a polygon's straight sides only if no interior vertex has all its
+ *     neighbours on one side (a one-cell-wide finger along a side stays
+ *     degenerate: a planar comb's rectangle is refused).
  *  3. lambda runs through 1e-3, 0.01, 0.03, 0.1, 0.3, 1 (the cotan weights
  *     before the positive ones); of the tries that leave no face bad by
  *     repair.c's bound (area within the rounding error of its coordinates,
@@ -38,7 +41,7 @@
 #include "circlemap.h"
 
 typedef struct cm_spread_report {
-    double lambda;           /* uniform share of the kept boundary (0: nothing kept) */
+    double lambda;           /* arc-length share of the kept boundary (0: nothing kept) */
     int positive_weights;    /* 1: the floored cotan weights were needed */
     int corners_redrawn;     /* 1: a polygon's corners were moved (side lengths by arc length) */
     int64_t bad_before;      /* faces bad in the given map */
