@@ -531,10 +531,11 @@ static double mixed_weight(double phi, const cm_edge_consts *c)
     return 2.0 * sin(phi) * sin(c->theta + phi) / c->sin_theta;
 }
 
-static double x_of_phi(double phi, double theta, double sin_theta)
+/* h2 = 2 sin^2(theta / 2), cm_edge_consts' h2 (precomputed: one sine less
+ * per edge and evaluation, the same bits). */
+static double x_of_phi(double phi, double sin_theta, double h2)
 {
-    double s = sin(0.5 * theta);
-    return log1p(sin_theta / tan(phi) - 2.0 * s * s);
+    return log1p(sin_theta / tan(phi) - h2);
 }
 
 /* G per variable, R per edge, the merit M (returned) and the largest of
@@ -554,7 +555,7 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
         int32_t k = w->ek[e], l = w->el[e];
         const cm_edge_consts *c = &w->ec[e];
         double p = phi[e];
-        R[e] = (rho[k] - rho[l]) - x_of_phi(p, c->theta, c->sin_theta);
+        R[e] = (rho[k] - rho[l]) - x_of_phi(p, c->sin_theta, c->h2);
         double r = R[e] / c->theta;
         M += r * r;
         wr = fmax(wr, fabs(r));
@@ -754,7 +755,7 @@ static void relax_merged(work *w, const cm_tri *t, const double *theta, const in
             double phi = 0.25 * (ak - al + 2.0 * eps);
             /* keep phi inside (0, pi - theta), where f is invertible */
             phi = fmin(fmax(phi, 1e-3 * eps), (1.0 - 1e-3) * eps);
-            double xn = x_of_phi(phi, th, sin(th)), dx = xn - x;
+            double hh = sin(0.5 * th), xn = x_of_phi(phi, sin(th), 2.0 * hh * hh), dx = xn - x;
             if (w->var[k] < 0) rho[l] -= dx;
             else if (w->var[l] < 0) rho[k] += dx;
             else { rho[k] += 0.5 * dx; rho[l] -= 0.5 * dx; }
@@ -790,7 +791,7 @@ static cm_status sine_start(work *w, const cm_tri *t, const double *ang, double 
         int32_t a = w->var[w->ek[e]], c = w->var[w->el[e]];
         const cm_edge_consts *ce = &w->ec[e];
         double ph = phi_e[e] = phi_inside(ang[h], ce);
-        double x = x_of_phi(ph, ce->theta, ce->sin_theta), we = mixed_weight(ph, ce);
+        double x = x_of_phi(ph, ce->sin_theta, ce->h2), we = mixed_weight(ph, ce);
         hessian_add(w, vals, e, a, c, we);
         if (a != c) { /* else both fixed */
             if (a >= 0) b[a] += we * (x + (c < 0 ? rho0 : 0.0));
