@@ -80,6 +80,27 @@ int cm_uv_face_bad(const double *uv, const int32_t *t, double tau)
     return !(cm_uv_signed_area(uv, t[0], t[1], t[2]) > tau * cm_uv_perimeter(uv, t[0], t[1], t[2]));
 }
 
+int64_t cm_uv_count_bad(const double *uv, const int32_t *tri, int32_t nf)
+{
+    double tau = cm_uv_bad_tau(uv, tri, nf);
+    int64_t n = 0;
+    for (int32_t f = 0; f < nf; f++) n += cm_uv_face_bad(uv, tri + 3 * (size_t)f, tau);
+    return n;
+}
+
+int cm_uv_orientation(const double *uv, const int32_t *tri, int32_t nf)
+{
+    int64_t pos = 0, neg = 0;
+    double area = 0;
+    for (int32_t f = 0; f < nf; f++) {
+        double a = cm_uv_signed_area(uv, tri[3 * f], tri[3 * f + 1], tri[3 * f + 2]);
+        pos += a > 0;
+        neg += a < 0;
+        area += a;
+    }
+    return neg > pos || (neg == pos && area < 0) ? -1 : 1;
+}
+
 double cm_uv_perimeter(const double *uv, int32_t a, int32_t b, int32_t c)
 {
     const double *u0 = uv + 2 * (size_t)a, *u1 = uv + 2 * (size_t)b, *u2 = uv + 2 * (size_t)c;

@@ -33,6 +33,14 @@ int64_t cm_boundary_self_intersections(const double *uv, const int32_t *loop, in
 #define CM_BAD_FACTOR 2.0
 double cm_uv_bad_tau(const double *uv, const int32_t *tri, int32_t nf);
 int cm_uv_face_bad(const double *uv, const int32_t *t, double tau);
+/* The number of bad faces among tri[3*nf], with their own tau. */
+int64_t cm_uv_count_bad(const double *uv, const int32_t *tri, int32_t nf);
+
+/* +1 when the faces tri[3*nf] are mostly positively oriented in uv, -1
+ * when mostly negatively: by count, not by summed area, which a few huge
+ * faces can dominate (the disk's faces at its removed vertex on a crowded
+ * map); a tie goes to the sign of the summed area (+1 if 0). */
+int cm_uv_orientation(const double *uv, const int32_t *tri, int32_t nf);
 
 /* Signed area of UV triangle (a,b,c). */
 double cm_uv_signed_area(const double *uv, int32_t a, int32_t b, int32_t c);

@@ -30,15 +30,6 @@
 #define REFINE_TOL 1e-12
 #define MAX_REFINE 3
 
-/* Faces bad by repair.c's bound (distortion.h). */
-static int64_t count_bad(const double *uv, const int32_t *tri, int32_t nf)
-{
-    double tau = cm_uv_bad_tau(uv, tri, nf);
-    int64_t n = 0;
-    for (int32_t f = 0; f < nf; f++) n += cm_uv_face_bad(uv, tri + 3 * (size_t)f, tau);
-    return n;
-}
-
 /* cot of the corner at p between the edges to q and r; 0 and *ok = 0 when
  * the triangle is degenerate. */
 static double cot_corner(const double *p, const double *q, const double *r, int *ok)
@@ -223,7 +214,7 @@ cm_status cm_harmonic_apply(cm_harmonic *h, const int32_t *tri, int32_t nf, doub
     int32_t ni = h->ni, nv = h->nv;
     rep->interior_vertices = ni;
     rep->negative_weights = h->negative_weights;
-    rep->bad_before = count_bad(uv, tri, nf);
+    rep->bad_before = cm_uv_count_bad(uv, tri, nf);
     rep->bad_after = -1;
     if (ni == 0 || !h->sp) return CM_OK;
     cm_status st = CM_OK;
@@ -247,7 +238,7 @@ cm_status cm_harmonic_apply(cm_harmonic *h, const int32_t *tri, int32_t nf, doub
         for (int32_t v = 0; v < nv; v++)
             if (h->idx[v] >= 0) uvh[2 * (size_t)v + c] = x[h->idx[v]];
     }
-    rep->bad_after = count_bad(uvh, tri, nf);
+    rep->bad_after = cm_uv_count_bad(uvh, tri, nf);
     if (rep->bad_after == 0 || rep->bad_after < rep->bad_before) {
         memcpy(uv, uvh, 2 * (size_t)nv * sizeof *uv);
         rep->used = 1;

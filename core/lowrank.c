@@ -140,7 +140,7 @@ cm_status cm_lowrank_create(cm_sparse *s, int32_t n, const int32_t *colptr, cons
                 if (slot[j] < 0) slot[j] = m++;
                 if (slot[rowidx[p]] < 0) slot[rowidx[p]] = m++;
             }
-    if (m > max_rows) goto refuse;
+    if (m > max_rows) goto done;   /* refused: *out stays NULL */
     w->m = m;
     w->rows = malloc(((size_t)m + 1) * sizeof *w->rows);
     M = calloc((size_t)m * m + 1, sizeof *M);
@@ -163,7 +163,7 @@ cm_status cm_lowrank_create(cm_sparse *s, int32_t n, const int32_t *colptr, cons
     int32_t r = 0;
     for (int32_t k = 0; k < m; k++) r += fabs(M[(size_t)k * m + k]) > EIG_DROP * lmax;
     *rank = r;
-    if (r > max_rank) goto refuse;
+    if (r > max_rank) goto done;
     w->r = r;
     w->V = malloc(((size_t)m * r + 1) * sizeof *w->V);
     w->Z = malloc(((size_t)n * r + 1) * sizeof *w->Z);
@@ -185,7 +185,7 @@ cm_status cm_lowrank_create(cm_sparse *s, int32_t n, const int32_t *colptr, cons
         int32_t nc = r - a0 < BLOCK_COLUMNS ? r - a0 : BLOCK_COLUMNS;
         for (int32_t c = 0; c < nc; c++)
             for (int32_t k = 0; k < m; k++) U[(size_t)c * n + w->rows[k]] = w->V[(size_t)(a0 + c) * m + k];
-        if ((st = cm_sparse_solve_many(s, nc, U, w->Z + (size_t)a0 * n, err)) != CM_OK) goto fail;
+        if ((st = cm_sparse_solve_many(s, nc, U, w->Z + (size_t)a0 * n, err)) != CM_OK) goto done;
         for (int32_t c = 0; c < nc; c++)
             for (int32_t k = 0; k < m; k++) U[(size_t)c * n + w->rows[k]] = 0.0;
     }
@@ -196,15 +196,12 @@ cm_status cm_lowrank_create(cm_sparse *s, int32_t n, const int32_t *colptr, cons
             for (int32_t k = 0; k < m; k++) acc += w->V[(size_t)a * m + k] * w->Z[(size_t)b * n + w->rows[k]];
             w->LU[(size_t)a * r + b] = acc;
         }
-    if (r > 0 && !lu_factor(w->LU, w->piv, r)) goto refuse;
+    if (r > 0 && !lu_factor(w->LU, w->piv, r)) goto done;   /* C singular: refused */
     *out = w;
     w = NULL;
     goto done;
 nomem:
     st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (low-rank update on %d rows)", (int)n);
-    goto fail;
-refuse:
-fail:
 done:
     cm_lowrank_free(w);
     free(slot);

@@ -507,18 +507,8 @@ static cm_status assemble(run *R, cm_error *err)
     memcpy(res->boundary_loop, R->topo->boundary_loop, (size_t)R->topo->n_boundary * sizeof *res->boundary_loop);
     res->n_boundary = R->topo->n_boundary;
     /* The layout's orientation follows the input's; the disk map conjugates.
-     * Make the majority of faces positive, deterministically: by count, not
-     * by summed area, which a few huge faces (the disk's faces at the
-     * removed vertex when the map is crowded) can dominate. */
-    int64_t pos = 0, neg = 0;
-    double area = 0;
-    for (int32_t f = 0; f < res->nf; f++) {
-        double a = cm_uv_signed_area(res->uv, res->tri[3 * f], res->tri[3 * f + 1], res->tri[3 * f + 2]);
-        pos += a > 0;
-        neg += a < 0;
-        area += a;
-    }
-    if (neg > pos || (neg == pos && area < 0))
+     * Make the majority of faces positive (cm_uv_orientation). */
+    if (cm_uv_orientation(res->uv, res->tri, res->nf) < 0)
         for (int32_t v = 0; v < res->nv; v++) res->uv[2 * v] = -res->uv[2 * v];
     return CM_OK;
 }

@@ -206,19 +206,11 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
     }
     for (int32_t k = 0; k < nloop; k++) fixed[loop[k]] = 1;
     /* The loop has the interior on its left, so it runs counter-clockwise
-     * where the faces are positively oriented: the majority by count (the
-     * loop's own signed area can have either sign when the crowded map
-     * folds its boundary, measured on a 60 x 3 strip's disk). */
-    int64_t positive = 0, negative = 0;
-    for (int32_t f = 0; f < nf; f++) {
-        double a = cm_uv_signed_area(uv, tri[3 * f], tri[3 * f + 1], tri[3 * f + 2]);
-        positive += a > 0;
-        negative += a < 0;
-    }
-    int orient = negative > positive ? -1 : 1;
-    double tau = cm_uv_bad_tau(uv, tri, nf);
-    rep->bad_before = 0;
-    for (int32_t f = 0; f < nf; f++) rep->bad_before += cm_uv_face_bad(uv, tri + 3 * (size_t)f, tau);
+     * where the faces are positively oriented (the loop's own signed area
+     * can have either sign when the crowded map folds its boundary,
+     * measured on a 60 x 3 strip's disk). */
+    int orient = cm_uv_orientation(uv, tri, nf);
+    rep->bad_before = cm_uv_count_bad(uv, tri, nf);
     int32_t ns = find_sides(loop, nloop, corner, start, len);
     side_steps(uv, loop, nloop, start, len, ns, disk, cx, cy, orient, step);
     side_arcs(pos3, loop, nloop, start, len, ns, arc);

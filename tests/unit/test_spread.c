@@ -31,10 +31,7 @@ static void free_mesh(mesh *m)
 
 static int64_t bad_faces(const mesh *m, const double *uv)
 {
-    double tau = cm_uv_bad_tau(uv, m->tri, m->nf);
-    int64_t n = 0;
-    for (int32_t f = 0; f < m->nf; f++) n += cm_uv_face_bad(uv, m->tri + 3 * (size_t)f, tau);
-    return n;
+    return cm_uv_count_bad(uv, m->tri, m->nf);
 }
 
 /* The unit disk in `rings` rings of `sectors` vertices each (ring k at
