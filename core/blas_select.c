@@ -19,6 +19,7 @@
  */
 #include "blas_select.h"
 #include <dlfcn.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -67,6 +68,8 @@ void cm_blas_select_kernels(char **argv)
  * 5.62 s with one thread against 6.95 / 7.11 s with two (with
  * OPENBLAS_THREAD_TIMEOUT=4, less spinning, still 6.11 s); 1.45M faces
  * 30.5 s against 35.2 s. */
+static atomic_int omp_serialized; /* cm_openmp_serialize chose teams of one */
+
 void cm_openmp_serialize(void)
 {
     if (getenv("CM_BLAS_KEEP")) return;
@@ -77,6 +80,40 @@ void cm_openmp_serialize(void)
     if (getenv("OMP_MAX_ACTIVE_LEVELS") || getenv("OMP_THREAD_LIMIT") || getenv("OMP_NUM_THREADS")) return;
     void (*set_levels)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "omp_set_max_active_levels");
     if (set_levels) set_levels(0); /* no active parallel region: teams of one */
+    atomic_store(&omp_serialized, 1);
+}
+
+/* libgomp's entry for every `#pragma omp parallel`, replaced here (the
+ * executable's definition is the one CHOLMOD's reference binds to). With
+ * teams of one, libgomp still allocates, initialises and frees a team per
+ * region: CHOLMOD opens one per large supernode, about 350K regions on
+ * 90.8K faces and millions on 1M, and perf put 6-7 % of all CPU samples
+ * on 1M faces in that (libgomp's team set-up, memalign / free /
+ * malloc_consolidate, their mutexes). A region outside any parallel
+ * region runs its body on the calling thread, where omp_get_num_threads()
+ * is 1 and omp_get_thread_num() 0, exactly as in a team of one (CHOLMOD's
+ * bodies divide their loops by those two), so once cm_openmp_serialize has
+ * chosen teams of one the body is called directly; before that, or when
+ * the user kept OpenMP's threads, libgomp's own GOMP_parallel runs. */
+typedef void (*gomp_parallel_fn)(void (*)(void *), void *, unsigned, unsigned);
+
+void GOMP_parallel(void (*fn)(void *), void *data, unsigned num_threads, unsigned flags)
+{
+    if (atomic_load(&omp_serialized)) {
+        fn(data);
+        return;
+    }
+    static _Atomic(gomp_parallel_fn) next;
+    gomp_parallel_fn real = atomic_load(&next);
+    if (!real) {
+        real = (gomp_parallel_fn)dlsym(RTLD_NEXT, "GOMP_parallel");
+        if (!real) {
+            fn(data); /* no libgomp: no other team to form */
+            return;
+        }
+        atomic_store(&next, real);
+    }
+    real(fn, data, num_threads, flags);
 }
 
 const char *cm_blas_core_name(void)

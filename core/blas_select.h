@@ -22,6 +22,12 @@ void cm_blas_select_kernels(char **argv);
  * after cm_blas_select_kernels, before threads start. */
 void cm_openmp_serialize(void);
 
+/* libgomp's entry point for a parallel region, defined in blas_select.c so
+ * that CHOLMOD's regions bind to it: after cm_openmp_serialize it runs the
+ * region's body on the calling thread (no team is built), otherwise it
+ * hands over to libgomp's own. Not called by the project itself. */
+void GOMP_parallel(void (*fn)(void *), void *data, unsigned num_threads, unsigned flags);
+
 /* OpenBLAS's thread count, or -1 when the BLAS is not OpenBLAS. */
 int cm_blas_threads(void);
 
