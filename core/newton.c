@@ -74,6 +74,7 @@
 #include "newton.h"
 #include "energy.h"
 #include "error.h"
+#include "parallel.h"
 #include "sparse.h"
 #include <float.h>
 #include <stdint.h>
@@ -93,6 +94,7 @@
 #define MIXED_TOLERANCE 1e-8
 #define MIXED_MAX_ITERATIONS 100
 #define SINE_START_ABOVE 1e-6
+#define PARALLEL_EDGES 16384 /* interior edges from which evaluations use two threads */
 
 /* pi - theta without the 1.2e-16 error of M_PI (matters for theta near pi). */
 static double pi_minus(double theta) { return (PI_HI - theta) + PI_LO; }
@@ -116,6 +118,10 @@ typedef struct work {
     double *g, *gtrial, *d, *fl; /* per variable: gradient, trial gradient,
                                     step, floor accumulator */
     double *res;             /* per variable: residual of a stale-factor solve */
+    double *gface1, *fl1, *dg1; /* the second half's gradient per face, floor and
+                                   Hessian diagonal per variable (parallel
+                                   evaluation, see eval_half), or NULL */
+    int slots_unique;        /* every off-diagonal value belongs to one edge */
     int factorizations;      /* numeric factorizations, all phases */
     cm_sparse *sp;
     cm_sparse *prepared;     /* cm_newton_prepare's analysed Hessian, or NULL */
@@ -127,6 +133,7 @@ static void work_free(work *w)
     free(w->rho); free(w->rtrial); free(w->gface); free(w->var); free(w->slot);
     free(w->colptr); free(w->rowidx); free(w->diag);
     free(w->g); free(w->gtrial); free(w->d); free(w->fl); free(w->res);
+    free(w->gface1); free(w->fl1); free(w->dg1);
     cm_sparse_free(w->sp);
     cm_sparse_free(w->prepared);
     memset(w, 0, sizeof *w);
@@ -166,6 +173,15 @@ static cm_status work_alloc(work *w, const cm_tri *t, const double *theta, cm_er
         return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (Newton workspace, %d faces)",
                        (int)nf);
     }
+    if (ne >= PARALLEL_EDGES) { /* without them the evaluations stay serial */
+        w->gface1 = malloc(F * sizeof *w->gface1);
+        w->fl1 = malloc(F * sizeof *w->fl1);
+        w->dg1 = malloc(F * sizeof *w->dg1);
+        if (!w->gface1 || !w->fl1 || !w->dg1) {
+            free(w->gface1); free(w->fl1); free(w->dg1);
+            w->gface1 = w->fl1 = w->dg1 = NULL;
+        }
+    }
     int32_t e = 0;
     for (int32_t f = 0; f < nf; f++) { w->clin[f] = 2.0 * M_PI; w->cmag[f] = 2.0 * M_PI; }
     for (int32_t h = 0; h < 3 * nf; h++) {
@@ -194,37 +210,176 @@ static void ksum_add(ksum *k, double v)
     k->s = t;
 }
 
-/* S(rho) (Eq. 8) and, in *mag, the sum of the magnitudes of its terms
- * (the scale of its round-off). */
-static double energy(const work *w, const double *rho, double *mag)
-{
-    ksum S = {0, 0};
-    double m = 0;
-    for (int32_t f = 0; f < w->nf; f++) {
-        double v = w->clin[f] * rho[f];
-        ksum_add(&S, v);
-        m += fabs(v);
-    }
-    for (int32_t e = 0; e < w->ne; e++) {
-        double rk = rho[w->ek[e]], rl = rho[w->el[e]];
-        double a = cm_edge_energy(rk - rl, &w->ec[e]), b = -w->ec[e].eps * (rk + rl);
-        ksum_add(&S, a);
-        ksum_add(&S, b);
-        m += fabs(a) + fabs(b);
-    }
-    *mag = m;
-    return S.s + S.c;
-}
+/* ---- evaluations on two threads ---------------------------------------- */
 
-/* Edge e's Hessian weight we into the values (build_pattern's layout):
- * the diagonals of its free variables a, b and their off-diagonal entry;
- * nothing inside a merged group or between two fixed faces (a == b). */
-static void hessian_add(const work *w, double *vals, int32_t e, int32_t a, int32_t b, double we)
+/* The per-edge work of the evaluations below (a Clausen value, an atan2,
+ * a sine per edge and call) is 2-3 s of Newton's 6 s on 1M faces, and the
+ * second core is idle then. With at least PARALLEL_EDGES interior edges the
+ * edges are split into two fixed halves (parallel.h): half 0 writes into
+ * the work arrays, half 1 into its own (gface1, fl1, dg1, merged after
+ * both returned; off-diagonal Hessian values are one edge's each, so both
+ * halves write them in place). The split never depends on the machine, so
+ * the results are the same bits with one core or two; below the bound, or
+ * while faces are merged into groups (shared values), everything is one
+ * half, the serial loop of before. */
+
+enum { EVAL_ENERGY, EVAL_GRADIENT, EVAL_MIXED };
+
+static double mixed_weight(double phi, const cm_edge_consts *c); /* the mixed phase's, below */
+static double x_of_phi(double phi, double sin_theta, double h2);
+
+typedef struct eval_half {
+    int32_t e0, e1;          /* its interior edges */
+    double *gf, *fl, *dg;    /* per face gradient, per variable floor and
+                                Hessian diagonal (dg NULL: the values in place) */
+    ksum S;                  /* energy */
+    double m;                /* energy: sum of magnitudes */
+    double M, wr;            /* mixed: merit part, worst scaled residual */
+} eval_half;
+
+typedef struct eval {
+    int kind, hess;
+    work *w;
+    const double *rho, *phi; /* phi: the mixed phase's edge angles */
+    double *R, *wm;          /* mixed: residual and weight per edge */
+    double *vals;            /* Hessian values, when hess */
+    int halves;
+    eval_half h[2];
+} eval;
+
+/* Edge e's Hessian weight we into the values: the diagonals of its free
+ * variables a, b (into dg instead when given) and their off-diagonal
+ * entry; nothing inside a merged group or between two fixed faces. */
+static void hessian_add(const work *w, double *vals, double *dg, int32_t e, int32_t a, int32_t b, double we)
 {
     if (a == b) return;
-    if (a >= 0) vals[w->diag[a]] += we;
-    if (b >= 0) vals[w->diag[b]] += we;
+    if (dg) {
+        if (a >= 0) dg[a] += we;
+        if (b >= 0) dg[b] += we;
+    } else {
+        if (a >= 0) vals[w->diag[a]] += we;
+        if (b >= 0) vals[w->diag[b]] += we;
+    }
     if (w->slot[e] >= 0) vals[w->slot[e]] -= we;
+}
+
+static void eval_edges(void *ctx, int part)
+{
+    eval *E = ctx;
+    eval_half *h = &E->h[part];
+    work *w = E->w;
+    const double *rho = E->rho;
+    const int32_t *var = w->var;
+    for (int32_t e = h->e0; e < h->e1; e++) {
+        int32_t k = w->ek[e], l = w->el[e];
+        const cm_edge_consts *c = &w->ec[e];
+        if (E->kind == EVAL_ENERGY) {
+            double rk = rho[k], rl = rho[l];
+            double a = cm_edge_energy(rk - rl, c), b = -c->eps * (rk + rl);
+            ksum_add(&h->S, a);
+            ksum_add(&h->S, b);
+            h->m += fabs(a) + fabs(b);
+            continue;
+        }
+        double pk, pl, we = 0;
+        if (E->kind == EVAL_GRADIENT) {
+            cm_edge_eval(rho[k] - rho[l], c, &pk, &pl, &we);
+        } else {
+            pk = E->phi[e];
+            pl = c->eps - pk;
+            double r = E->R[e] = (rho[k] - rho[l]) - x_of_phi(pk, c->sin_theta, c->h2);
+            r /= c->theta;
+            h->M += r * r;
+            h->wr = fmax(h->wr, fabs(r));
+            if (E->hess) we = E->wm[e] = mixed_weight(pk, c);
+        }
+        h->gf[k] -= 2.0 * pk;
+        h->gf[l] -= 2.0 * pl;
+        if (!E->hess) continue;
+        int32_t a = var[k], b = var[l];
+        if (E->kind == EVAL_GRADIENT) {
+            if (a >= 0) h->fl[a] += 32.0 * DBL_EPSILON * fabs(pk);
+            if (b >= 0) h->fl[b] += 32.0 * DBL_EPSILON * fabs(pl);
+            if (a != b) { /* else inside a merged group (or both fixed) */
+                double sens = 4.0 * DBL_EPSILON * we * (fabs(rho[k]) + fabs(rho[l]));
+                if (a >= 0) h->fl[a] += sens;
+                if (b >= 0) h->fl[b] += sens;
+            }
+        }
+        hessian_add(w, E->vals, h->dg, e, a, b, we);
+    }
+}
+
+/* An evaluation of `kind` at rho; half 0 accumulates into gf (the face
+ * gradient, initialised by the caller) and the Hessian values vals. */
+static eval eval_start(int kind, work *w, const double *rho, int hess, double *vals, double *gf)
+{
+    eval E;
+    memset(&E, 0, sizeof E);
+    E.kind = kind;
+    E.hess = hess;
+    E.w = w;
+    E.rho = rho;
+    E.vals = vals;
+    E.h[0].gf = gf;
+    return E;
+}
+
+/* Split the edges (two halves when allowed), run, merge half 1 into the
+ * work arrays. The caller has initialised half 0's accumulators. */
+static void eval_run(eval *E)
+{
+    work *w = E->w;
+    int32_t n = w->n, nf = w->nf;
+    E->halves = w->gface1 && w->slots_unique && w->ne >= PARALLEL_EDGES ? 2 : 1;
+    E->h[0].e0 = 0;
+    E->h[0].e1 = E->halves == 2 ? w->ne / 2 : w->ne;
+    if (E->halves == 1) {
+        eval_edges(E, 0);
+        return;
+    }
+    eval_half *h1 = &E->h[1];
+    h1->e0 = E->h[0].e1;
+    h1->e1 = w->ne;
+    h1->S = (ksum){0, 0};
+    h1->m = h1->M = h1->wr = 0;
+    h1->gf = w->gface1;
+    h1->fl = w->fl1;
+    h1->dg = w->dg1;
+    if (E->kind != EVAL_ENERGY) memset(h1->gf, 0, (size_t)nf * sizeof *h1->gf);
+    if (E->hess) {
+        memset(h1->fl, 0, (size_t)n * sizeof *h1->fl);
+        memset(h1->dg, 0, (size_t)n * sizeof *h1->dg);
+    }
+    cm_run_halves(eval_edges, E);
+    if (E->kind != EVAL_ENERGY)
+        for (int32_t f = 0; f < nf; f++) E->h[0].gf[f] += h1->gf[f];
+    if (E->hess) {
+        for (int32_t v = 0; v < n; v++) {
+            E->vals[w->diag[v]] += h1->dg[v];
+            if (E->kind == EVAL_GRADIENT) w->fl[v] += h1->fl[v];
+        }
+    }
+    ksum_add(&E->h[0].S, h1->S.s);
+    E->h[0].S.c += h1->S.c;
+    E->h[0].m += h1->m;
+    E->h[0].M += h1->M;
+    E->h[0].wr = fmax(E->h[0].wr, h1->wr);
+}
+
+/* S(rho) (Eq. 8) and, in *mag, the sum of the magnitudes of its terms
+ * (the scale of its round-off). */
+static double energy(work *w, const double *rho, double *mag)
+{
+    eval E = eval_start(EVAL_ENERGY, w, rho, 0, NULL, NULL);
+    for (int32_t f = 0; f < w->nf; f++) {
+        double v = w->clin[f] * rho[f];
+        ksum_add(&E.h[0].S, v);
+        E.h[0].m += fabs(v);
+    }
+    eval_run(&E);
+    *mag = E.h[0].m;
+    return E.h[0].S.s + E.h[0].S.c;
 }
 
 /* Gradient per variable into g (Eq. 9 per face, summed over each
@@ -243,22 +398,9 @@ static double gradient(work *w, const double *rho, double *g, int hess, double *
         for (int32_t f = 0; f < w->nf; f++)
             if (var[f] >= 0) w->fl[var[f]] += 16.0 * DBL_EPSILON * w->cmag[f];
     }
-    for (int32_t e = 0; e < w->ne; e++) {
-        int32_t k = w->ek[e], l = w->el[e];
-        double pk, pl, we;
-        cm_edge_eval(rho[k] - rho[l], &w->ec[e], &pk, &pl, &we);
-        gf[k] -= 2.0 * pk;
-        gf[l] -= 2.0 * pl;
-        if (!hess) continue;
-        int32_t a = var[k], b = var[l];
-        if (a >= 0) w->fl[a] += 32.0 * DBL_EPSILON * fabs(pk);
-        if (b >= 0) w->fl[b] += 32.0 * DBL_EPSILON * fabs(pl);
-        if (a == b) continue; /* inside a merged group (or both fixed) */
-        double sens = 4.0 * DBL_EPSILON * we * (fabs(rho[k]) + fabs(rho[l]));
-        if (a >= 0) w->fl[a] += sens;
-        if (b >= 0) w->fl[b] += sens;
-        hessian_add(w, vals, e, a, b, we);
-    }
+    eval E = eval_start(EVAL_GRADIENT, w, rho, hess, vals, gf);
+    E.h[0].fl = w->fl;
+    eval_run(&E);
     for (int32_t v = 0; v < n; v++) g[v] = 0;
     for (int32_t f = 0; f < w->nf; f++)
         if (var[f] >= 0) g[var[f]] += gf[f];
@@ -329,6 +471,7 @@ static cm_status build_pattern(work *w, cm_error *err)
         w->rowidx[nnz++] = c;
     }
     w->colptr[n] = nnz;
+    w->slots_unique = m == nnz - n; /* no two edges joining the same two variables */
     if (w->prepared && cm_sparse_same_pattern(w->prepared, n, w->colptr, w->rowidx)) {
         w->sp = w->prepared; /* analysed already (cm_newton_prepare) */
         w->prepared = NULL;
@@ -550,21 +693,12 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
     int32_t n = w->n;
     for (int32_t f = 0; f < w->nf; f++) gf[f] = w->clin[f];
     if (hess) memset(vals, 0, (size_t)w->colptr[n] * sizeof *vals);
-    double M = 0, wr = 0;
-    for (int32_t e = 0; e < w->ne; e++) {
-        int32_t k = w->ek[e], l = w->el[e];
-        const cm_edge_consts *c = &w->ec[e];
-        double p = phi[e];
-        R[e] = (rho[k] - rho[l]) - x_of_phi(p, c->sin_theta, c->h2);
-        double r = R[e] / c->theta;
-        M += r * r;
-        wr = fmax(wr, fabs(r));
-        gf[k] -= 2.0 * p;
-        gf[l] -= 2.0 * (c->eps - p);
-        if (!hess) continue;
-        wm[e] = mixed_weight(p, c);
-        hessian_add(w, vals, e, var[k], var[l], wm[e]);
-    }
+    eval E = eval_start(EVAL_MIXED, w, rho, hess, vals, gf);
+    E.phi = phi;
+    E.R = R;
+    E.wm = wm;
+    eval_run(&E);
+    double M = E.h[0].M, wr = E.h[0].wr;
     for (int32_t v = 0; v < n; v++) G[v] = 0;
     for (int32_t f = 0; f < w->nf; f++)
         if (var[f] >= 0) G[var[f]] += gf[f];
@@ -600,12 +734,13 @@ static cm_status mixed_phase(work *w, const double *phi_start, int max_iteration
     double worst, M = mixed_eval(w, w->rho, phi, w->g, R, wm, &worst), w0 = worst;
     /* S and the magnitude of its terms at w->rho, carried from the line
      * search's accepted trial when it computed them */
-    double S = 0, mag = 0;
+    double S = 0, mag = 0, pmax = 0;
     int have_S = 0;
     for (int it = 0;; it++) {
         *iterations = it;
         if (worst <= tol || it >= max_iterations) break; /* newton_phase finishes */
         double p = w0 > tol ? fmin(1.0, fmax(0.0, log(w0 / worst) / log(w0 / tol))) : 1.0;
+        pmax = p = fmax(p, pmax); /* the residual may grow for a step: progress does not */
         if (cm_progress_tick(progress, CM_STAGE_ENERGY, frac0 + (frac1 - frac0) * p)) {
             s = cm_fail(err, CM_ERR_CANCELED, 0, -1, "canceled during Newton iteration %d", it);
             goto out;
@@ -792,7 +927,7 @@ static cm_status sine_start(work *w, const cm_tri *t, const double *ang, double 
         const cm_edge_consts *ce = &w->ec[e];
         double ph = phi_e[e] = phi_inside(ang[h], ce);
         double x = x_of_phi(ph, ce->sin_theta, ce->h2), we = mixed_weight(ph, ce);
-        hessian_add(w, vals, e, a, c, we);
+        hessian_add(w, vals, NULL, e, a, c, we);
         if (a != c) { /* else both fixed */
             if (a >= 0) b[a] += we * (x + (c < 0 ? rho0 : 0.0));
             if (c >= 0) b[c] += we * (-x + (a < 0 ? rho0 : 0.0));

@@ -7,7 +7,8 @@
  * here by Lawson flips of a jittered grid, start from log R plus noise,
  * and compare. Then: near-cocircular quads (theta ~ 1e-5, where phase 1
  * matters; also run without phase 1 to show why), cancellation, the
- * iteration limit, and bad input.
+ * iteration limit, and bad input. A 100 x 100 grid (29K interior edges)
+ * runs the evaluations on two threads (test_two_threads).
  */
 #include "newton.h"
 #include "energy.h"
@@ -61,6 +62,44 @@ static double edge_len(const planar *p, int32_t a, int32_t b)
  * (boundary vertices slide along their side, corners stay), squares split
  * along the (0,0)-(1,1) diagonal, then Lawson flips until every interior
  * edge has alpha + alpha' <= pi. */
+/* Lawson flips in passes: every non-Delaunay edge whose two faces no flip
+ * of this pass has touched, then the twins again. Much faster than one
+ * flip per scan on large grids; the same triangulation for points in
+ * general position, but other face numbers, so only the large test uses
+ * it (the others keep their instances). */
+static int flip_in_passes;
+
+static int flip_passes(planar *p, int32_t nf)
+{
+    cm_error err;
+    int32_t *T = p->t->tri;
+    uint8_t *touched = malloc((size_t)nf);
+    if (!touched) return 0;
+    for (int pass = 0; pass < 1000; pass++) {
+        if (cm_tri_build_twins(p->t, &err) != CM_OK) { free(touched); return 0; }
+        memset(touched, 0, (size_t)nf);
+        int flipped = 0;
+        for (int32_t h = 0; h < 3 * nf; h++) {
+            int32_t g = p->t->twin[h];
+            if (g < h || touched[h / 3] || touched[g / 3]) continue;
+            if (corner(p, h) + corner(p, g) - M_PI <= 0) continue;
+            int32_t f1 = h / 3, f2 = g / 3;
+            int32_t a = T[h], b = T[cm_next(h)], c = T[cm_prev(h)], d = T[cm_prev(g)];
+            int32_t q1[3] = {a, d, c}, q2[3] = {d, b, c};
+            memcpy(T + 3 * f1, q1, sizeof q1);
+            memcpy(T + 3 * f2, q2, sizeof q2);
+            touched[f1] = touched[f2] = 1;
+            flipped++;
+        }
+        if (!flipped) break;
+    }
+    free(touched);
+    if (cm_tri_build_twins(p->t, &err) != CM_OK) return 0;
+    for (int32_t h = 0; h < 3 * nf; h++)
+        p->t->len[h] = edge_len(p, T[h], T[cm_next(h)]);
+    return 1;
+}
+
 static int make_delaunay(planar *p, int n, double jit)
 {
     cm_error err;
@@ -85,6 +124,7 @@ static int make_delaunay(planar *p, int n, double jit)
             int32_t q[6] = {a, b, d, a, d, c};
             memcpy(T + 3 * f, q, sizeof q);
         }
+    if (flip_in_passes) return flip_passes(p, nf);
     for (int flips = 0; flips < 100 * nf; flips++) {
         if (cm_tri_build_twins(p->t, &err) != CM_OK) return 0;
         int32_t hbad = -1;
@@ -397,6 +437,20 @@ done:
     planar_free(&p);
 }
 
+/* Above newton.c's PARALLEL_EDGES (16384 interior edges): the energy,
+ * gradient and mixed evaluations run in two halves on two threads; the
+ * identity, the final gradient against energy.c's serial one and the
+ * energy against cm_energy_value are checked inside solve_identity. */
+static void test_two_threads(void)
+{
+    cm_newton_report rep;
+    flip_in_passes = 1;
+    CHECK_EQ_INT(solve_identity("delaunay 100x100 jitter 0.4, two-thread evaluations", 100, 0.4, 0.3, 0,
+                                1e-9, &rep), CM_OK);
+    CHECK(rep.iterations > 0);
+    flip_in_passes = 0;
+}
+
 int main(void)
 {
     test_identity();
@@ -405,5 +459,6 @@ int main(void)
     test_sine_start();
     test_prepared();
     test_cancel_and_limits();
+    test_two_threads(); /* last: the others keep their random instances */
     return cm_test_finish("test_newton");
 }
