@@ -36,38 +36,34 @@ if [[ ! -x "$BUILD/circlemap_bench" ]]; then
     exit 1
 fi
 mkdir -p "$OUT"
+# cached FILE WHAT TOOL IN ARGS...: unless FILE exists, run
+# `python3 TOOL IN FILE.tmp ARGS...` (both tools take input, output, then
+# their count) and move the result into place, saying WHAT.
+cached() {
+    local f="$1" what="$2" tool="$3" in="$4"
+    shift 4
+    if [[ ! -s "$f" ]]; then
+        echo "large.sh: $what -> $f" >&2
+        python3 "$tool" "$in" "$f.tmp" "$@" >/dev/null
+        mv "$f.tmp" "$f"
+    fi
+}
 args=()
 for l in "${levels[@]}"; do
     f="$OUT/camelhead-x$((4 ** l)).obj"
-    if [[ ! -s "$f" ]]; then
-        echo "large.sh: subdividing camelhead $l time(s) -> $f" >&2
-        python3 "$tool" "$src" "$f.tmp" "$l" >/dev/null
-        mv "$f.tmp" "$f"
-    fi
+    cached "$f" "subdividing camelhead $l time(s)" "$tool" "$src" "$l"
     args+=("$f")
 done
 if [[ "${PATCH:-1}" != 0 ]]; then
     x64="$OUT/camelhead-x64.obj"
-    if [[ ! -s "$x64" ]]; then
-        echo "large.sh: subdividing camelhead 3 times -> $x64" >&2
-        python3 "$tool" "$src" "$x64.tmp" 3 >/dev/null
-        mv "$x64.tmp" "$x64"
-    fi
+    cached "$x64" "subdividing camelhead 3 times" "$tool" "$src" 3
     f="$OUT/camelhead-patch-1M.obj"
-    if [[ ! -s "$f" ]]; then
-        echo "large.sh: cutting a 1M-face patch out of $x64 -> $f" >&2
-        python3 "$ROOT/tools/grow_patch.py" "$x64" "$f.tmp" 1000000 >/dev/null
-        mv "$f.tmp" "$f"
-    fi
+    cached "$f" "cutting a 1M-face patch out of $x64" "$ROOT/tools/grow_patch.py" "$x64" 1000000
     args+=("$f")
 fi
 if [[ "${INSPIRED:-1}" != 0 ]]; then
     f="$OUT/inspired_mesh-x256.obj"
-    if [[ ! -s "$f" ]]; then
-        echo "large.sh: subdividing inspired_mesh 4 times -> $f" >&2
-        python3 "$tool" "$SHARED/data/meshes/inspired_mesh.obj" "$f.tmp" 4 >/dev/null
-        mv "$f.tmp" "$f"
-    fi
+    cached "$f" "subdividing inspired_mesh 4 times" "$tool" "$SHARED/data/meshes/inspired_mesh.obj" 4
     args+=("$f")
 fi
 "$BUILD/circlemap_bench" --markdown "$OUT/large.md" "${args[@]}"
