@@ -331,7 +331,7 @@ static void eval_run(eval *E)
 {
     work *w = E->w;
     int32_t n = w->n, nf = w->nf;
-    E->halves = w->gface1 && w->slots_unique && w->ne >= PARALLEL_EDGES ? 2 : 1;
+    E->halves = w->gface1 && w->slots_unique ? 2 : 1; /* gface1: ne >= PARALLEL_EDGES */
     E->h[0].e0 = 0;
     E->h[0].e1 = E->halves == 2 ? w->ne / 2 : w->ne;
     if (E->halves == 1) {
@@ -365,6 +365,14 @@ static void eval_run(eval *E)
     E->h[0].m += h1->m;
     E->h[0].M += h1->M;
     E->h[0].wr = fmax(E->h[0].wr, h1->wr);
+}
+
+/* g[v] = the sum of the face gradients gf over variable v's faces. */
+static void faces_to_variables(const work *w, const double *gf, double *g)
+{
+    for (int32_t v = 0; v < w->n; v++) g[v] = 0;
+    for (int32_t f = 0; f < w->nf; f++)
+        if (w->var[f] >= 0) g[w->var[f]] += gf[f];
 }
 
 /* S(rho) (Eq. 8) and, in *mag, the sum of the magnitudes of its terms
@@ -401,9 +409,7 @@ static double gradient(work *w, const double *rho, double *g, int hess, double *
     eval E = eval_start(EVAL_GRADIENT, w, rho, hess, vals, gf);
     E.h[0].fl = w->fl;
     eval_run(&E);
-    for (int32_t v = 0; v < n; v++) g[v] = 0;
-    for (int32_t f = 0; f < w->nf; f++)
-        if (var[f] >= 0) g[var[f]] += gf[f];
+    faces_to_variables(w, gf, g);
     double gmax = 0;
     for (int32_t v = 0; v < n; v++) gmax = fmax(gmax, fabs(g[v]));
     if (hess) {
@@ -689,7 +695,6 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
 {
     int hess = wm != NULL;
     double *gf = w->gface, *vals = hess ? cm_sparse_values(w->sp) : NULL;
-    const int32_t *var = w->var;
     int32_t n = w->n;
     for (int32_t f = 0; f < w->nf; f++) gf[f] = w->clin[f];
     if (hess) memset(vals, 0, (size_t)w->colptr[n] * sizeof *vals);
@@ -699,9 +704,7 @@ static double mixed_eval(work *w, const double *rho, const double *phi, double *
     E.wm = wm;
     eval_run(&E);
     double M = E.h[0].M, wr = E.h[0].wr;
-    for (int32_t v = 0; v < n; v++) G[v] = 0;
-    for (int32_t f = 0; f < w->nf; f++)
-        if (var[f] >= 0) G[var[f]] += gf[f];
+    faces_to_variables(w, gf, G);
     for (int32_t v = 0; v < n; v++) {
         M += G[v] * G[v];
         wr = fmax(wr, fabs(G[v]));

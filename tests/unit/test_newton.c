@@ -62,6 +62,27 @@ static double edge_len(const planar *p, int32_t a, int32_t b)
  * (boundary vertices slide along their side, corners stay), squares split
  * along the (0,0)-(1,1) diagonal, then Lawson flips until every interior
  * edge has alpha + alpha' <= pi. */
+/* Flip the edge of halfedge h (twin g): faces (a, b, c) and (b, a, d)
+ * become (a, d, c) and (d, b, c). Twins must be rebuilt after. */
+static void flip_edge(planar *p, int32_t h, int32_t g)
+{
+    int32_t *T = p->t->tri, f1 = h / 3, f2 = g / 3;
+    int32_t a = T[h], b = T[cm_next(h)], c = T[cm_prev(h)], d = T[cm_prev(g)];
+    int32_t q1[3] = {a, d, c}, q2[3] = {d, b, c};
+    memcpy(T + 3 * f1, q1, sizeof q1);
+    memcpy(T + 3 * f2, q2, sizeof q2);
+}
+
+/* Twins and every halfedge's length from the positions; 0 on failure. */
+static int finish_triangulation(planar *p, int32_t nf)
+{
+    cm_error err;
+    if (cm_tri_build_twins(p->t, &err) != CM_OK) return 0;
+    for (int32_t h = 0; h < 3 * nf; h++)
+        p->t->len[h] = edge_len(p, p->t->tri[h], p->t->tri[cm_next(h)]);
+    return 1;
+}
+
 /* Lawson flips in passes: every non-Delaunay edge whose two faces no flip
  * of this pass has touched, then the twins again. Much faster than one
  * flip per scan on large grids; the same triangulation for points in
@@ -72,7 +93,6 @@ static int flip_in_passes;
 static int flip_passes(planar *p, int32_t nf)
 {
     cm_error err;
-    int32_t *T = p->t->tri;
     uint8_t *touched = malloc((size_t)nf);
     if (!touched) return 0;
     for (int pass = 0; pass < 1000; pass++) {
@@ -83,21 +103,14 @@ static int flip_passes(planar *p, int32_t nf)
             int32_t g = p->t->twin[h];
             if (g < h || touched[h / 3] || touched[g / 3]) continue;
             if (corner(p, h) + corner(p, g) - M_PI <= 0) continue;
-            int32_t f1 = h / 3, f2 = g / 3;
-            int32_t a = T[h], b = T[cm_next(h)], c = T[cm_prev(h)], d = T[cm_prev(g)];
-            int32_t q1[3] = {a, d, c}, q2[3] = {d, b, c};
-            memcpy(T + 3 * f1, q1, sizeof q1);
-            memcpy(T + 3 * f2, q2, sizeof q2);
-            touched[f1] = touched[f2] = 1;
+            flip_edge(p, h, g);
+            touched[h / 3] = touched[g / 3] = 1;
             flipped++;
         }
         if (!flipped) break;
     }
     free(touched);
-    if (cm_tri_build_twins(p->t, &err) != CM_OK) return 0;
-    for (int32_t h = 0; h < 3 * nf; h++)
-        p->t->len[h] = edge_len(p, T[h], T[cm_next(h)]);
-    return 1;
+    return finish_triangulation(p, nf);
 }
 
 static int make_delaunay(planar *p, int n, double jit)
@@ -136,16 +149,9 @@ static int make_delaunay(planar *p, int n, double jit)
             if (excess > worst) { worst = excess; hbad = h; }
         }
         if (hbad < 0) break;
-        int32_t g = p->t->twin[hbad], f1 = hbad / 3, f2 = g / 3;
-        int32_t a = T[hbad], b = T[cm_next(hbad)], c = T[cm_prev(hbad)], d = T[cm_prev(g)];
-        int32_t q1[3] = {a, d, c}, q2[3] = {d, b, c};
-        memcpy(T + 3 * f1, q1, sizeof q1);
-        memcpy(T + 3 * f2, q2, sizeof q2);
+        flip_edge(p, hbad, p->t->twin[hbad]);
     }
-    if (cm_tri_build_twins(p->t, &err) != CM_OK) return 0;
-    for (int32_t h = 0; h < 3 * nf; h++)
-        p->t->len[h] = edge_len(p, T[h], T[cm_next(h)]);
-    return 1;
+    return finish_triangulation(p, nf);
 }
 
 /* theta of Eq. 1 per halfedge; returns the smallest interior theta. */
