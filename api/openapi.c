@@ -176,6 +176,10 @@ static const member ST_REPAIR[] = {
     {"spread_weights", 'w', "the interior's weights in the crowding fallback: cotan, or positive "
                             "(cotangents floored at 0.01, an embedding for a convex boundary); null: "
                             "not used"},
+    {"spread_boundary_weight", 'n', "the crowding fallback's positive weights with every edge from an "
+                                    "interior vertex to a boundary vertex scaled by this (1: unscaled; "
+                                    "0.3 .. 0.003 lift thin protrusions along a straight side off it); "
+                                    "null: not used"},
     {"spread_corners_redrawn", 'b', "the crowding fallback redrew a polygon's corners (same turning angles, "
                                     "side lengths from the 3D boundary) because the conformal ones were crowded"},
     {"spread_bad_before", 'i', "bad (flipped or collapsed) faces of the conformal map the fallback "

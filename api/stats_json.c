@@ -57,13 +57,14 @@ json_t *cm_stats_to_json(const cm_stats *s)
         "interior_harmonic_bad", (json_int_t)s->interior_harmonic_bad,
         "interior_negative_weights", (json_int_t)s->interior_negative_weights,
         "interior_residual", num(s->interior_residual));
-    json_t *rep = json_pack("{s:I,s:I,s:b,s:o,s:o,s:b,s:I}",
+    json_t *rep = json_pack("{s:I,s:I,s:b,s:o,s:o,s:o,s:b,s:I}",
         "flipped_before", (json_int_t)s->flipped_before_repair,
         "moved_vertices", (json_int_t)s->repaired_vertices,
         "budget_exhausted", s->repair_budget_exhausted != 0,
         "spread", s->spread_lambda > 0 ? json_real(s->spread_lambda) : json_null(),
         "spread_weights", s->spread_lambda > 0 ? json_string(s->spread_positive_weights ? "positive" : "cotan")
                                                : json_null(),
+        "spread_boundary_weight", s->spread_lambda > 0 ? json_real(s->spread_boundary_weight) : json_null(),
         "spread_corners_redrawn", s->spread_lambda > 0 && s->spread_corners_redrawn,
         "spread_bad_before", (json_int_t)s->spread_bad_before);
     json_t *qc = json_pack("{s:o,s:o,s:o,s:o,s:o,s:o}",

@@ -528,13 +528,20 @@ int main(int argc, char **argv)
                 st->time_total);
     /* the map is valid but not conformal where it was crowded: say so
      * (even with -q, like the float warning below) */
-    if (st->spread_lambda > 0)
+    if (st->spread_lambda > 0) {
+        char weights[96] = "";
+        if (st->spread_positive_weights && st->spread_boundary_weight < 1)
+            snprintf(weights, sizeof weights, ", positive interior weights, boundary edges x%g",
+                     st->spread_boundary_weight);
+        else if (st->spread_positive_weights)
+            snprintf(weights, sizeof weights, ", positive interior weights");
         fprintf(stderr,
                 "circlemap: warning: the conformal %s map was crowded below double precision (%lld "
                 "faces bad); its boundary was spread (lambda %g towards arc length%s): QC mean %.4f, "
                 "max %.4g (--crowding refuse refuses instead)\n",
                 cm_boundary_name(opts.boundary), (long long)st->spread_bad_before, st->spread_lambda,
-                st->spread_positive_weights ? ", positive interior weights" : "", st->qc_mean, st->qc_max);
+                weights, st->qc_mean, st->qc_max);
+    }
     /* glTF stores TEXCOORD_0 as floats: say when that degrades the map
      * (even with -q: the file is not what the statistics describe) */
     if (out_format != FMT_OBJ && st->float32_invalid_faces > 0)

@@ -275,6 +275,7 @@ typedef struct cm_stats {
     /* crowding fallback (spread.h), prescribed boundaries */
     double spread_lambda;               /* arc-length share mixed into the boundary (0: not used) */
     int spread_positive_weights;        /* 1: the interior needed positive weights */
+    double spread_boundary_weight;      /* their free-to-fixed edges scaled by this (1: not) */
     int spread_corners_redrawn;         /* 1: polygon corners moved (side lengths by 3D arc length) */
     int64_t spread_bad_before;          /* bad faces of the conformal map it replaced (-1: not tried) */
     /* output quality (on the input's own faces) */

@@ -82,7 +82,7 @@ static double half_weight(const double *pos3, const int32_t *t, int c, double co
  * largest row of its column). The couplings to fixed vertices are sized
  * exactly. Returns 0 when a face is degenerate (nothing built). */
 static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t nf, double cot_floor,
-                 cm_error *err, cm_status *st)
+                 const double *fixed_scale, cm_error *err, cm_status *st)
 {
     int32_t ni = h->ni;
     int32_t *colptr = calloc((size_t)ni + 2, sizeof *colptr), *rowidx = NULL, *fill = NULL;
@@ -115,6 +115,7 @@ static int build(cm_harmonic *h, const double *pos3, const int32_t *tri, int32_t
             int32_t i, j;
             double w = half_weight(pos3, tri + 3 * (size_t)f, c, cot_floor, &i, &j, &ok);
             int32_t a = h->idx[i], b = h->idx[j];
+            if (fixed_scale && (a >= 0) != (b >= 0)) w *= fixed_scale[a >= 0 ? i : j];   /* free to fixed */
             if (a >= 0) diag[a] += w;
             if (b >= 0) diag[b] += w;
             if (a >= 0 && b >= 0) {
@@ -169,12 +170,12 @@ out:
 cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
                              const uint8_t *fixed, cm_harmonic **out, cm_error *err)
 {
-    return cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, -INFINITY, out, err);
+    return cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, -INFINITY, NULL, out, err);
 }
 
 cm_status cm_harmonic_create_floored(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
-                                     const uint8_t *fixed, double cot_floor, cm_harmonic **out,
-                                     cm_error *err)
+                                     const uint8_t *fixed, double cot_floor,
+                                     const double *fixed_scale, cm_harmonic **out, cm_error *err)
 {
     *out = NULL;
     cm_harmonic *h = calloc(1, sizeof *h);
@@ -190,7 +191,7 @@ cm_status cm_harmonic_create_floored(const double *pos3, int32_t nv, const int32
     for (size_t k = 0; k < 3 * (size_t)nf; k++) h->idx[tri[k]] = -1;
     for (int32_t v = 0; v < nv; v++)
         if (h->idx[v] == -1 && !(fixed && fixed[v])) h->idx[v] = h->ni++;
-    if (h->ni > 0 && build(h, pos3, tri, nf, cot_floor, err, &st)) {
+    if (h->ni > 0 && build(h, pos3, tri, nf, cot_floor, fixed_scale, err, &st)) {
         st = cm_sparse_factor(h->sp, 0.0, err);
         if (st == CM_ERR_NOT_CONVERGED) {   /* not positive definite in rounding */
             cm_error_clear(err);

@@ -41,10 +41,12 @@ cm_status cm_harmonic_create(const double *pos3, int32_t nv, const int32_t *tri,
 /* The same with every corner's cotangent raised to at least cot_floor
  * (-INFINITY: the plain cotan Laplacian). With cot_floor > 0 every weight
  * is positive: an embedding for a convex boundary (Tutte, Floater), at the
- * price of conformality at the obtuse corners (spread.h). */
+ * price of conformality at the obtuse corners (spread.h). fixed_scale[nv]
+ * (NULL: all 1): the weight of each edge from a free vertex v to a fixed
+ * one is multiplied by fixed_scale[v] (> 0 keeps the weights positive). */
 cm_status cm_harmonic_create_floored(const double *pos3, int32_t nv, const int32_t *tri, int32_t nf,
-                                     const uint8_t *fixed, double cot_floor, cm_harmonic **out,
-                                     cm_error *err);
+                                     const uint8_t *fixed, double cot_floor, const double *fixed_scale,
+                                     cm_harmonic **out, cm_error *err);
 void cm_harmonic_free(cm_harmonic *h); /* accepts NULL */
 
 /* uv[2*nv] in/out (the same nv and faces as at create): the free

@@ -643,6 +643,7 @@ static cm_status stage_spread(run *R, cm_error *err)
     st->spread_bad_before = rep.bad_before;
     st->spread_lambda = rep.lambda;
     st->spread_positive_weights = rep.positive_weights;
+    st->spread_boundary_weight = rep.boundary_weight;
     if (s == CM_OK && rep.lambda > 0) copy_welded(R);
     return s;
 }

@@ -15,6 +15,13 @@
 static const double LAMBDAS[] = {1e-3, 1e-2, 0.03, 0.1, 0.3, 1.0};
 #define N_LAMBDAS (sizeof LAMBDAS / sizeof LAMBDAS[0])
 
+/* The interior's weights, in this order: cotan, floored cotan, and floored
+ * with the edges from each pocket vertex (find_pockets) to the boundary
+ * scaled by POCKET_SCALES[w - FIRST_POCKET]. */
+static const double POCKET_SCALES[] = {0.1, 1e-2, 1e-3, 1e-4};
+#define FIRST_POCKET 2
+#define N_WEIGHTS (FIRST_POCKET + sizeof POCKET_SCALES / sizeof POCKET_SCALES[0])
+
 /* The sides of the loop: side s runs from loop position start[s] (a
  * corner) over len[s] edges to the next corner (the whole loop when there
  * is one corner). Returns the number of sides. */
@@ -29,6 +36,103 @@ static int32_t find_sides(const int32_t *loop, int32_t n, const uint8_t *corner,
         len[s] = m == 0 ? n : m;
     }
     return ns;
+}
+
+/* pocket[v] = 1 for each free vertex whose boundary neighbours on some
+ * side are not contiguous along it: its star spans a pocket of the
+ * boundary lying wholly on that side (the rungs of a finger whose both
+ * walls are on one straight side, or on one arc of the circle). A
+ * harmonic fill lifts such vertices off the side only by a factor that
+ * shrinks geometrically along the pocket (about 1/24 per cell of a
+ * one-cell-wide finger with uniform weights), below rounding for long
+ * ones; weakening their pull towards the boundary lets them follow their
+ * free neighbours instead. Sides as in find_sides; a single side (the
+ * disk's one corner) counts cyclically. Returns the number of pockets, -1
+ * out of memory. */
+/* Whether the cyclic side ranges a0 .. b0 and a1 .. b1 (stepping up
+ * modulo ns) have a side in common. */
+static int sides_meet(int32_t a0, int32_t b0, int32_t a1, int32_t b1, int32_t ns)
+{
+    for (int32_t s = a0;; s = (s + 1) % ns) {
+        for (int32_t t = a1;; t = (t + 1) % ns) {
+            if (s == t) return 1;
+            if (t == b1) break;
+        }
+        if (s == b0) return 0;
+    }
+}
+
+static int32_t find_pockets(const int32_t *tri, int32_t nf, int32_t nv, const int32_t *loop, int32_t n,
+                            const int32_t *start, const int32_t *len, int32_t ns, uint8_t *pocket)
+{
+    int32_t *at = malloc(((size_t)nv + 1) * sizeof *at), *cnt = calloc((size_t)nv + 2, sizeof *cnt);
+    int32_t *nb = NULL, *side = malloc(((size_t)n + 1) * sizeof *side), *run_a = NULL, *run_b = NULL;
+    int32_t npocket = -1;
+    if (!at || !cnt || !side) goto out;
+    for (int32_t v = 0; v < nv; v++) at[v] = -1;
+    for (int32_t k = 0; k < n; k++) at[loop[k]] = k;
+    for (int32_t s = 0; s < ns; s++)
+        for (int32_t j = 0; j < len[s]; j++) side[(start[s] + j) % n] = s;   /* the side it starts */
+    /* the boundary neighbours of each free vertex as loop positions, CSR
+     * (repeats included: an edge comes from both its faces) */
+    for (int32_t f = 0; f < nf; f++)
+        for (int c = 0; c < 3; c++) {
+            int32_t a = tri[3 * (size_t)f + c], b = tri[3 * (size_t)f + (c + 1) % 3];
+            if ((at[a] < 0) != (at[b] < 0)) cnt[(at[a] < 0 ? a : b) + 2]++;
+        }
+    for (int32_t v = 0; v < nv; v++) cnt[v + 2] += cnt[v + 1];
+    int32_t maxdeg = 1;
+    for (int32_t v = 0; v < nv; v++)
+        if (cnt[v + 2] - cnt[v + 1] > maxdeg) maxdeg = cnt[v + 2] - cnt[v + 1];
+    nb = malloc(((size_t)cnt[nv + 1] + 1) * sizeof *nb);
+    run_a = malloc((size_t)maxdeg * sizeof *run_a);
+    run_b = malloc((size_t)maxdeg * sizeof *run_b);
+    if (!nb || !run_a || !run_b) goto out;
+    for (int32_t f = 0; f < nf; f++)
+        for (int c = 0; c < 3; c++) {
+            int32_t a = tri[3 * (size_t)f + c], b = tri[3 * (size_t)f + (c + 1) % 3];
+            if ((at[a] < 0) != (at[b] < 0)) nb[cnt[(at[a] < 0 ? a : b) + 1]++] = at[a] < 0 ? at[b] : at[a];
+        }
+    npocket = 0;
+    for (int32_t v = 0; v < nv; v++) {
+        int32_t lo = cnt[v], hi = cnt[v + 1], m = lo;
+        pocket[v] = 0;
+        if (at[v] >= 0 || hi - lo < 2) continue;
+        for (int32_t p = lo + 1; p < hi; p++) {   /* insertion sort (a few entries) */
+            int32_t o = nb[p], q = p;
+            while (q > lo && nb[q - 1] > o) { nb[q] = nb[q - 1]; q--; }
+            nb[q] = o;
+        }
+        for (int32_t p = lo; p < hi; p++)
+            if (p == lo || nb[p] != nb[m - 1]) nb[m++] = nb[p];   /* distinct, in [lo, m) */
+        /* the runs of consecutive positions (cyclically; all of them:
+         * one run), each with its first and last side (a position is on
+         * the side it starts and the side it ends, which differ at a
+         * corner); two runs with a side in common leave a pocket of that
+         * side between them */
+        int32_t nrun = 0, d = m - lo;
+        if (d == n) continue;
+        for (int32_t p = 0; p < d; p++) {
+            int32_t o = nb[lo + p], prev = nb[lo + (p + d - 1) % d];
+            if ((prev + 1) % n == o) continue;   /* not a run's start */
+            int32_t e = p;   /* the run's last index */
+            while ((nb[lo + (e + 1) % d]) == (nb[lo + e % d] + 1) % n) e++;
+            run_a[nrun] = side[(o - 1 + n) % n];
+            run_b[nrun++] = side[nb[lo + e % d]];
+        }
+        for (int32_t i = 0; i < nrun && !pocket[v]; i++)
+            for (int32_t j = i + 1; j < nrun && !pocket[v]; j++)
+                pocket[v] = sides_meet(run_a[i], run_b[i], run_a[j], run_b[j], ns);
+        npocket += pocket[v];
+    }
+out:
+    free(at);
+    free(cnt);
+    free(nb);
+    free(side);
+    free(run_a);
+    free(run_b);
+    return npocket;
 }
 
 /* v[k] over each side's edges scaled to sum 1 (equal shares if all 0). */
@@ -192,15 +296,16 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
         return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "spread: a loop of %d vertices with %d corners",
                        (int)nloop, (int)ncorner);
     cm_status st = CM_OK;
-    cm_harmonic *hc[2] = {NULL, NULL};   /* cotan, positive weights */
+    cm_harmonic *hc[N_WEIGHTS] = {NULL};   /* by N_WEIGHTS' order */
     uint8_t *fixed = calloc((size_t)nv + 1, 1);
     double *step = malloc((size_t)nloop * sizeof *step), *arc = malloc((size_t)nloop * sizeof *arc);
     double *uvt = malloc(2 * (size_t)nv * sizeof *uvt), *best = malloc(2 * (size_t)nv * sizeof *best);
     double *uvc = malloc(2 * (size_t)nv * sizeof *uvc);
-    double *qc = malloc(((size_t)nf + 1) * sizeof *qc);
+    double *qc = malloc(((size_t)nf + 1) * sizeof *qc), *scale = malloc(((size_t)nv + 1) * sizeof *scale);
+    uint8_t *pocket = malloc((size_t)nv + 1);
     int32_t *start = malloc((size_t)nloop * sizeof *start), *len = malloc((size_t)nloop * sizeof *len);
     double best_mean = INFINITY;
-    if (!fixed || !step || !arc || !uvt || !best || !qc || !start || !len || !uvc) {
+    if (!fixed || !step || !arc || !uvt || !best || !qc || !start || !len || !uvc || !scale || !pocket) {
         st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (boundary spread, %d vertices)", (int)nv);
         goto out;
     }
@@ -214,6 +319,13 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
     int32_t ns = find_sides(loop, nloop, corner, start, len);
     side_steps(uv, loop, nloop, start, len, ns, disk, cx, cy, orient, step);
     side_arcs(pos3, loop, nloop, start, len, ns, arc);
+    int32_t npocket = find_pockets(tri, nf, nv, loop, nloop, start, len, ns, pocket);
+    if (npocket < 0) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory (boundary spread, %d vertices)", (int)nv);
+        goto out;
+    }
+    rep->pocket_vertices = npocket;
+    int nweights = npocket > 0 ? (int)N_WEIGHTS : FIRST_POCKET;
     /* every rung is tried: a small lambda keeps the conformal proportions of
      * the boundary but stretches the crowded arcs' neighbourhoods
      * anisotropically (measured, QC mean: bunny-bottomcut's disk 483 at
@@ -226,10 +338,12 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
     for (int shape = 0; shape < shapes; shape++)
     for (size_t li = 0; li < N_LAMBDAS; li++) {
         const double *base = shape ? uvc : uv;
-        for (int w = 0; w < 2; w++) {
+        for (int w = 0; w < nweights; w++) {
             if (!hc[w]) {
+                for (int32_t v = 0; v < nv && w >= FIRST_POCKET; v++)
+                    scale[v] = pocket[v] ? POCKET_SCALES[w - FIRST_POCKET] : 1.0;
                 st = cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, w ? POSITIVE_COT_FLOOR : -INFINITY,
-                                                &hc[w], err);
+                                                w >= FIRST_POCKET ? scale : NULL, &hc[w], err);
                 if (st != CM_OK) goto out;
             }
             memcpy(uvt, base, 2 * (size_t)nv * sizeof *uvt);
@@ -247,10 +361,10 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
                 best_mean = ds.qc_mean;
                 memcpy(best, uvt, 2 * (size_t)nv * sizeof *best);
                 rep->lambda = LAMBDAS[li];
-                rep->positive_weights = w;
+                rep->positive_weights = w > 0;
+                rep->boundary_weight = w >= FIRST_POCKET ? POCKET_SCALES[w - FIRST_POCKET] : 1.0;
                 rep->corners_redrawn = shape;
             }
-            break;   /* the cotan weights were valid: the positive ones are not needed */
         }
     }
     if (rep->lambda > 0) {
@@ -258,8 +372,9 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
         rep->bad_after = 0;
     }
 out:
-    cm_harmonic_free(hc[0]);
-    cm_harmonic_free(hc[1]);
+    for (size_t w = 0; w < N_WEIGHTS; w++) cm_harmonic_free(hc[w]);
+    free(scale);
+    free(pocket);
     free(fixed);
     free(step);
     free(arc);

@@ -21,13 +21,22 @@
  *     with every corner's cotangent raised to POSITIVE_COT_FLOOR: positive
  *     symmetric weights, for which Tutte's and Floater's theorems make the
  *     map an embedding whenever the boundary is strictly convex (a disk);
- *     on a polygon's straight sides only if no interior vertex has all its
- *     neighbours on one side (a one-cell-wide finger along a side stays
- *     degenerate: a planar comb's rectangle is refused).
- *  3. lambda runs through 1e-3, 0.01, 0.03, 0.1, 0.3, 1 (the cotan weights
- *     before the positive ones); of the tries that leave no face bad by
- *     repair.c's bound (area within the rounding error of its coordinates,
- *     or flipped) the one with the least QC mean is kept.
+ *     on a polygon's straight sides too once no edge joins two vertices of
+ *     one side through the interior (the bridges are split) - in exact
+ *     arithmetic. In rounding a protrusion whose both walls lie on one
+ *     side (a one-cell-wide finger of a comb on a rectangle's side) is
+ *     still lost: its interior vertices are lifted off the side by a
+ *     factor that shrinks geometrically along it. Hence the pocket
+ *     weights: the same positive weights with the edges from each pocket
+ *     vertex (one whose boundary neighbours on some side are not
+ *     contiguous along it) to the boundary scaled by 0.1, 1e-2, 1e-3 or
+ *     1e-4, so that those vertices follow their interior neighbours and
+ *     the finger folds into nested arches over its stretch of the side.
+ *  3. lambda runs through 1e-3, 0.01, 0.03, 0.1, 0.3, 1, each with every
+ *     weight choice (cotan, positive, the pocket scales when there are
+ *     pockets); of the tries that leave no face bad by repair.c's bound
+ *     (area within the rounding error of its coordinates, or flipped) the
+ *     one with the least QC mean is kept.
  *  4. A polygon (rectangle) is tried as it is and redrawn: its corners can
  *     be crowded too (whole sides below rounding), so the same turning
  *     angles with side lengths from the 3D boundary (least squares under
@@ -43,6 +52,8 @@
 typedef struct cm_spread_report {
     double lambda;           /* arc-length share of the kept boundary (0: nothing kept) */
     int positive_weights;    /* 1: the floored cotan weights were needed */
+    double boundary_weight;  /* the scale of the pocket vertices' edges to the boundary (1: none) */
+    int32_t pocket_vertices; /* interior vertices spanning a pocket of one side (spread.c) */
     int corners_redrawn;     /* 1: a polygon's corners were moved (side lengths by arc length) */
     int64_t bad_before;      /* faces bad in the given map */
     int64_t bad_after;       /* faces bad in the best try (0 when kept) */

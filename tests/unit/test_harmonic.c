@@ -141,7 +141,7 @@ static void test_floored(void)
     cm_harmonic *h = NULL;
     cm_error err;
     memset(&err, 0, sizeof err);
-    CHECK_EQ_INT(cm_harmonic_create_floored(g.pos, g.nv, g.tri, g.nf, g.fixed, 0.01, &h, &err), CM_OK);
+    CHECK_EQ_INT(cm_harmonic_create_floored(g.pos, g.nv, g.tri, g.nf, g.fixed, 0.01, NULL, &h, &err), CM_OK);
     cm_harmonic_report rep;
     if (h) {
         CHECK_EQ_INT(cm_harmonic_apply(h, g.tri, g.nf, g.uv, &rep, &err), CM_OK);

@@ -229,6 +229,15 @@ static void test_disk(void)
 
 static void check_same_bytes(const cm_mesh *m, const cm_result *r1, const cm_result *r2);
 
+/* A mesh of the given arrays, which must be valid. */
+static cm_mesh *mesh_of(const double *pos, int32_t nv, const int32_t *tri, int32_t nf)
+{
+    cm_mesh *m = NULL;
+    cm_error err;
+    CHECK_EQ_INT(cm_mesh_create(pos, (size_t)nv, tri, (size_t)nf, &m, &err), CM_OK);
+    return m;
+}
+
 /* The mesh of a (w+1) x (h+1) vertex grid with positions pos (row by row),
  * each square cut along its diagonal (i, j)-(i+1, j+1). */
 static cm_mesh *grid_mesh(int w, int h, const double *pos)
@@ -243,9 +252,7 @@ static cm_mesh *grid_mesh(int w, int h, const double *pos)
             memcpy(tri + 3 * f, q, sizeof q);
             f += 2;
         }
-    cm_mesh *m = NULL;
-    cm_error err;
-    CHECK_EQ_INT(cm_mesh_create(pos, (size_t)nv, tri, (size_t)nf, &m, &err), CM_OK);
+    cm_mesh *m = mesh_of(pos, nv, tri, nf);
     free(tri);
     return m;
 }
@@ -283,9 +290,10 @@ static void test_crowded_strip(void)
     CHECK_EQ_INT(s, CM_OK);
     if (r) {
         const cm_stats *st = cm_result_stats(r);
-        printf("crowded strip disk: spread lambda %g (%s weights) replaced %lld bad faces: QC mean %.4f "
-               "max %.4g, flipped %lld, collapsed %lld\n", st->spread_lambda,
-               st->spread_positive_weights ? "positive" : "cotan", (long long)st->spread_bad_before,
+        printf("crowded strip disk: spread lambda %g (%s weights, boundary weight %g) replaced %lld bad "
+               "faces: QC mean %.4f max %.4g, flipped %lld, collapsed %lld\n", st->spread_lambda,
+               st->spread_positive_weights ? "positive" : "cotan", st->spread_boundary_weight,
+               (long long)st->spread_bad_before,
                st->qc_mean, st->qc_max, (long long)st->flipped_faces, (long long)st->collapsed_faces);
         CHECK(st->spread_lambda > 0);
         CHECK(st->spread_bad_before > 0);
@@ -315,6 +323,94 @@ static void test_crowded_strip(void)
     CHECK_EQ_INT(s, CM_ERR_BAD_OPTION);
     CHECK(strstr(err.message, "crowding") != NULL);
     cm_mesh_free(m);
+}
+
+/* A planar comb: a base of (2 fingers - 1) x base unit squares with
+ * `fingers` fingers one square wide and `len` long on every other column,
+ * each square cut along a diagonal. Every vertex of a finger is on the
+ * boundary, so the pipeline splits its rungs and diagonals (bridges). */
+static cm_mesh *comb(int fingers, int len, int base)
+{
+    int w = 2 * fingers - 1, h = base + len;
+    double *pos = calloc(3 * (size_t)(w + 1) * (size_t)(h + 1), sizeof *pos);
+    int32_t *id = malloc((size_t)(w + 1) * (size_t)(h + 1) * sizeof *id);
+    int32_t *tri = malloc(6 * (size_t)w * (size_t)h * sizeof *tri);
+    int32_t nv = 0, nf = 0;
+    for (int k = 0; k < (w + 1) * (h + 1); k++) id[k] = -1;
+    for (int j = 0; j < h; j++)
+        for (int i = 0; i < w; i++) {
+            if (j >= base && i % 2) continue;   /* a gap between fingers */
+            int32_t q[4], c[4][2] = {{i, j}, {i + 1, j}, {i + 1, j + 1}, {i, j + 1}};
+            for (int k = 0; k < 4; k++) {
+                int32_t *v = &id[c[k][1] * (w + 1) + c[k][0]];
+                if (*v < 0) {
+                    pos[3 * nv] = c[k][0];
+                    pos[3 * nv + 1] = c[k][1];
+                    *v = nv++;
+                }
+                q[k] = *v;
+            }
+            int32_t t[6] = {q[0], q[1], q[2], q[0], q[2], q[3]};
+            memcpy(tri + 3 * nf, t, sizeof t);
+            nf += 2;
+        }
+    cm_mesh *m = mesh_of(pos, nv, tri, nf);
+    free(pos);
+    free(id);
+    free(tri);
+    return m;
+}
+
+static void check_polygon(const cm_mesh *m, const cm_result *r, const int32_t *corner, const double *turn_deg, int nc);
+
+/* Combs onto a rectangle with automatic corners: fingers whose both walls
+ * lie on one side are crowded below rounding by the conformal map and by
+ * the plain harmonic fills of the crowding fallback (their chain of split
+ * vertices decays towards the side geometrically, spread.c); the weakened
+ * pull of those pocket vertices towards the boundary gives a valid map:
+ * zero flipped and collapsed faces, straight sides and right corners to
+ * 1e-9, the same bytes twice; the disk succeeds too. */
+static void test_crowded_comb(void)
+{
+    const int shapes[2][3] = {{9, 14, 2}, {3, 30, 2}};
+    for (int c = 0; c < 2; c++) {
+        cm_mesh *m = comb(shapes[c][0], shapes[c][1], shapes[c][2]);
+        for (int disk = 0; disk < 2; disk++) {
+            cm_options o;
+            memset(&o, 0, sizeof o);
+            o.boundary = disk ? CM_BOUNDARY_DISK : CM_BOUNDARY_RECTANGLE;
+            cm_result *r = NULL, *r2 = NULL;
+            cm_error err;
+            cm_status s = cm_parameterize(m, &o, &r, &err);
+            if (s != CM_OK) fprintf(stderr, "comb %d x %d %s: %s\n", shapes[c][0], shapes[c][1],
+                                    disk ? "disk" : "rectangle", err.message);
+            CHECK_EQ_INT(s, CM_OK);
+            if (!r) continue;
+            const cm_stats *st = cm_result_stats(r);
+            printf("comb %d x %d %s: spread lambda %g, %s weights, boundary weight %g; QC mean %.4f "
+                   "max %.4g, flipped %lld, collapsed %lld\n", shapes[c][0], shapes[c][1],
+                   disk ? "disk" : "rectangle", st->spread_lambda,
+                   st->spread_positive_weights ? "positive" : "cotan", st->spread_boundary_weight,
+                   st->qc_mean, st->qc_max, (long long)st->flipped_faces, (long long)st->collapsed_faces);
+            CHECK(st->spread_lambda > 0);
+            CHECK_EQ_INT(st->flipped_faces, 0);
+            CHECK_EQ_INT(st->collapsed_faces, 0);
+            CHECK_EQ_INT(st->boundary_self_intersections, 0);
+            if (!disk) {
+                CHECK(st->spread_boundary_weight < 1);   /* the pocket weights were needed */
+                int32_t corners[4];
+                double turns[4] = {90, 90, 90, 90};
+                for (int j = 0; j < 4; j++) corners[j] = (int32_t)st->corner_vertices[j];
+                check_polygon(m, r, corners, turns, 4);
+            }
+            s = cm_parameterize(m, &o, &r2, &err);
+            CHECK_EQ_INT(s, CM_OK);
+            if (r2) check_same_bytes(m, r, r2);
+            cm_result_free(r);
+            cm_result_free(r2);
+        }
+        cm_mesh_free(m);
+    }
 }
 
 /* The boundary loop of an output, in order (from the result's view of the
@@ -616,6 +712,7 @@ int main(void)
     test_disk();
     test_rectangle_and_polygon();
     test_crowded_strip();
+    test_crowded_comb();
     test_large_threaded();
     test_cancel_and_determinism();
     return cm_test_finish("pipeline");

@@ -117,10 +117,10 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
             CHECK_EQ_INT(st->collapsed_faces, 0);
             double peer_mean = 0;
             if (spread_case(name, kind, &peer_mean)) {
-                printf("%-20s %-9s spread lambda %g (%s weights), %lld bad faces replaced; QC mean %.4f "
-                       "against DCP-circle's %.2f\n", name, cm_boundary_name(kind), st->spread_lambda,
-                       st->spread_positive_weights ? "positive" : "cotan", (long long)st->spread_bad_before,
-                       st->qc_mean, peer_mean);
+                printf("%-20s %-9s spread lambda %g (%s weights, boundary weight %g), %lld bad faces "
+                       "replaced; QC mean %.4f against DCP-circle's %.2f\n", name, cm_boundary_name(kind),
+                       st->spread_lambda, st->spread_positive_weights ? "positive" : "cotan",
+                       st->spread_boundary_weight, (long long)st->spread_bad_before, st->qc_mean, peer_mean);
                 CHECK(st->spread_lambda > 0);
                 CHECK(st->spread_bad_before > 0);
                 CHECK_LE(st->qc_mean, peer_mean);
