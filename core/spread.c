@@ -20,6 +20,14 @@ static const double LAMBDAS[] = {1e-3, 1e-2, 0.03, 0.1, 0.3, 1.0};
  * scaled by POCKET_SCALES[w - FIRST_POCKET]. */
 static const double POCKET_SCALES[] = {0.1, 1e-2, 1e-3, 1e-4};
 #define FIRST_POCKET 2
+
+/* The second pass of cm_spread_boundary runs when the first one's best map
+ * has a face with QC above this (stretched 1000:1; unusable as texture
+ * coordinates) or none is valid. Measured (QC mean / max of the first
+ * pass): alligator's disk 10.6 / 79 and a 60 x 3 strip's 13.4 / 24 stay,
+ * a planar comb's rectangle (9 fingers x 14) 144 / 3716 goes on to
+ * 30.6 / 323. */
+#define ESCALATE_QC_MAX 1e3
 #define N_WEIGHTS (FIRST_POCKET + sizeof POCKET_SCALES / sizeof POCKET_SCALES[0])
 
 /* The sides of the loop: side s runs from loop position start[s] (a
@@ -335,37 +343,57 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
      * rounding whatever their vertices do) */
     memcpy(uvc, uv, 2 * (size_t)nv * sizeof *uvc);
     int shapes = !disk && turning && redraw_corners(pos3, uv, loop, nloop, start, len, ns, turning, orient, uvc) ? 2 : 1;
-    for (int shape = 0; shape < shapes; shape++)
-    for (size_t li = 0; li < N_LAMBDAS; li++) {
-        const double *base = shape ? uvc : uv;
-        for (int w = 0; w < nweights; w++) {
-            if (!hc[w]) {
-                for (int32_t v = 0; v < nv && w >= FIRST_POCKET; v++)
-                    scale[v] = pocket[v] ? POCKET_SCALES[w - FIRST_POCKET] : 1.0;
-                st = cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, w ? POSITIVE_COT_FLOOR : -INFINITY,
-                                                w >= FIRST_POCKET ? scale : NULL, &hc[w], err);
-                if (st != CM_OK) goto out;
-            }
-            memcpy(uvt, base, 2 * (size_t)nv * sizeof *uvt);
-            place_boundary(base, loop, nloop, start, len, ns, disk, cx, cy, orient, step, arc, LAMBDAS[li], uvt);
-            cm_harmonic_report hr;
-            if ((st = cm_harmonic_apply(hc[w], tri, nf, uvt, &hr, err)) != CM_OK) goto out;
-            rep->tries++;
-            if (hr.bad_after >= 0 && (rep->bad_after < 0 || hr.bad_after < rep->bad_after))
-                rep->bad_after = hr.bad_after;
-            if (!hr.used || hr.bad_after != 0) continue;
-            cm_stats ds;
-            memset(&ds, 0, sizeof ds);
-            if ((st = cm_distortion_compute(pos3, tri, nf, uvt, qc, &ds, err)) != CM_OK) goto out;
-            if (ds.qc_mean < best_mean) {
-                best_mean = ds.qc_mean;
-                memcpy(best, uvt, 2 * (size_t)nv * sizeof *best);
-                rep->lambda = LAMBDAS[li];
-                rep->positive_weights = w > 0;
-                rep->boundary_weight = w >= FIRST_POCKET ? POCKET_SCALES[w - FIRST_POCKET] : 1.0;
-                rep->corners_redrawn = shape;
+    /* two passes: the first stops at the first valid weights of each try
+     * (cotan, then positive, then the pocket scales); only if that leaves
+     * no valid map or its best still has a face stretched beyond
+     * ESCALATE_QC_MAX does the second try every weight at every lambda (the
+     * pocket scales are a trade-off whose best value varies from mesh to
+     * mesh, and each is a factorization and two solves per try: alligator
+     * x16's disk, 96K faces, 0.77 s of fallback in the first pass, 1.87 s
+     * with every weight) */
+    uint8_t tried[2][N_LAMBDAS][N_WEIGHTS];
+    memset(tried, 0, sizeof tried);
+    double best_max = INFINITY;
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1 && best_max <= ESCALATE_QC_MAX) break;
+        for (int shape = 0; shape < shapes; shape++)
+        for (size_t li = 0; li < N_LAMBDAS; li++) {
+            const double *base = shape ? uvc : uv;
+            for (int w = 0; w < nweights; w++) {
+                if (tried[shape][li][w]) continue;   /* in the first pass */
+                tried[shape][li][w] = 1;
+                if (!hc[w]) {
+                    for (int32_t v = 0; v < nv && w >= FIRST_POCKET; v++)
+                        scale[v] = pocket[v] ? POCKET_SCALES[w - FIRST_POCKET] : 1.0;
+                    st = cm_harmonic_create_floored(pos3, nv, tri, nf, fixed, w ? POSITIVE_COT_FLOOR : -INFINITY,
+                                                    w >= FIRST_POCKET ? scale : NULL, &hc[w], err);
+                    if (st != CM_OK) goto out;
+                }
+                memcpy(uvt, base, 2 * (size_t)nv * sizeof *uvt);
+                place_boundary(base, loop, nloop, start, len, ns, disk, cx, cy, orient, step, arc, LAMBDAS[li], uvt);
+                cm_harmonic_report hr;
+                if ((st = cm_harmonic_apply(hc[w], tri, nf, uvt, &hr, err)) != CM_OK) goto out;
+                rep->tries++;
+                if (hr.bad_after >= 0 && (rep->bad_after < 0 || hr.bad_after < rep->bad_after))
+                    rep->bad_after = hr.bad_after;
+                if (!hr.used || hr.bad_after != 0) continue;
+                tried[shape][li][w] = 2;   /* valid */
+                cm_stats ds;
+                memset(&ds, 0, sizeof ds);
+                if ((st = cm_distortion_compute(pos3, tri, nf, uvt, qc, &ds, err)) != CM_OK) goto out;
+                if (ds.qc_mean < best_mean) {
+                    best_mean = ds.qc_mean;
+                    best_max = ds.qc_max;
+                    memcpy(best, uvt, 2 * (size_t)nv * sizeof *best);
+                    rep->lambda = LAMBDAS[li];
+                    rep->positive_weights = w > 0;
+                    rep->boundary_weight = w >= FIRST_POCKET ? POCKET_SCALES[w - FIRST_POCKET] : 1.0;
+                    rep->corners_redrawn = shape;
+                }
+                if (pass == 0) break;   /* valid weights: the next ones only in the second pass */
             }
         }
+        rep->escalated = pass == 1;
     }
     if (rep->lambda > 0) {
         memcpy(uv, best, 2 * (size_t)nv * sizeof *uv);

@@ -32,11 +32,13 @@
  *     contiguous along it) to the boundary scaled by 0.1, 1e-2, 1e-3 or
  *     1e-4, so that those vertices follow their interior neighbours and
  *     the finger folds into nested arches over its stretch of the side.
- *  3. lambda runs through 1e-3, 0.01, 0.03, 0.1, 0.3, 1, each with every
- *     weight choice (cotan, positive, the pocket scales when there are
- *     pockets); of the tries that leave no face bad by repair.c's bound
- *     (area within the rounding error of its coordinates, or flipped) the
- *     one with the least QC mean is kept.
+ *  3. lambda runs through 1e-3, 0.01, 0.03, 0.1, 0.3, 1, each with the
+ *     first weights (cotan, positive, the pocket scales when there are
+ *     pockets) that leave no face bad by repair.c's bound (area within the
+ *     rounding error of its coordinates, or flipped); if no try is valid
+ *     or the best still has a face above QC 1000, a second pass tries the
+ *     remaining weights at every lambda. Of the valid tries the one with
+ *     the least QC mean is kept.
  *  4. A polygon (rectangle) is tried as it is and redrawn: its corners can
  *     be crowded too (whole sides below rounding), so the same turning
  *     angles with side lengths from the 3D boundary (least squares under
@@ -58,6 +60,7 @@ typedef struct cm_spread_report {
     int64_t bad_before;      /* faces bad in the given map */
     int64_t bad_after;       /* faces bad in the best try (0 when kept) */
     int tries;               /* harmonic solves done */
+    int escalated;           /* 1: the second pass (every weight at every lambda) ran */
 } cm_spread_report;
 
 /* uv[2*nv] in/out over pos3[3*nv] and tri[3*nf]; loop[nloop] the boundary

@@ -17,6 +17,8 @@
 #   - a crowded disk (a 60 x 3 strip) is spread by default with a warning,
 #     refused with exit 5 under --crowding refuse; an unknown --crowding
 #     exits 1;
+#   - a planar comb's automatic rectangle (tools/make_comb.py) is valid,
+#     with the fallback's pocket weights named;
 #   - a missing input exits 2 and names the file; an unwritable output
 #     exits 6.
 # Exit codes are listed in tests/cli/README.md.
@@ -253,6 +255,18 @@ if [[ $rc -eq 5 && ! -e "$TMP/strip-refused.obj" ]] && grep -q "crowds" <<<"$err
     ok "--crowding refuse: exit 5, no output"
 else
     bad "--crowding refuse: expected exit 5 and no output" "$(what)"
+fi
+# a planar comb (tools/make_comb.py: 9 fingers one square wide, 14 long):
+# its automatic rectangle folds the fingers that lie on one side (the
+# crowding fallback's pocket weights); refused with exit 5 before them
+python3 "$ROOT/tools/make_comb.py" 9 14 > "$TMP/comb.obj"
+run "$TMP/comb.obj" "$TMP/comb-uv.obj" --boundary rectangle -q --stats "$TMP/comb.json"
+if [[ $rc -eq 0 && -s "$TMP/comb-uv.obj" ]] && grep -q "boundary edges x" <<<"$err_text" \
+    && grep -q '"spread_boundary_weight": *0\.' "$TMP/comb.json" \
+    && grep -q '"flipped_faces": *0,' "$TMP/comb.json" && grep -q '"collapsed_faces": *0,' "$TMP/comb.json"; then
+    ok "comb rectangle: valid, pocket weights named in the warning and the stats"
+else
+    bad "comb rectangle: expected exit 0, no flipped or collapsed face, repair.spread_boundary_weight < 1" "$(what)"
 fi
 run "$TMP/strip.obj" "$TMP/strip-bogus.obj" --crowding squeeze
 if [[ $rc -eq 1 ]] && grep -q "unknown crowding 'squeeze'" <<<"$err_text"; then
