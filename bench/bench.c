@@ -45,6 +45,7 @@
 #include <unistd.h>
 
 #include "blas_select.h"
+#include "runtime_env.h"
 #include "circlemap.h"
 
 /* Boundary First Flattening (default mode) on the shared meshes, copied from
@@ -295,11 +296,13 @@ static void run_in_child(const char *path, const bench_config *cfg, bench_row *r
 
 static void print_header(FILE *f, const bench_config *cfg, size_t n)
 {
+    const char *tunables = getenv("GLIBC_TUNABLES");
     fprintf(f, "circlemap %s benchmark: %zu mesh(es), boundary %s, BLAS kernels %s, "
-               "%d BLAS thread(s). Times in seconds; "
+               "%d BLAS thread(s), malloc huge pages %s. Times in seconds; "
                "BFF columns are Boundary First Flattening's figures from PEERS.md "
                "(another run: compare ratios, not absolutes).\n\n",
-            CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), cm_blas_threads());
+            CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), cm_blas_threads(),
+            tunables && strstr(tunables, "glibc.malloc.hugetlb=1") ? "on" : "off");
     fprintf(f, "| mesh | faces | read s |");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %s s |", cm_stage_name((cm_stage)s));
@@ -390,7 +393,7 @@ static int is_dir(const char *p)
 
 int main(int argc, char **argv)
 {
-    cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
+    cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
     cm_openmp_serialize();
     bench_config cfg = {CM_BOUNDARY_NATURAL, "natural", NULL};
     const char *dir = NULL, *markdown = NULL;

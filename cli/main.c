@@ -13,6 +13,7 @@
  * or .gltf), or OBJ; an OBJ input can only be written as OBJ, because the
  * wrapper writes glTF by editing the document it read. */
 #include "blas_select.h"
+#include "runtime_env.h"
 #include "circlemap.h"
 #include "gltf.h"
 #include "stats_json.h"
@@ -332,7 +333,7 @@ static int write_file(const char *path, const char *buf, size_t len)
 
 int main(int argc, char **argv)
 {
-    cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
+    cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
     cm_openmp_serialize();
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;

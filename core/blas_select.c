@@ -8,7 +8,8 @@
  * the whole pipeline 22.0 / 21.5 s with the default kernels against
  * 19.4 / 17.6 s with OPENBLAS_CORETYPE=SkylakeX. OpenBLAS reads that
  * variable only when it is loaded, before main(), so the only way to
- * change kernels from inside the program is to set it and exec again.
+ * change kernels from inside the program is to set it and exec again
+ * (runtime_env.c does, together with malloc's setting).
  *
  * Safety: only when the running core name is "Prescott" (the fallback, so
  * an explicit or correct choice is never overridden), only for kernels the
@@ -23,29 +24,22 @@
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
-#include <unistd.h>
 
-void cm_blas_select_kernels(char **argv)
+const char *cm_blas_kernels_wanted(void)
 {
-    if (getenv("OPENBLAS_CORETYPE") || getenv("CM_BLAS_KEEP")) return;
+    if (getenv("OPENBLAS_CORETYPE") || getenv("CM_BLAS_KEEP")) return NULL;
     const char *(*corename)(void) = (const char *(*)(void))dlsym(RTLD_DEFAULT, "openblas_get_corename");
-    if (!corename) return;
+    if (!corename) return NULL;
     const char *name = corename();
-    if (!name || strcasecmp(name, "prescott") != 0) return;
+    if (!name || strcasecmp(name, "prescott") != 0) return NULL;
 #if defined(__GNUC__) && (defined(__x86_64__) || defined(__i386__))
-    const char *want = NULL;
     __builtin_cpu_init();
     if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
         __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
-        want = "SkylakeX";
-    else if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"))
-        want = "Haswell";
-    if (!want || setenv("OPENBLAS_CORETYPE", want, 1) != 0) return;
-    execv("/proc/self/exe", argv);
-    unsetenv("OPENBLAS_CORETYPE"); /* exec failed: keep running as we are */
-#else
-    (void)argv;
+        return "SkylakeX";
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return "Haswell";
 #endif
+    return NULL;
 }
 
 /* CHOLMOD's supernodal factorization (SuiteSparse 5.12) opens an OpenMP

@@ -1,17 +1,16 @@
 /* blas_select.h - choose OpenBLAS's CPU kernels when it fell back to the
- * generic ones (see blas_select.c). For the programs' main(), not for the
- * library's callers: it may replace the running process. */
+ * generic ones, and its and OpenMP's threads (see blas_select.c). For the
+ * programs' main(), not for the library's callers. */
 #ifndef CM_BLAS_SELECT_H
 #define CM_BLAS_SELECT_H
 
-/* Call first thing in main(), before any thread starts. If OpenBLAS is the
- * BLAS, runs its generic "Prescott" kernels, the CPU has AVX-512 (or AVX2 +
- * FMA) and the user has not set OPENBLAS_CORETYPE, sets OPENBLAS_CORETYPE to
- * SkylakeX (or Haswell) and re-executes the program with the same
- * arguments (OpenBLAS reads the variable only when it is loaded). Returns
- * only when nothing was done or the exec failed (then the program simply
- * runs with the kernels it has). CM_BLAS_KEEP=1 disables it. */
-void cm_blas_select_kernels(char **argv);
+/* The OPENBLAS_CORETYPE to run with, or NULL to keep the kernels: if
+ * OpenBLAS is the BLAS, runs its generic "Prescott" kernels, the CPU has
+ * AVX-512 (or AVX2 + FMA) and the user has not set OPENBLAS_CORETYPE,
+ * "SkylakeX" (or "Haswell"). CM_BLAS_KEEP=1: NULL. OpenBLAS reads the
+ * variable only when it is loaded: cm_runtime_reexec (runtime_env.h) sets
+ * it and re-executes the program. Static string. */
+const char *cm_blas_kernels_wanted(void);
 
 /* Makes every OpenMP parallel region run with one thread (CHOLMOD's,
  * whose fixed 4-thread teams cost more than they gain on mesh matrices;
@@ -19,7 +18,7 @@ void cm_blas_select_kernels(char **argv);
  * OMP_MAX_ACTIVE_LEVELS is set, and OpenBLAS's thread pool to one thread
  * unless OPENBLAS_NUM_THREADS, GOTO_NUM_THREADS or OMP_NUM_THREADS is set.
  * CM_BLAS_KEEP=1 disables both. Process-wide: for the programs' main(),
- * after cm_blas_select_kernels, before threads start. */
+ * after cm_runtime_reexec, before threads start. */
 void cm_openmp_serialize(void);
 
 /* libgomp's entry point for a parallel region, defined in blas_select.c so

@@ -27,6 +27,7 @@
  * expired job as gone even before the janitor's next round.
  */
 #include "blas_select.h"
+#include "runtime_env.h"
 #include "server.h"
 #include "error.h"
 #include "problem.h"
@@ -188,7 +189,7 @@ static void release_queued(void *user, srv_job *job)
 
 int main(int argc, char **argv)
 {
-    cm_blas_select_kernels(argv); /* may re-exec; see core/blas_select.c */
+    cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
     cm_openmp_serialize();
     /* OpenBLAS and libgomp read their thread counts in constructors that
      * run when the libraries are loaded, before main: a setenv here would

@@ -14,6 +14,17 @@ slow_sample "$CM_T/s36.obj" 3
 NV=$(vertex_count "$CM_T/s12.obj")
 start_daemon "$CM_T/data" --workers 2
 
+# ---- the re-exec with malloc's huge pages (core/runtime_env.h): where the
+# kernel has transparent huge pages and the caller did not choose, the
+# running daemon's environment asks glibc for them
+if grep -q '\[\(always\|madvise\)\]' /sys/kernel/mm/transparent_hugepage/enabled 2>/dev/null \
+    && [[ "${GLIBC_TUNABLES:-}" != *glibc.malloc.hugetlb* ]]; then
+    check "the daemon runs with glibc.malloc.hugetlb=1" \
+        grep -qz '^GLIBC_TUNABLES=.*glibc\.malloc\.hugetlb=1' "/proc/$DAEMON_PID/environ"
+else
+    note "no transparent huge pages here (or GLIBC_TUNABLES chooses): the re-exec check does not apply"
+fi
+
 # ---- service endpoints
 req GET /healthz
 expect_eq "healthz status" "$CODE" 200
