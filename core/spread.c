@@ -46,17 +46,6 @@ static int32_t find_sides(const int32_t *loop, int32_t n, const uint8_t *corner,
     return ns;
 }
 
-/* pocket[v] = 1 for each free vertex whose boundary neighbours on some
- * side are not contiguous along it: its star spans a pocket of the
- * boundary lying wholly on that side (the rungs of a finger whose both
- * walls are on one straight side, or on one arc of the circle). A
- * harmonic fill lifts such vertices off the side only by a factor that
- * shrinks geometrically along the pocket (about 1/24 per cell of a
- * one-cell-wide finger with uniform weights), below rounding for long
- * ones; weakening their pull towards the boundary lets them follow their
- * free neighbours instead. Sides as in find_sides; a single side (the
- * disk's one corner) counts cyclically. Returns the number of pockets, -1
- * out of memory. */
 /* Whether the cyclic side ranges a0 .. b0 and a1 .. b1 (stepping up
  * modulo ns) have a side in common. */
 static int sides_meet(int32_t a0, int32_t b0, int32_t a1, int32_t b1, int32_t ns)
@@ -70,6 +59,17 @@ static int sides_meet(int32_t a0, int32_t b0, int32_t a1, int32_t b1, int32_t ns
     }
 }
 
+/* pocket[v] = 1 for each free vertex whose boundary neighbours on some
+ * side are not contiguous along it: its star spans a pocket of the
+ * boundary lying wholly on that side (the rungs of a finger whose both
+ * walls are on one straight side, or on one arc of the circle). A
+ * harmonic fill lifts such vertices off the side only by a factor that
+ * shrinks geometrically along the pocket (about 1/24 per cell of a
+ * one-cell-wide finger with uniform weights), below rounding for long
+ * ones; weakening their pull towards the boundary lets them follow their
+ * free neighbours instead. Sides as in find_sides; a single side (the
+ * disk's one corner) counts cyclically. Returns the number of pockets, -1
+ * out of memory. */
 static int32_t find_pockets(const int32_t *tri, int32_t nf, int32_t nv, const int32_t *loop, int32_t n,
                             const int32_t *start, const int32_t *len, int32_t ns, uint8_t *pocket)
 {

@@ -196,9 +196,15 @@ static void test_square(void)
     cm_status s = cm_spread_boundary(m.pos, m.nv, m.tri, m.nf, m.loop, m.nloop, corner, NULL, 0, 0, 0, m.uv,
                                      &rep, &err);
     CHECK_EQ_INT(s, CM_OK);
-    printf("spread square: lambda %g, %s weights, bad %lld -> %lld\n", rep.lambda,
-           rep.positive_weights ? "positive" : "cotan", (long long)rep.bad_before, (long long)rep.bad_after);
+    printf("spread square: lambda %g, %s weights, bad %lld -> %lld, %d pocket vertices\n", rep.lambda,
+           rep.positive_weights ? "positive" : "cotan", (long long)rep.bad_before, (long long)rep.bad_after,
+           (int)rep.pocket_vertices);
     CHECK(rep.lambda > 0);
+    /* a grid has no pocket: every interior vertex's boundary neighbours are
+     * contiguous along the loop (also at the corners, across the loop's
+     * start), so no vertex's pull towards the boundary is weakened */
+    CHECK_EQ_INT(rep.pocket_vertices, 0);
+    CHECK(rep.boundary_weight == 1.0);
     CHECK_EQ_INT(bad_faces(&m, m.uv), 0);
     for (int c = 0; c < 4; c++)
         CHECK(m.uv[2 * corners[c]] == cuv[2 * c] && m.uv[2 * corners[c] + 1] == cuv[2 * c + 1]);
