@@ -296,13 +296,12 @@ static void run_in_child(const char *path, const bench_config *cfg, bench_row *r
 
 static void print_header(FILE *f, const bench_config *cfg, size_t n)
 {
-    const char *tunables = getenv("GLIBC_TUNABLES");
     fprintf(f, "circlemap %s benchmark: %zu mesh(es), boundary %s, BLAS kernels %s, "
                "%d BLAS thread(s), malloc huge pages %s. Times in seconds; "
                "BFF columns are Boundary First Flattening's figures from PEERS.md "
                "(another run: compare ratios, not absolutes).\n\n",
             CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), cm_blas_threads(),
-            tunables && strstr(tunables, "glibc.malloc.hugetlb=1") ? "on" : "off");
+            cm_runtime_huge_pages() ? "on" : "off");
     fprintf(f, "| mesh | faces | read s |");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %s s |", cm_stage_name((cm_stage)s));

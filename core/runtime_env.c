@@ -24,6 +24,12 @@ char *cm_runtime_tunables(const char *current, const char *thp_enabled)
     return out;
 }
 
+int cm_runtime_huge_pages(void)
+{
+    const char *t = getenv("GLIBC_TUNABLES");
+    return t && strstr(t, HUGETLB_KEY "=1") != NULL;
+}
+
 /* The first line of path (at most cap - 1 bytes), or NULL. */
 static char *read_line(const char *path, char *buf, size_t cap)
 {

@@ -40,4 +40,7 @@ char *cm_runtime_tunables(const char *current, const char *thp_enabled);
  * kernels, a glibc.malloc.hugetlb in GLIBC_TUNABLES keeps malloc's
  * choice. */
 void cm_runtime_reexec(char **argv);
+
+/* Whether this process runs with glibc.malloc.hugetlb=1 (for reports). */
+int cm_runtime_huge_pages(void);
 #endif

@@ -377,7 +377,6 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
                 if (hr.bad_after >= 0 && (rep->bad_after < 0 || hr.bad_after < rep->bad_after))
                     rep->bad_after = hr.bad_after;
                 if (!hr.used || hr.bad_after != 0) continue;
-                tried[shape][li][w] = 2;   /* valid */
                 cm_stats ds;
                 memset(&ds, 0, sizeof ds);
                 if ((st = cm_distortion_compute(pos3, tri, nf, uvt, qc, &ds, err)) != CM_OK) goto out;
@@ -393,7 +392,6 @@ cm_status cm_spread_boundary(const double *pos3, int32_t nv, const int32_t *tri,
                 if (pass == 0) break;   /* valid weights: the next ones only in the second pass */
             }
         }
-        rep->escalated = pass == 1;
     }
     if (rep->lambda > 0) {
         memcpy(uv, best, 2 * (size_t)nv * sizeof *uv);

@@ -60,7 +60,6 @@ typedef struct cm_spread_report {
     int64_t bad_before;      /* faces bad in the given map */
     int64_t bad_after;       /* faces bad in the best try (0 when kept) */
     int tries;               /* harmonic solves done */
-    int escalated;           /* 1: the second pass (every weight at every lambda) ran */
 } cm_spread_report;
 
 /* uv[2*nv] in/out over pos3[3*nv] and tri[3*nf]; loop[nloop] the boundary

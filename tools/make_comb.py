@@ -8,6 +8,8 @@ case for straight-sided maps, whose fingers lie with both walls on one side
 of a rectangle (README, known limitations). Standard library only."""
 import sys
 
+from squares_obj import write_squares
+
 
 def main():
     if len(sys.argv) not in (3, 4):
@@ -21,26 +23,9 @@ def main():
         sys.exit('make_comb.py: need FINGERS >= 1, LENGTH >= 0, BASE >= 1 (got %d, %d, %d)'
                  % (fingers, length, base))
     width = 2 * fingers - 1
-    ids, verts, faces = {}, [], []
-
-    def vertex(x, y):
-        if (x, y) not in ids:
-            ids[(x, y)] = len(verts) + 1
-            verts.append((x, y))
-        return ids[(x, y)]
-
-    for y in range(base + length):
-        for x in range(width):
-            if y >= base and x % 2:
-                continue   # a gap between two fingers
-            a, b = vertex(x, y), vertex(x + 1, y)
-            c, d = vertex(x + 1, y + 1), vertex(x, y + 1)
-            faces += [(a, b, c), (a, c, d)]
-    out = sys.stdout
-    for x, y in verts:
-        out.write('v %d %d 0\n' % (x, y))
-    for f in faces:
-        out.write('f %d %d %d\n' % f)
+    squares = [(x, y, True) for y in range(base + length) for x in range(width)
+               if y < base or x % 2 == 0]   # odd columns above the base: gaps between fingers
+    write_squares(sys.stdout, squares)
 
 
 if __name__ == '__main__':

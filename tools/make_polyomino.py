@@ -15,6 +15,8 @@ import math
 import random
 import sys
 
+from squares_obj import write_squares
+
 STEPS = ((1, 0), (-1, 0), (0, 1), (0, -1))
 
 
@@ -75,23 +77,9 @@ def main():
         if n in cells or corner_only_contact(cells, n) or encloses_hole(cells | {n}):
             continue
         cells.add(n)
-    ids, verts, faces = {}, [], []
-
-    def vertex(x, y):
-        if (x, y) not in ids:
-            ids[(x, y)] = len(verts) + 1
-            verts.append((x, y))
-        return ids[(x, y)]
-
-    for x, y in sorted(cells):
-        a, b, c, d = vertex(x, y), vertex(x + 1, y), vertex(x + 1, y + 1), vertex(x, y + 1)
-        faces += [(a, b, c), (a, c, d)] if rng.random() < 0.5 else [(a, b, d), (b, c, d)]
+    squares = [(x, y, rng.random() < 0.5) for x, y in sorted(cells)]   # a random diagonal each
     amp = 0.15 * math.sqrt(ncell) if '--curved' in flags else 0.0
-    out = sys.stdout
-    for x, y in verts:
-        out.write('v %d %d %.6f\n' % (x, y, amp * math.sin(0.7 * x) * math.cos(0.5 * y)))
-    for f in faces:
-        out.write('f %d %d %d\n' % f)
+    write_squares(sys.stdout, squares, lambda x, y: amp * math.sin(0.7 * x) * math.cos(0.5 * y))
 
 
 if __name__ == '__main__':
