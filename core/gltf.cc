@@ -12,7 +12,8 @@
  * offsets, strides, counts, sparse indices, node children) is checked here
  * before use, in 64-bit arithmetic with overflow checks. A few things
  * tinygltf itself would do unsafely are checked before it runs (the
- * "prescan" on the raw JSON): nesting depth (its Value conversion recurses),
+ * "prescan" on the raw JSON): every index, count and offset field (it casts
+ * them to int, so 2^40 would read as 0), nesting depth (its Value conversion recurses),
  * image bufferViews (it takes &data[byteOffset] without a bound), required
  * extensions and buffer URIs.
  *
@@ -48,6 +49,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -240,6 +242,313 @@ bool extension_is_harmless(const std::string &name)
     return name.rfind("KHR_materials_", 0) == 0;
 }
 
+/* ---- references: every index, count and offset of the JSON -------------- */
+
+/* tinygltf 2.7.0 reads index-valued fields into an int by a plain cast of
+ * the int64 (2^40 becomes 0, 2^32 + 1 becomes 1), and silently drops an
+ * optional one that is negative, fractional or not a number (so a primitive
+ * loses its indices). Nothing later could tell, so the raw JSON is checked
+ * first: every reference a glTF 2.0 reader may follow must be a
+ * non-negative integer below the size of the array it points into, and
+ * every count, offset, length and enum a non-negative integer that fits the
+ * field tinygltf stores it in. Failures are CM_ERR_PARSE with the JSON path
+ * ("meshes[0].primitives[0].indices: 1099511627776 is not an index ..."):
+ * the document is malformed, whatever its data. Extensions and extras are
+ * not walked, except the texture references inside material extensions
+ * (KHR_materials_*), which the writer edits, and texture extensions'
+ * source images. */
+class RefCheck {
+public:
+    RefCheck(const json &doc, cm_error *err) : doc_(doc), err_(err) {}
+
+    cm_status run()
+    {
+        static const char *arrays[] = {"accessors", "animations", "buffers", "bufferViews", "cameras",
+                                       "images", "materials", "meshes", "nodes", "samplers", "scenes",
+                                       "skins", "textures"};
+        for (const char *a : arrays) {
+            auto it = doc_.find(a);
+            if (it == doc_.end()) continue;
+            if (!it->is_array()) return fail("%s: %s is not an array", a, shown(*it).c_str());
+            for (size_t i = 0; i < it->size(); i++)
+                if (!(*it)[i].is_object())
+                    return fail("%s[%zu]: %s is not an object", a, i, shown((*it)[i]).c_str());
+        }
+        cm_status st;
+        if ((st = index(doc_, "scene", "", "scenes"))) return st;
+        for (size_t i = 0; i < size("scenes"); i++) {
+            std::string at = item("scenes", i);
+            if ((st = index_list(elem("scenes", i), "nodes", at, "nodes"))) return st;
+        }
+        for (size_t i = 0; i < size("nodes"); i++) {
+            const json &n = elem("nodes", i);
+            std::string at = item("nodes", i);
+            if ((st = index(n, "camera", at, "cameras")) || (st = index_list(n, "children", at, "nodes")) ||
+                (st = index(n, "skin", at, "skins")) || (st = index(n, "mesh", at, "meshes")))
+                return st;
+        }
+        for (size_t i = 0; i < size("meshes"); i++)
+            if ((st = mesh(elem("meshes", i), item("meshes", i)))) return st;
+        for (size_t i = 0; i < size("accessors"); i++)
+            if ((st = accessor(elem("accessors", i), item("accessors", i)))) return st;
+        for (size_t i = 0; i < size("bufferViews"); i++) {
+            const json &v = elem("bufferViews", i);
+            std::string at = item("bufferViews", i);
+            if ((st = index(v, "buffer", at, "buffers")) || (st = number(v, "byteOffset", at, SIZE_MAX)) ||
+                (st = number(v, "byteLength", at, SIZE_MAX)) || (st = number(v, "byteStride", at, SIZE_MAX)) ||
+                (st = number(v, "target", at, INT32_MAX)))
+                return st;
+        }
+        for (size_t i = 0; i < size("buffers"); i++)
+            if ((st = number(elem("buffers", i), "byteLength", item("buffers", i), SIZE_MAX))) return st;
+        for (size_t i = 0; i < size("images"); i++)
+            if ((st = index(elem("images", i), "bufferView", item("images", i), "bufferViews"))) return st;
+        for (size_t i = 0; i < size("textures"); i++) {
+            const json &t = elem("textures", i);
+            std::string at = item("textures", i);
+            if ((st = index(t, "sampler", at, "samplers")) || (st = index(t, "source", at, "images"))) return st;
+            /* KHR_texture_basisu, EXT_texture_webp, ...: {"source": image} */
+            auto ex = t.find("extensions");
+            if (ex != t.end() && ex->is_object())
+                for (auto e = ex->begin(); e != ex->end(); ++e)
+                    if (e->is_object() && (st = index(*e, "source", at + ".extensions." + e.key(), "images")))
+                        return st;
+        }
+        for (size_t i = 0; i < size("materials"); i++)
+            if ((st = material(elem("materials", i), item("materials", i)))) return st;
+        for (size_t i = 0; i < size("skins"); i++) {
+            const json &k = elem("skins", i);
+            std::string at = item("skins", i);
+            if ((st = index(k, "inverseBindMatrices", at, "accessors")) || (st = index(k, "skeleton", at, "nodes")) ||
+                (st = index_list(k, "joints", at, "nodes")))
+                return st;
+        }
+        for (size_t i = 0; i < size("animations"); i++)
+            if ((st = animation(elem("animations", i), item("animations", i)))) return st;
+        return CM_OK;
+    }
+
+private:
+    const json &doc_;
+    cm_error *err_;
+
+    cm_status fail(const char *fmt, ...) __attribute__((format(printf, 2, 3)))
+    {
+        char msg[512];
+        va_list ap;
+        va_start(ap, fmt);
+        std::vsnprintf(msg, sizeof msg, fmt, ap);
+        va_end(ap);
+        return cm_fail(err_, CM_ERR_PARSE, 0, -1, "glTF JSON: %s", msg);
+    }
+
+    /* A value as it reads in the JSON, shortened for a message. */
+    static std::string shown(const json &v)
+    {
+        std::string s = v.is_structured() ? (v.is_array() ? "an array" : "an object") : v.dump();
+        return s.size() > 60 ? s.substr(0, 57) + "..." : s;
+    }
+    static std::string item(const std::string &array, size_t i) { return array + "[" + std::to_string(i) + "]"; }
+
+    /* Number of elements of a top-level array (0 if absent; run() has
+     * checked that it is an array of objects). */
+    size_t size(const char *array) const
+    {
+        auto it = doc_.find(array);
+        return it == doc_.end() ? 0 : it->size();
+    }
+    const json &elem(const char *array, size_t i) const { return doc_[array][i]; }
+
+    static bool as_uint(const json &v, uint64_t *out)
+    {
+        if (v.is_number_unsigned()) { *out = v.get<uint64_t>(); return true; }
+        if (v.is_number_integer() && v.get<int64_t>() >= 0) { *out = (uint64_t)v.get<int64_t>(); return true; }
+        return false;
+    }
+    static std::string join(const std::string &at, const char *key)
+    {
+        return at.empty() ? std::string(key) : at + "." + key;
+    }
+
+    /* o[key], when present, is an index of the top-level `target` array. */
+    cm_status index_value(const json &v, const std::string &where, const char *target, size_t n)
+    {
+        uint64_t u;
+        if (as_uint(v, &u) && u < n && u <= (uint64_t)INT32_MAX) return CM_OK;
+        if (n == 0)
+            return fail("%.200s: %s is not an index (the document has no %s)", where.c_str(), shown(v).c_str(),
+                        target);
+        return fail("%.200s: %s is not an index (0..%zu of %s)", where.c_str(), shown(v).c_str(), n - 1, target);
+    }
+    cm_status index(const json &o, const char *key, const std::string &at, const char *target)
+    {
+        auto it = o.find(key);
+        return it == o.end() ? CM_OK : index_value(*it, join(at, key), target, size(target));
+    }
+    cm_status index_list(const json &o, const char *key, const std::string &at, const char *target)
+    {
+        auto it = o.find(key);
+        if (it == o.end()) return CM_OK;
+        const std::string where = join(at, key);
+        if (!it->is_array()) return fail("%.200s: %s is not an array", where.c_str(), shown(*it).c_str());
+        for (size_t i = 0; i < it->size(); i++) {
+            cm_status st = index_value((*it)[i], where + "[" + std::to_string(i) + "]", target, size(target));
+            if (st) return st;
+        }
+        return CM_OK;
+    }
+    /* An object of name -> accessor (attributes, morph targets). */
+    cm_status index_map(const json &o, const std::string &where, const char *target)
+    {
+        if (!o.is_object()) return fail("%.200s: %s is not an object", where.c_str(), shown(o).c_str());
+        for (auto it = o.begin(); it != o.end(); ++it) {
+            cm_status st = index_value(*it, where + "." + it.key(), target, size(target));
+            if (st) return st;
+        }
+        return CM_OK;
+    }
+    /* o[key], when present, is an integer in [0, max]. */
+    cm_status number(const json &o, const char *key, const std::string &at, uint64_t max)
+    {
+        auto it = o.find(key);
+        uint64_t u;
+        if (it == o.end() || (as_uint(*it, &u) && u <= max)) return CM_OK;
+        return fail("%.200s: %s is not a non-negative integer (up to %llu)", join(at, key).c_str(),
+                    shown(*it).c_str(), (unsigned long long)max);
+    }
+    /* o[key], when present, is an object (then checked by the caller). */
+    const json *object(const json &o, const char *key, const std::string &at, cm_status *st)
+    {
+        auto it = o.find(key);
+        if (it == o.end()) return nullptr;
+        if (!it->is_object()) {
+            *st = fail("%.200s: %s is not an object", join(at, key).c_str(), shown(*it).c_str());
+            return nullptr;
+        }
+        return &*it;
+    }
+
+    cm_status mesh(const json &me, const std::string &at)
+    {
+        auto ps = me.find("primitives");
+        if (ps == me.end()) return CM_OK;
+        const std::string where = at + ".primitives";
+        if (!ps->is_array()) return fail("%.200s: %s is not an array", where.c_str(), shown(*ps).c_str());
+        for (size_t j = 0; j < ps->size(); j++) {
+            const json &p = (*ps)[j];
+            const std::string pat = where + "[" + std::to_string(j) + "]";
+            if (!p.is_object()) return fail("%.200s: %s is not an object", pat.c_str(), shown(p).c_str());
+            cm_status st;
+            if ((st = index(p, "indices", pat, "accessors")) || (st = index(p, "material", pat, "materials")) ||
+                (st = number(p, "mode", pat, INT32_MAX)))
+                return st;
+            auto a = p.find("attributes");
+            if (a != p.end() && (st = index_map(*a, pat + ".attributes", "accessors"))) return st;
+            auto t = p.find("targets");
+            if (t == p.end()) continue;
+            if (!t->is_array()) return fail("%.200s.targets: %s is not an array", pat.c_str(), shown(*t).c_str());
+            for (size_t k = 0; k < t->size(); k++)
+                if ((st = index_map((*t)[k], pat + ".targets[" + std::to_string(k) + "]", "accessors"))) return st;
+        }
+        return CM_OK;
+    }
+
+    cm_status accessor(const json &a, const std::string &at)
+    {
+        cm_status st = CM_OK;
+        if ((st = index(a, "bufferView", at, "bufferViews")) || (st = number(a, "byteOffset", at, SIZE_MAX)) ||
+            (st = number(a, "componentType", at, INT32_MAX)) || (st = number(a, "count", at, SIZE_MAX)))
+            return st;
+        /* tinygltf keeps the sparse fields in ints */
+        const json *sp = object(a, "sparse", at, &st);
+        if (!sp) return st;
+        const std::string sat = at + ".sparse";
+        if ((st = number(*sp, "count", sat, INT32_MAX))) return st;
+        for (const char *part : {"indices", "values"}) {
+            const json *o = object(*sp, part, sat, &st);
+            if (!o) {
+                if (st) return st;
+                continue;
+            }
+            const std::string pat = sat + "." + part;
+            if ((st = index(*o, "bufferView", pat, "bufferViews")) || (st = number(*o, "byteOffset", pat, INT32_MAX)) ||
+                (st = number(*o, "componentType", pat, INT32_MAX)))
+                return st;
+        }
+        return CM_OK;
+    }
+
+    cm_status texture_info(const json &o, const char *key, const std::string &at)
+    {
+        cm_status st = CM_OK;
+        const json *t = object(o, key, at, &st);
+        if (!t) return st;
+        const std::string tat = join(at, key);
+        if ((st = index(*t, "index", tat, "textures")) || (st = number(*t, "texCoord", tat, INT32_MAX))) return st;
+        return CM_OK;
+    }
+
+    cm_status material(const json &m, const std::string &at)
+    {
+        cm_status st = CM_OK;
+        const json *pbr = object(m, "pbrMetallicRoughness", at, &st);
+        if (st) return st;
+        if (pbr && ((st = texture_info(*pbr, "baseColorTexture", at + ".pbrMetallicRoughness")) ||
+                    (st = texture_info(*pbr, "metallicRoughnessTexture", at + ".pbrMetallicRoughness"))))
+            return st;
+        for (const char *k : {"normalTexture", "occlusionTexture", "emissiveTexture"})
+            if ((st = texture_info(m, k, at))) return st;
+        /* KHR_materials_*: "...Texture" textureInfo objects one level down,
+         * the ones the writer remaps to a moved TEXCOORD set */
+        auto ex = m.find("extensions");
+        if (ex == m.end() || !ex->is_object()) return CM_OK;
+        for (auto e = ex->begin(); e != ex->end(); ++e) {
+            if (!e->is_object()) continue;
+            const std::string eat = at + ".extensions." + e.key();
+            for (auto f = e->begin(); f != e->end(); ++f) {
+                const std::string &k = f.key();
+                if (k.size() >= 7 && k.compare(k.size() - 7, 7, "Texture") == 0 && f->is_object() &&
+                    (st = texture_info(*e, k.c_str(), eat)))
+                    return st;
+            }
+        }
+        return CM_OK;
+    }
+
+    cm_status animation(const json &an, const std::string &at)
+    {
+        size_t nsamplers = 0;
+        auto ss = an.find("samplers");
+        if (ss != an.end()) {
+            if (!ss->is_array()) return fail("%.200s.samplers: %s is not an array", at.c_str(), shown(*ss).c_str());
+            nsamplers = ss->size();
+            for (size_t j = 0; j < nsamplers; j++) {
+                const json &s = (*ss)[j];
+                const std::string sat = at + ".samplers[" + std::to_string(j) + "]";
+                if (!s.is_object()) return fail("%.200s: %s is not an object", sat.c_str(), shown(s).c_str());
+                cm_status st;
+                if ((st = index(s, "input", sat, "accessors")) || (st = index(s, "output", sat, "accessors"))) return st;
+            }
+        }
+        auto cs = an.find("channels");
+        if (cs == an.end()) return CM_OK;
+        if (!cs->is_array()) return fail("%.200s.channels: %s is not an array", at.c_str(), shown(*cs).c_str());
+        for (size_t j = 0; j < cs->size(); j++) {
+            const json &c = (*cs)[j];
+            const std::string cat = at + ".channels[" + std::to_string(j) + "]";
+            if (!c.is_object()) return fail("%.200s: %s is not an object", cat.c_str(), shown(c).c_str());
+            auto sm = c.find("sampler");
+            cm_status st;
+            if (sm != c.end() && (st = index_value(*sm, cat + ".sampler", (at + ".samplers").c_str(), nsamplers)))
+                return st;
+            const json *t = object(c, "target", cat, &st);
+            if (st) return st;
+            if (t && (st = index(*t, "node", cat + ".target", "nodes"))) return st;
+        }
+        return CM_OK;
+    }
+};
+
 /* The checks tinygltf would not make safely, and the original image URIs
  * (tinygltf does not keep data: image URIs, it decodes them). */
 cm_status prescan(const char *text, size_t n, bool binary, std::vector<std::string> *image_uris,
@@ -260,6 +569,8 @@ cm_status prescan(const char *text, size_t n, bool binary, std::vector<std::stri
         return cm_fail(err, CM_ERR_PARSE, line, -1, "glTF JSON: %s", e.what());
     }
     if (!doc.is_object()) return cm_fail(err, CM_ERR_PARSE, 1, -1, "glTF JSON: the root is not an object");
+    cm_status st = RefCheck(doc, err).run();
+    if (st) return st;
 
     auto req = doc.find("extensionsRequired");
     if (req != doc.end() && req->is_array()) {

@@ -43,7 +43,11 @@ typedef struct cm_gltf_options {
     int primitive_index;  /* with has_primitive: primitive index within that mesh */
 } cm_gltf_options;
 
-/* Errors: CM_ERR_PARSE (malformed JSON/GLB, with a message from the parser),
+/* Errors: CM_ERR_PARSE (malformed JSON/GLB, with a message from the parser;
+ * a reference that is not an index of the array it points into, or a
+ * count, offset, length or enum that is not a non-negative integer fitting
+ * its field, with the JSON path: "meshes[0].primitives[0].indices:
+ * 1099511627776 is not an index (0..1 of accessors)"),
  * CM_ERR_UNSUPPORTED (a required extension that cannot be read, e.g.
  * KHR_draco_mesh_compression or EXT_meshopt_compression, named in the
  * message; external or non-data: URIs), CM_ERR_BAD_OPTION (several

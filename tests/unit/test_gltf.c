@@ -1,7 +1,8 @@
 /* test_gltf.c - core/gltf.cc on small glTF documents built here: the three
  * triangle modes, index types, sparse and quantized positions, node
  * transforms, welding, every refusal (compressed extensions, external URIs,
- * overruns, bad indices, several primitives, garbage), and writing UVs back:
+ * overruns, bad indices, references that are not indices of their array,
+ * several primitives, garbage), and writing UVs back:
  * the output is taken apart with an independent reader (jansson + base64
  * here) to check TEXCOORD_0, the moved old set, materials, nodes, extras,
  * images and the ear-split rewrite. */
@@ -452,7 +453,7 @@ static void test_transforms(void)
     /* A child index out of range, a matrix of the wrong size. */
     snprintf(body, sizeof body, "'scenes':[{'nodes':[0]}],'nodes':[{'children':[5]},{'mesh':0}],%s", rest);
     s = doc(body, &x);
-    expect(s, NULL, CM_ERR_INDEX_RANGE, "node reference 5");
+    expect(s, NULL, CM_ERR_PARSE, "nodes[0].children[0]: 5 is not an index (0..1 of nodes)");
     free(s);
     snprintf(body, sizeof body, "'scenes':[{'nodes':[0]}],'nodes':[{'mesh':0,'matrix':[1,0,0]}],%s", rest);
     s = doc(body, &x);
@@ -574,10 +575,14 @@ static void test_refusals(void)
         "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
         "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]",
     };
-    const char *needles[] = {"overrun bufferView 1", "outside buffer 0", "overrun", "bufferView 7", "accessor 3"};
+    /* (the last two are references past their array: malformed JSON,
+     * refused before any data is looked at) */
+    const char *needles[] = {"overrun bufferView 1", "outside buffer 0", "overrun",
+                             "accessors[1].bufferView: 7 is not an index (0..1 of bufferViews)",
+                             "meshes[0].primitives[0].attributes.POSITION: 3 is not an index (0..1 of accessors)"};
     for (int i = 0; i < 5; i++) {
         s = doc(over[i], &x);
-        expect(s, NULL, CM_ERR_INDEX_RANGE, needles[i]);
+        expect(s, NULL, i < 3 ? CM_ERR_INDEX_RANGE : CM_ERR_PARSE, needles[i]);
         free(s);
     }
 
@@ -688,6 +693,105 @@ static void test_two_primitives(void)
     free(s);
 }
 
+/* ---- references: index fields of the JSON ------------------------------- */
+
+/* base with the first occurrence of `from` replaced by `to` (malloc'd). */
+static char *subst(const char *base, const char *from, const char *to)
+{
+    const char *at = strstr(base, from);
+    if (!at) {
+        fprintf(stderr, "subst: '%s' is not in the body\n", from);
+        CHECK(0);
+        return strdup(base);
+    }
+    size_t n = strlen(base) - strlen(from) + strlen(to) + 1;
+    char *s = malloc(n);
+    snprintf(s, n, "%.*s%s%s", (int)(at - base), base, to, at + strlen(from));
+    return s;
+}
+
+/* Every index-valued field is checked on the JSON before tinygltf reads
+ * it (tinygltf 2.7.0 keeps them in an int: 2^40 became 0 and 2^32 + 1
+ * became 1, and a negative or fractional optional index was dropped), and
+ * every count, offset and length must be a non-negative integer that fits.
+ * Each case here was read (as a wrong mesh or with a reference ignored)
+ * before the check; now each is CM_ERR_PARSE naming the JSON path. */
+static void test_reference_checks(void)
+{
+    blob x;
+    square_blob(&x);
+    /* POSITION made sparse (one value replaced by itself): for the sparse cases. */
+#define SPARSE(count, ibv, ioff, vbv, voff) "'max':[1,1,0],'sparse':{'count':" count ",'indices':{'bufferView':" \
+    ibv ",'byteOffset':" ioff ",'componentType':5123},'values':{'bufferView':" vbv ",'byteOffset':" voff "}}"
+    static const struct {
+        const char *from, *to, *needle;
+    } cases[] = {
+        /* the cases: wrapping indices and an ignored node.mesh */
+        {"'indices':0", "'indices':1099511627776", "meshes[0].primitives[0].indices: 1099511627776 is not an index"},
+        {"'POSITION':1", "'POSITION':4294967297",
+         "meshes[0].primitives[0].attributes.POSITION: 4294967297 is not an index"},
+        {"{'bufferView':1,", "{'bufferView':4294967297,", "accessors[1].bufferView: 4294967297 is not an index"},
+        {"'max':[1,1,0]", SPARSE("1099511627776", "0", "0", "1", "0"),
+         "accessors[1].sparse.count: 1099511627776 is not a non-negative integer"},
+        {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':0},{'mesh':5}]", "nodes[1].mesh: 5 is not an index"},
+        {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':4294967296}]", "nodes[0].mesh: 4294967296"},
+        /* more wraps to a valid index */
+        {"{'buffer':0,'byteOffset':12", "{'buffer':4294967296,'byteOffset':12", "bufferViews[1].buffer: 4294967296"},
+        {"'max':[1,1,0]", SPARSE("1", "4294967296", "0", "1", "0"),
+         "accessors[1].sparse.indices.bufferView: 4294967296"},
+        {"'max':[1,1,0]", SPARSE("1", "0", "0", "4294967297", "0"),
+         "accessors[1].sparse.values.bufferView: 4294967297"},
+        {"'max':[1,1,0]", SPARSE("1", "0", "0", "1", "4294967296"),
+         "accessors[1].sparse.values.byteOffset: 4294967296"},
+        {"'scene':0", "'scene':4294967296", "scene: 4294967296 is not an index"},
+        {"'scenes':[{'nodes':[0]}]", "'scenes':[{'nodes':[4294967296]}]", "scenes[0].nodes[0]: 4294967296"},
+        {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':0,'children':[4294967296]}]", "nodes[0].children[0]: 4294967296"},
+        {"'indices':0", "'indices':0,'mode':4294967300", "meshes[0].primitives[0].mode: 4294967300"},
+        {"'componentType':5123,'count':6", "'componentType':4294972419,'count':6",
+         "accessors[0].componentType: 4294972419"},
+        /* negative and non-integer indices (tinygltf dropped them: the
+         * square was read without its indices, as one triangle) */
+        {"'indices':0", "'indices':-1", "meshes[0].primitives[0].indices: -1 is not an index"},
+        {"'indices':0", "'indices':0.5", "meshes[0].primitives[0].indices: 0.5 is not an index"},
+        {"'indices':0", "'indices':'0'", "meshes[0].primitives[0].indices: \"0\" is not an index"},
+        /* in int range but past the array */
+        {"'indices':0", "'indices':0,'material':0", "meshes[0].primitives[0].material: 0 is not an index"},
+        {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':0,'skin':2}]", "nodes[0].skin: 2"},
+        {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':0,'camera':1}],'cameras':[{'type':'perspective',"
+         "'perspective':{'yfov':1,'znear':0.1}}]", "nodes[0].camera: 1 is not an index"},
+        {"'indices':0", "'indices':0,'targets':[{'POSITION':9}]", "meshes[0].primitives[0].targets[0].POSITION: 9"},
+        {"'scene':0", "'scene':0,'textures':[{'source':0}]", "textures[0].source: 0 is not an index"},
+        {"'scene':0", "'scene':0,'materials':[{'pbrMetallicRoughness':{'baseColorTexture':{'index':4294967296}}}]",
+         "materials[0].pbrMetallicRoughness.baseColorTexture.index: 4294967296"},
+        {"'scene':0", "'scene':0,'materials':[{'normalTexture':{'index':0,'texCoord':-1}}],'textures':[{}]",
+         "materials[0].normalTexture.texCoord: -1 is not a non-negative integer"},
+        {"'scene':0", "'scene':0,'skins':[{'joints':[0,4294967296]}]", "skins[0].joints[1]: 4294967296"},
+        {"'scene':0", "'scene':0,'animations':[{'channels':[{'sampler':1,'target':{'node':0,'path':'scale'}}],"
+         "'samplers':[{'input':0,'output':1}]}]", "animations[0].channels[0].sampler: 1 is not an index"},
+        /* counts, offsets and lengths */
+        {"'componentType':5126,'count':4", "'componentType':5126,'count':4.5", "accessors[1].count: 4.5"},
+        {"{'bufferView':1,", "{'bufferView':1,'byteOffset':-4,", "accessors[1].byteOffset: -4"},
+        {"'byteLength':12}", "'byteLength':1e1}", "bufferViews[0].byteLength: 10.0"},
+        {"'meshes':[{", "'meshes':[5,{", "meshes[0]: 5 is not an object"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char *body = subst(square_body, cases[i].from, cases[i].to);
+        char *s = doc(body, &x);
+        expect(s, NULL, CM_ERR_PARSE, cases[i].needle);
+        free(s);
+        free(body);
+    }
+    /* The square itself and its sparse form read. */
+    char *s = doc(square_body, &x);
+    expect(s, NULL, CM_OK, NULL);
+    free(s);
+    char *sp = subst(square_body, "'max':[1,1,0]", SPARSE("1", "0", "0", "1", "0"));
+    s = doc(sp, &x);
+    expect(s, NULL, CM_OK, NULL);
+    free(s);
+    free(sp);
+#undef SPARSE
+}
 /* ---- writing: an independent reader of the output ----------------------- */
 
 typedef struct out_doc {
@@ -1137,6 +1241,7 @@ int main(void)
     test_weld();
     test_refusals();
     test_two_primitives();
+    test_reference_checks();
     test_write();
     test_write_split();
     test_write_empty_objects();
