@@ -10,6 +10,7 @@
 #include "gltf.h"
 #include "mesh.h"
 #include "result.h"
+#include <dirent.h>
 #include <jansson.h>
 #include <stdint.h>
 #include <string.h>
@@ -1230,6 +1231,84 @@ static void test_write_two_buffers(void)
     free(s);
 }
 
+/* ---- the fuzz seeds ----------------------------------------------------- */
+
+/* tests/fuzz/corpus/gltf replayed as fuzz_gltf.c does: each file reads or
+ * fails with a status and a message; one that reads is written back (GLB
+ * and .gltf) and reads again with the same counts. The ref_* seeds are the
+ * reference cases of test_reference_checks and must be CM_ERR_PARSE naming
+ * the field. Skipped (with a line saying so) without CM_SOURCE_DIR. */
+static void test_corpus(void)
+{
+    const char *src = getenv("CM_SOURCE_DIR");
+    if (!src) {
+        printf("test_corpus: CM_SOURCE_DIR not set: the seed corpus was not replayed\n");
+        return;
+    }
+    char dir[1024], file[2048];
+    snprintf(dir, sizeof dir, "%s/tests/fuzz/corpus/gltf", src);
+    DIR *dd = opendir(dir);
+    CHECK(dd != NULL);
+    int files = 0, refs = 0, read_ok = 0;
+    for (struct dirent *de; dd && (de = readdir(dd));) {
+        if (de->d_name[0] == '.') continue;
+        snprintf(file, sizeof file, "%s/%s", dir, de->d_name);
+        size_t len = 0;
+        char *text = cm_test_read_file(file, &len);
+        CHECK(text != NULL);
+        if (!text) continue;
+        char *buf = malloc(len ? len : 1); /* exactly sized: ASan sees overreads */
+        memcpy(buf, text, len);
+        free(text);
+        files++;
+        cm_gltf_options o = {0, 0, 0, 0};
+        cm_gltf *d = NULL;
+        cm_mesh *m = NULL;
+        cm_error e;
+        cm_status st = cm_gltf_read(buf, len, &o, &d, &m, &e);
+        if (st == CM_ERR_BAD_OPTION) {
+            o.has_primitive = 1;
+            st = cm_gltf_read(buf, len, &o, &d, &m, &e);
+        }
+        CHECK_EQ_INT(e.status, st);
+        if (!strncmp(de->d_name, "ref_", 4)) {
+            refs++;
+            CHECK_EQ_INT(st, CM_ERR_PARSE);
+            CHECK(strstr(e.message, "glTF JSON: ") != NULL && strstr(e.message, " is not ") != NULL);
+        }
+        if (st != CM_OK) {
+            CHECK(d == NULL && m == NULL && e.message[0] != 0);
+            CHECK(st != CM_ERR_INTERNAL && st != CM_ERR_NOMEM);
+        } else {
+            read_ok++;
+            cm_result r;
+            make_result(&r, m, 0);
+            for (int binary = 0; binary <= 1; binary++) {
+                char *out = NULL;
+                size_t olen = 0;
+                CHECK_EQ_INT(cm_gltf_write(d, m, &r, binary, &out, &olen, &e), CM_OK);
+                cm_gltf *d2 = NULL;
+                cm_mesh *m2 = NULL;
+                cm_gltf_options o2 = o;
+                o2.keep_seams = 1;
+                CHECK_EQ_INT(out ? cm_gltf_read(out, olen, &o2, &d2, &m2, &e) : CM_ERR_INTERNAL, CM_OK);
+                CHECK(m2 && m2->nv == m->nv && m2->nf == m->nf);
+                cm_gltf_free(d2);
+                cm_mesh_free(m2);
+                free(out);
+            }
+            free_result(&r);
+        }
+        if (getenv("CM_TEST_VERBOSE")) printf("  %-28s %s %s\n", de->d_name, cm_status_name(st), st ? e.message : "");
+        cm_gltf_free(d);
+        cm_mesh_free(m);
+        free(buf);
+    }
+    if (dd) closedir(dd);
+    CHECK(files >= 12 && refs >= 7 && read_ok >= 8);
+    printf("test_corpus: %d seeds, %d read and written back, %d ref_* refused\n", files, read_ok, refs);
+}
+
 int main(void)
 {
     test_square();
@@ -1246,5 +1325,6 @@ int main(void)
     test_write_split();
     test_write_empty_objects();
     test_write_two_buffers();
+    test_corpus();
     return cm_test_finish("test_gltf");
 }
