@@ -54,6 +54,12 @@ static const code_title TITLES[] = {
     {"unsupported_media_type", "Unsupported media type"},
     {"queue_full", "Job queue is full"},
     {"shutting_down", "Server is shutting down"},
+    {"uri_too_long", "Request target too long"},
+    {"header_too_large", "Request head too large"},
+    {"http_version_not_supported", "HTTP version not supported"},
+    {"not_implemented", "Not implemented"},
+    {"request_timeout", "Request head or body too slow"},
+    {"uploads_in_flight", "Too many bytes of uploads in flight"},
 };
 
 const char *cm_problem_title(const char *code)
@@ -80,13 +86,18 @@ const char *cm_http_reason(int s)
     case 409: return "Conflict";
     case 410: return "Gone";
     case 411: return "Length Required";
+    case 408: return "Request Timeout";
     case 413: return "Content Too Large";
+    case 414: return "URI Too Long";
     case 415: return "Unsupported Media Type";
     case 422: return "Unprocessable Content";
     case 429: return "Too Many Requests";
+    case 431: return "Request Header Fields Too Large";
     case 500: return "Internal Server Error";
     case 501: return "Not Implemented";
     case 503: return "Service Unavailable";
+    case 505: return "HTTP Version Not Supported";
+    case 507: return "Insufficient Storage";
     }
     return "Unknown";
 }

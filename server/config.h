@@ -17,6 +17,8 @@ typedef struct srv_config {
     char data_dir[1024];
     int64_t max_upload;          /* bytes of a request body */
     int64_t max_faces;           /* triangles of a mesh */
+    int64_t max_memory;          /* bytes the running jobs' estimates may add up to; 0 = the default
+                                    (memory_budget.h: the cgroup's limit or 80 % of RAM, less a reserve) */
     double job_timeout;          /* seconds a job may run; 0 = no limit */
     int workers;                 /* jobs run at once */
     int queue_length;            /* jobs that may wait */
@@ -25,6 +27,10 @@ typedef struct srv_config {
     double max_wait;             /* cap of Prefer: wait=N, seconds */
     int max_attempts;            /* runs of a job interrupted by restarts before it fails */
     double connection_timeout;   /* idle connection closed after this, seconds */
+    double header_timeout;       /* a request head must arrive within this, seconds */
+    int64_t min_upload_rate;     /* bytes/s an upload must average over each 10 s; 0 = no minimum */
+    int64_t max_inflight;        /* upload bytes being received at once; 0 = the default (main.c) */
+    int http_threads;            /* threads serving connections (epoll loops) */
     int max_connections;         /* connections at once */
     int per_ip_connections;      /* connections at once from one address; 0 = no limit */
     char token_file[1024];       /* "" = no authentication */

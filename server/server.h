@@ -52,5 +52,7 @@ typedef struct srv_http srv_http;
 cm_status srv_http_start(srv_ctx *ctx, srv_http **out, cm_error *err);
 /* The port actually bound (for --listen HOST:0). */
 int srv_http_port(const srv_http *h);
+/* The cap on upload bytes in flight in effect (--max-inflight or its default). */
+int64_t srv_http_inflight_cap(const srv_http *h);
 void srv_http_stop(srv_http *h); /* accepts NULL */
 #endif
