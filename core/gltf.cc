@@ -57,6 +57,7 @@
 #include <new>
 #include <sstream>
 #include <string>
+#include <map>
 #include <unordered_map>
 #include <vector>
 
@@ -78,6 +79,17 @@ const int kMaxJsonDepth = 128;
  * document from asking for gigabytes. Such accessors are meant for morph
  * targets; a mesh of more than 2^20 all-zero vertices is refused. */
 const uint64_t kMaxZeroAccessor = 1u << 20;
+
+}  // namespace
+
+namespace {
+
+/* External buffers the caller supplied (cm_gltf_options.resolve), handed to
+ * tinygltf through its file callbacks: name as tinygltf asks for it ->
+ * the caller's bytes (valid during cm_gltf_read). */
+struct External {
+    std::map<std::string, std::pair<const unsigned char *, size_t>> files;
+};
 
 }  // namespace
 
@@ -549,10 +561,137 @@ private:
     }
 };
 
+/* ---- buffer URIs -------------------------------------------------------- */
+
+/* Whether a URI reference starts with a scheme ("http:", "file:", "C:"):
+ * RFC 3986 4.2, a ':' before any '/', '?' or '#' (a relative path cannot
+ * have one in its first segment). */
+bool uri_has_scheme(const std::string &uri)
+{
+    size_t k = uri.find_first_of(":/?#");
+    return k != std::string::npos && uri[k] == ':';
+}
+
+int hex_digit(char c)
+{
+    if (c >= '0' && c <= '9') return c - '0';
+    if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+    if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+    return -1;
+}
+
+/* Buffer `i`'s external uri as the relative path handed to the resolver:
+ * percent-decoded (RFC 3986 2.1; '+' is not a space in a URI), refused
+ * (CM_ERR_UNSUPPORTED naming it) when it has a scheme, is absolute, holds a
+ * NUL or climbs above the document's folder with ".." segments, which are
+ * judged after decoding so that "%2e%2e/" is one too. Dot segments are not
+ * removed: the resolver gets the path as written. */
+cm_status relative_buffer_path(const std::string &uri, size_t i, std::string *out, cm_error *err)
+{
+    if (uri_has_scheme(uri))
+        return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
+                       "buffer %zu: '%.200s' has a URI scheme (%.*s:); only data: URIs and paths relative to the "
+                       "document are read", i, uri.c_str(), (int)std::min<size_t>(uri.find(':'), 20), uri.c_str());
+    std::string d;
+    for (size_t k = 0; k < uri.size(); k++) {
+        if (uri[k] != '%') { d.push_back(uri[k]); continue; }
+        const int hi = k + 2 < uri.size() ? hex_digit(uri[k + 1]) : -1;
+        const int lo = hi >= 0 ? hex_digit(uri[k + 2]) : -1;
+        if (lo < 0)
+            return cm_fail(err, CM_ERR_PARSE, 0, (int64_t)i,
+                           "buffer %zu: '%.200s' is not a valid URI (a '%%' not followed by two hex digits)", i,
+                           uri.c_str());
+        d.push_back((char)(hi * 16 + lo));
+        k += 2;
+    }
+    if (d.find('\0') != std::string::npos)
+        return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i, "buffer %zu: '%.200s' decodes to a name with a NUL",
+                       i, uri.c_str());
+    if (!d.empty() && d[0] == '/')
+        return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
+                       "buffer %zu: '%.200s' is an absolute path; only paths relative to the document are read", i,
+                       uri.c_str());
+    long depth = 0;
+    for (size_t at = 0; at <= d.size();) {
+        size_t slash = d.find('/', at);
+        if (slash == std::string::npos) slash = d.size();
+        const std::string seg = d.substr(at, slash - at);
+        if (seg == "..") {
+            if (--depth < 0)
+                return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
+                               "buffer %zu: '%.200s' leaves the document's folder ('..'); only paths inside it are "
+                               "read", i, uri.c_str());
+        } else if (!seg.empty() && seg != ".") {
+            depth++;
+        }
+        at = slash + 1;
+    }
+    *out = d;
+    return CM_OK;
+}
+
+/* Every buffer's uri: data: URIs must be base64 (tinygltf decodes them);
+ * any other one goes through opts->resolve (or is refused without one),
+ * and its bytes are stored in *ext for tinygltf's file callbacks under the
+ * name tinygltf will ask for (its own decoding, dlib::urldecode, which
+ * differs from RFC 3986 in reading '+' as a space). *buffer_len gets each
+ * buffer's byteLength (0 if absent). */
+cm_status scan_buffers(const json &doc, bool binary, const cm_gltf_options *opts, External *ext,
+                       std::vector<uint64_t> *buffer_len, cm_error *err)
+{
+    auto bufs = doc.find("buffers");
+    if (bufs == doc.end()) return CM_OK;
+    for (size_t i = 0; i < bufs->size(); i++) {
+        const json &b = (*bufs)[i]; /* an object (RefCheck) */
+        uint64_t bl = 0;
+        json_uint(b, "byteLength", &bl, true);
+        buffer_len->push_back(bl);
+        auto u = b.find("uri");
+        if (u == b.end() || !u->is_string()) {
+            if (!binary) return cm_fail(err, CM_ERR_PARSE, 0, (int64_t)i, "buffer %zu has no uri in a .gltf", i);
+            continue;
+        }
+        const std::string uri = u->get<std::string>();
+        if (uri.rfind("data:", 0) == 0) {
+            if (!tinygltf::IsDataURI(uri))
+                return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
+                               "buffer %zu: data: URI '%.40s...' is not base64 of a supported type", i, uri.c_str());
+            continue;
+        }
+        if (!opts || !opts->resolve)
+            return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
+                           "buffer %zu refers to the external file '%.200s': only data: URIs "
+                           "and the GLB BIN chunk are read (embed the buffer or send a .glb)",
+                           i, uri.c_str());
+        std::string path;
+        cm_status st = relative_buffer_path(uri, i, &path, err);
+        if (st) return st;
+        const void *data = nullptr;
+        size_t len = 0;
+        char why[256] = "";
+        if (opts->resolve(opts->resolve_user, path.c_str(), &data, &len, why, sizeof why) != 0 || (!data && len)) {
+            why[sizeof why - 1] = 0;
+            return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i, "buffer %zu: '%.200s' cannot be read: %s", i,
+                           uri.c_str(), why[0] ? why : "it was not supplied");
+        }
+        if ((uint64_t)len != bl)
+            return cm_fail(err, CM_ERR_PARSE, 0, (int64_t)i,
+                           "buffer %zu: '%.200s' has %zu bytes, but its byteLength is %llu", i, uri.c_str(), len,
+                           (unsigned long long)bl);
+        const std::string key = tinygltf::dlib::urldecode(uri);
+        auto ins = ext->files.emplace(key, std::make_pair(static_cast<const unsigned char *>(data), len));
+        if (!ins.second && (ins.first->second.first != data || ins.first->second.second != len))
+            return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
+                           "buffer %zu: '%.200s' and another buffer's uri name different files that tinygltf "
+                           "cannot tell apart ('+' and '%%20')", i, uri.c_str());
+    }
+    return CM_OK;
+}
+
 /* The checks tinygltf would not make safely, and the original image URIs
  * (tinygltf does not keep data: image URIs, it decodes them). */
-cm_status prescan(const char *text, size_t n, bool binary, std::vector<std::string> *image_uris,
-                  cm_error *err)
+cm_status prescan(const char *text, size_t n, bool binary, const cm_gltf_options *opts, External *ext,
+                  std::vector<std::string> *image_uris, cm_error *err)
 {
     if (json_depth(text, n, kMaxJsonDepth) > kMaxJsonDepth)
         return cm_fail(err, CM_ERR_PARSE, 0, -1, "glTF JSON is nested deeper than %d levels",
@@ -587,33 +726,8 @@ cm_status prescan(const char *text, size_t n, bool binary, std::vector<std::stri
     }
 
     std::vector<uint64_t> buffer_len;
-    auto bufs = doc.find("buffers");
-    if (bufs != doc.end() && bufs->is_array()) {
-        size_t i = 0;
-        for (const json &b : *bufs) {
-            uint64_t bl = 0;
-            if (b.is_object()) json_uint(b, "byteLength", &bl, true);
-            buffer_len.push_back(bl);
-            auto u = b.is_object() ? b.find("uri") : b.end();
-            if (b.is_object() && u != b.end() && u->is_string()) {
-                std::string uri = u->get<std::string>();
-                if (uri.rfind("data:", 0) == 0) {
-                    if (!tinygltf::IsDataURI(uri))
-                        return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
-                                       "buffer %zu: data: URI '%.40s...' is not base64 of a supported type",
-                                       i, uri.c_str());
-                } else {
-                    return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)i,
-                                   "buffer %zu refers to the external file '%.200s': only data: URIs "
-                                   "and the GLB BIN chunk are read (embed the buffer or send a .glb)",
-                                   i, uri.c_str());
-                }
-            } else if (!binary && b.is_object()) {
-                return cm_fail(err, CM_ERR_PARSE, 0, (int64_t)i, "buffer %zu has no uri in a .gltf", i);
-            }
-            i++;
-        }
-    }
+    st = scan_buffers(doc, binary, opts, ext, &buffer_len, err);
+    if (st) return st;
 
     std::vector<json> views;
     auto bv = doc.find("bufferViews");
@@ -658,11 +772,23 @@ cm_status prescan(const char *text, size_t n, bool binary, std::vector<std::stri
     return CM_OK;
 }
 
-/* tinygltf file callbacks: every file access is refused. */
-bool fs_exists(const std::string &, void *) { return false; }
-std::string fs_expand(const std::string &p, void *) { return p; }
-bool fs_read(std::vector<unsigned char> *, std::string *e, const std::string &path, void *)
+/* tinygltf file callbacks: no file is ever opened. The only "files" are
+ * the external buffers the caller supplied (user: an External, or NULL). */
+bool fs_exists(const std::string &path, void *user)
 {
+    return user && static_cast<const External *>(user)->files.count(path) > 0;
+}
+std::string fs_expand(const std::string &p, void *) { return p; }
+bool fs_read(std::vector<unsigned char> *out, std::string *e, const std::string &path, void *user)
+{
+    if (user) {
+        const auto &files = static_cast<const External *>(user)->files;
+        auto it = files.find(path);
+        if (it != files.end()) {
+            out->assign(it->second.first, it->second.first + it->second.second);
+            return true;
+        }
+    }
     if (e) *e = "file access is disabled (" + path + ")";
     return false;
 }
@@ -1105,7 +1231,7 @@ int64_t weld(const std::vector<double> &local, std::vector<int32_t> *rep)
 
 /* ---- reading ------------------------------------------------------------ */
 
-cm_status load_model(const uint8_t *bytes, size_t len, cm_gltf *doc, cm_error *err)
+cm_status load_model(const uint8_t *bytes, size_t len, const cm_gltf_options *opts, cm_gltf *doc, cm_error *err)
 {
     if (len > UINT32_MAX)
         return cm_fail(err, CM_ERR_UNSUPPORTED, 0, -1, "glTF input of %zu bytes: the limit is 4 GiB", len);
@@ -1127,11 +1253,12 @@ cm_status load_model(const uint8_t *bytes, size_t len, cm_gltf *doc, cm_error *e
         json_len = clen;
     }
     std::vector<std::string> image_uris;
-    cm_status st = prescan(json_text, json_len, glb, &image_uris, err);
+    External ext;
+    cm_status st = prescan(json_text, json_len, glb, opts, &ext, &image_uris, err);
     if (st) return st;
 
     tinygltf::TinyGLTF loader;
-    tinygltf::FsCallbacks fs = {&fs_exists, &fs_expand, &fs_read, &fs_write, nullptr};
+    tinygltf::FsCallbacks fs = {&fs_exists, &fs_expand, &fs_read, &fs_write, &ext};
     loader.SetFsCallbacks(fs);
     loader.SetImageLoader(&keep_image, &image_uris);
     std::string terr, twarn;
@@ -1211,7 +1338,7 @@ cm_status read_impl(const void *buf, size_t len, const cm_gltf_options *opts, cm
     if (len == 0) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "glTF input is empty");
 
     std::unique_ptr<cm_gltf> doc(new cm_gltf());
-    cm_status st = load_model(static_cast<const uint8_t *>(buf), len, doc.get(), err);
+    cm_status st = load_model(static_cast<const uint8_t *>(buf), len, opts, doc.get(), err);
     if (st) return st;
     const tinygltf::Model &m = doc->model;
 
@@ -1443,7 +1570,9 @@ void nulls_to_objects(json &j, int depth)
     }
 }
 
-cm_status repair_output(std::string *s, bool binary, cm_error *err)
+/* ext_uri: buffer 0 was written with a placeholder and is external: its
+ * uri becomes ext_uri and its byteLength ext_len. */
+cm_status repair_output(std::string *s, bool binary, const char *ext_uri, size_t ext_len, cm_error *err)
 {
     size_t json_at = 0, json_len = s->size();
     if (binary) {
@@ -1454,6 +1583,11 @@ cm_status repair_output(std::string *s, bool binary, cm_error *err)
     }
     json j = json::parse(s->begin() + (std::ptrdiff_t)json_at, s->begin() + (std::ptrdiff_t)(json_at + json_len));
     nulls_to_objects(j, 0);
+    if (ext_uri) {
+        json &b0 = j["buffers"][0];
+        b0["uri"] = ext_uri;
+        b0["byteLength"] = ext_len;
+    }
     if (!binary) {
         *s = j.dump(2);
         s->push_back('\n');
@@ -1478,11 +1612,15 @@ cm_status repair_output(std::string *s, bool binary, cm_error *err)
     return CM_OK;
 }
 
-cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, int binary, char **buf,
-                     size_t *len, cm_error *err)
+cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, const cm_gltf_write_options *wo,
+                     char **buf, size_t *len, uint8_t **bin, size_t *bin_len, cm_error *err)
 {
     if (!doc || !mesh || !res || !buf || !len)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_write: a NULL argument");
+    const int binary = wo && wo->binary;
+    const char *ext_uri = !binary && wo && wo->buffer_uri ? wo->buffer_uri : nullptr;
+    const char *image_prefix = wo && wo->image_uri_prefix && wo->image_uri_prefix[0] ? wo->image_uri_prefix : nullptr;
+
     if (mesh->nv != doc->nv || mesh->nf != doc->nf)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
                        "cm_gltf_write: the mesh (%d vertices, %d triangles) is not the one read from this document "
@@ -1665,6 +1803,14 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
                                    m.extensionsUsed.end());
     }
 
+    /* Relative image URIs get the caller's prefix (an output in another
+     * folder than the input), so that the textures still resolve; data:
+     * URIs, URIs with a scheme and absolute paths are kept. */
+    if (image_prefix)
+        for (tinygltf::Image &im : m.images)
+            if (!im.uri.empty() && im.uri.rfind("data:", 0) != 0 && !uri_has_scheme(im.uri) && im.uri[0] != '/')
+                im.uri = image_prefix + im.uri;
+
     /* GLB: data: images (from a .gltf input) move into the BIN chunk, where
      * the spec wants them (the validator warns about data: URIs in GLB).
      * Only PNG and JPEG, the core glTF image types, are moved. */
@@ -1688,11 +1834,12 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
 
     /* GLB: all buffers are merged into buffer 0, the BIN chunk (a GLB holds
      * one; other buffers would have to stay data: URIs, which the spec
-     * discourages). Views are re-pointed. Skipped when EXT_meshopt_compression
+     * discourages); likewise into the one external file of buffer_uri.
+     * Views are re-pointed. Skipped when EXT_meshopt_compression
      * names buffers inside view extensions, which this code does not edit. */
     bool meshopt = false;
     for (const tinygltf::BufferView &v : m.bufferViews) meshopt |= v.extensions.count("EXT_meshopt_compression") > 0;
-    if (binary && m.buffers.size() > 1 && !meshopt) {
+    if ((binary || ext_uri) && m.buffers.size() > 1 && !meshopt) {
         std::vector<size_t> base(m.buffers.size(), 0);
         std::vector<unsigned char> &d0 = m.buffers[0].data;
         for (size_t i = 1; i < m.buffers.size(); i++) {
@@ -1711,6 +1858,15 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
     /* GLB: buffer 0 is the BIN chunk (tinygltf writes it there when it has
      * no uri); other buffers and all buffers of .gltf become data: URIs. */
     if (binary && !m.buffers.empty()) m.buffers[0].uri.clear();
+    /* External: buffer 0's bytes leave the model before serializing (a
+     * 4-byte placeholder is written as its data: URI, then replaced by
+     * ext_uri in repair_output) instead of being base64-encoded. */
+    std::vector<unsigned char> ext_bytes;
+    if (ext_uri) {
+        ext_bytes.swap(m.buffers[0].data);
+        m.buffers[0].data.assign(4, 0);
+        m.buffers[0].uri.clear();
+    }
     if (binary && !m.buffers.empty() && m.buffers[0].data.size() > (size_t)UINT32_MAX - (64u << 20))
         return cm_fail(err, CM_ERR_UNSUPPORTED, 0, -1, "GLB output: buffer 0 of %zu bytes exceeds the 4 GiB format",
                        m.buffers[0].data.size());
@@ -1722,8 +1878,15 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
     if (!writer.WriteGltfSceneToStream(&m, os, !binary, binary != 0) || !os)
         return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "tinygltf could not serialize the document");
     std::string s = os.str();
-    st = repair_output(&s, binary != 0, err);
+    st = repair_output(&s, binary != 0, ext_uri, ext_bytes.size(), err);
     if (st) return st;
+    if (ext_uri) {
+        uint8_t *b = static_cast<uint8_t *>(std::malloc(ext_bytes.size() ? ext_bytes.size() : 1));
+        if (!b) throw std::bad_alloc();
+        if (!ext_bytes.empty()) std::memcpy(b, ext_bytes.data(), ext_bytes.size());
+        *bin = b;
+        *bin_len = ext_bytes.size();
+    }
     char *out = static_cast<char *>(std::malloc(s.size() + 1));
     if (!out) throw std::bad_alloc();
     std::memcpy(out, s.data(), s.size());
@@ -1755,21 +1918,48 @@ cm_status cm_gltf_read(const void *buf, size_t len, const cm_gltf_options *opts,
     }
 }
 
-cm_status cm_gltf_write(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *result, int binary, char **buf,
-                        size_t *len, cm_error *err)
+cm_status cm_gltf_write_ex(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *result,
+                           const cm_gltf_write_options *opts, char **buf, size_t *len, uint8_t **bin,
+                           size_t *bin_len, cm_error *err)
 {
     cm_error_clear(err);
     if (buf) *buf = nullptr;
     if (len) *len = 0;
+    if (bin) *bin = nullptr;
+    if (bin_len) *bin_len = 0;
+    if (opts && !opts->binary && opts->buffer_uri && (!bin || !bin_len || !opts->buffer_uri[0]))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write_ex: buffer_uri needs bin and bin_len, and must not be empty");
+    uint8_t *b = nullptr;
+    size_t bl = 0;
+    cm_status st;
     try {
-        return write_impl(doc, mesh, result, binary, buf, len, err);
+        st = write_impl(doc, mesh, result, opts, buf, len, &b, &bl, err);
     } catch (const std::bad_alloc &) {
-        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing glTF");
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing glTF");
     } catch (const std::exception &e) {
-        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "glTF writer: unexpected exception: %s", e.what());
+        st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "glTF writer: unexpected exception: %s", e.what());
     } catch (...) {
-        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "glTF writer: unexpected exception");
+        st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "glTF writer: unexpected exception");
     }
+    if (st != CM_OK) {
+        std::free(b);
+        if (buf && *buf) { std::free(*buf); *buf = nullptr; }
+        if (len) *len = 0;
+        return st;
+    }
+    if (bin) *bin = b;
+    else std::free(b);
+    if (bin_len) *bin_len = bl;
+    return CM_OK;
+}
+
+cm_status cm_gltf_write(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *result, int binary, char **buf,
+                        size_t *len, cm_error *err)
+{
+    cm_gltf_write_options o = {};
+    o.binary = binary;
+    return cm_gltf_write_ex(doc, mesh, result, &o, buf, len, nullptr, nullptr, err);
 }
 
 int cm_gltf_is_binary(const cm_gltf *doc) { return doc && doc->binary ? 1 : 0; }

@@ -500,7 +500,7 @@ static void test_weld(void)
     }
     cm_gltf_free(d);
     cm_mesh_free(m);
-    cm_gltf_options keep = {1, 0, 0, 0};
+    cm_gltf_options keep = {.keep_seams = 1};
     CHECK_EQ_INT(rd(s, &keep, &d, &m, &e), CM_OK);
     if (m) {
         CHECK_EQ_INT(m->welded_vertices, 0);
@@ -641,7 +641,7 @@ static void test_refusals(void)
             "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
             "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
     expect(s, NULL, CM_ERR_EMPTY, NULL);
-    cm_gltf_options pick = {0, 1, 0, 0};
+    cm_gltf_options pick = {.has_primitive = 1};
     expect(s, &pick, CM_ERR_BAD_OPTION, "mode 1 (LINES)");
     free(s);
     /* A strip of 2 vertices has no triangle. */
@@ -673,7 +673,7 @@ static void test_two_primitives(void)
                   "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
                   "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}]", &x);
     expect(s, NULL, CM_ERR_BAD_OPTION, "mesh 0 primitive 0 (2 triangles), mesh 0 primitive 1 (1 triangles)");
-    cm_gltf_options pick = {0, 1, 0, 1};
+    cm_gltf_options pick = {.has_primitive = 1, .primitive_index = 1};
     cm_gltf *d;
     cm_mesh *m;
     cm_error e;
@@ -938,7 +938,7 @@ static void free_result(cm_result *r)
 static void test_write(void)
 {
     char *s = textured_doc();
-    cm_gltf_options pick = {0, 1, 0, 0};
+    cm_gltf_options pick = {.has_primitive = 1};
     cm_gltf *d;
     cm_mesh *m;
     cm_error e;
@@ -1231,6 +1231,272 @@ static void test_write_two_buffers(void)
     free(s);
 }
 
+/* ---- external buffers (cm_gltf_options.resolve) and cm_gltf_write_ex --- */
+
+typedef struct ext_file {
+    const char *name; /* as the resolver must be asked for it (decoded) */
+    const uint8_t *data;
+    size_t len;
+} ext_file;
+
+typedef struct ext_ctx {
+    const ext_file *files;
+    int n;
+    int calls;
+    char last[256]; /* the last uri asked for */
+    const char *why; /* written on a miss when not NULL */
+} ext_ctx;
+
+static int resolve_test(void *user, const char *uri, const void **data, size_t *len, char *why, size_t why_len)
+{
+    ext_ctx *c = user;
+    c->calls++;
+    snprintf(c->last, sizeof c->last, "%s", uri);
+    for (int i = 0; i < c->n; i++)
+        if (!strcmp(c->files[i].name, uri)) {
+            *data = c->files[i].data;
+            *len = c->files[i].len;
+            return 0;
+        }
+    if (c->why) snprintf(why, why_len, "%s", c->why);
+    return 1;
+}
+
+/* The square with its one buffer at `uri` (not embedded). */
+static char *square_at(const char *uri)
+{
+    char body[4096];
+    snprintf(body, sizeof body, "{'asset':{'version':'2.0'},%s,'buffers':[{'byteLength':60,'uri':'%s'}]}",
+             square_body, uri);
+    return text(body);
+}
+
+static void test_external_buffers(void)
+{
+    blob x;
+    square_blob(&x);
+    ext_file files[] = {{"my mesh.bin", x.b, x.n}, {"a+b.bin", x.b, x.n}, {"./sub/../sq.bin", x.b, x.n},
+                        {"short.bin", x.b, 59}};
+    ext_ctx c = {files, 4, 0, "", NULL};
+    cm_gltf_options o = {.resolve = resolve_test, .resolve_user = &c};
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+
+    /* Percent-decoded before the resolver sees it; '+' stays '+'; dot
+     * segments inside the folder are passed as written. */
+    const char *ok[] = {"my%20mesh.bin", "a+b.bin", "./sub/../sq.bin"};
+    const char *asked[] = {"my mesh.bin", "a+b.bin", "./sub/../sq.bin"};
+    for (int i = 0; i < 3; i++) {
+        char *s = square_at(ok[i]);
+        c.calls = 0;
+        CHECK_EQ_INT(rd(s, &o, &d, &m, &e), CM_OK);
+        CHECK_EQ_INT(c.calls, 1);
+        CHECK(!strcmp(c.last, asked[i]));
+        if (m) {
+            CHECK_EQ_INT(m->nv, 4);
+            CHECK(tri_is(m, 1, 0, 2, 3));
+            CHECK_NEAR(m->pos[3 * 2 + 1], 1.0, 0.0);
+        }
+        cm_gltf_free(d);
+        cm_mesh_free(m);
+        free(s);
+    }
+
+    /* A miss: UNSUPPORTED naming the URI, with the resolver's reason or
+     * "it was not supplied"; a wrong length: PARSE. */
+    char *s = square_at("gone.bin");
+    c.why = "no part named gone.bin";
+    CHECK_EQ_INT(rd(s, &o, &d, &m, &e), CM_ERR_UNSUPPORTED);
+    CHECK_EQ_INT(e.index, 0);
+    CHECK(strstr(e.message, "buffer 0: 'gone.bin' cannot be read: no part named gone.bin") != NULL);
+    c.why = NULL;
+    expect(s, &o, CM_ERR_UNSUPPORTED, "buffer 0: 'gone.bin' cannot be read: it was not supplied");
+    free(s);
+    s = square_at("short.bin");
+    expect(s, &o, CM_ERR_PARSE, "'short.bin' has 59 bytes, but its byteLength is 60");
+    free(s);
+    /* Without a resolver nothing changes: refused, naming the URI. */
+    s = square_at("my%20mesh.bin");
+    expect(s, NULL, CM_ERR_UNSUPPORTED, "external file 'my%20mesh.bin'");
+    free(s);
+
+    /* Refused before the resolver is asked. */
+    static const struct {
+        const char *uri, *needle;
+        cm_status st;
+    } refused[] = {
+        {"/etc/passwd", "'/etc/passwd' is an absolute path", CM_ERR_UNSUPPORTED},
+        {"%2Fetc/passwd", "'%2Fetc/passwd' is an absolute path", CM_ERR_UNSUPPORTED},
+        {"//host/x.bin", "'//host/x.bin' is an absolute path", CM_ERR_UNSUPPORTED},
+        {"file:///etc/hostname", "'file:///etc/hostname' has a URI scheme (file:)", CM_ERR_UNSUPPORTED},
+        {"http://example.com/x.bin", "has a URI scheme (http:)", CM_ERR_UNSUPPORTED},
+        {"C:/x.bin", "has a URI scheme (C:)", CM_ERR_UNSUPPORTED},
+        {"../x.bin", "'../x.bin' leaves the document's folder", CM_ERR_UNSUPPORTED},
+        {"a/../../x.bin", "'a/../../x.bin' leaves the document's folder", CM_ERR_UNSUPPORTED},
+        {"%2e%2e/x.bin", "'%2e%2e/x.bin' leaves the document's folder", CM_ERR_UNSUPPORTED},
+        {"a/..%2F..%2Fx.bin", "leaves the document's folder", CM_ERR_UNSUPPORTED},
+        {"a%00b.bin", "decodes to a name with a NUL", CM_ERR_UNSUPPORTED},
+        {"a%zz.bin", "'a%zz.bin' is not a valid URI", CM_ERR_PARSE},
+        {"a%4", "'a%4' is not a valid URI", CM_ERR_PARSE},
+    };
+    for (size_t i = 0; i < sizeof refused / sizeof refused[0]; i++) {
+        s = square_at(refused[i].uri);
+        c.calls = 0;
+        expect(s, &o, refused[i].st, refused[i].needle);
+        CHECK_EQ_INT(c.calls, 0);
+        free(s);
+    }
+
+    /* Two external buffers (indices, positions) and a data: one unused. */
+    blob ix = {{0}, 0}, px = {{0}, 0};
+    unsigned idx[6] = {0, 1, 2, 0, 2, 3};
+    for (int i = 0; i < 6; i++) put_u16(&ix, idx[i]);
+    put_square(&px);
+    ext_file two[] = {{"i.bin", ix.b, ix.n}, {"p.bin", px.b, px.n}};
+    ext_ctx c2 = {two, 2, 0, "", NULL};
+    cm_gltf_options o2 = {.resolve = resolve_test, .resolve_user = &c2};
+    s = text("{'asset':{'version':'2.0'},"
+             "'meshes':[{'primitives':[{'attributes':{'POSITION':1},'indices':0}]}],"
+             "'bufferViews':[{'buffer':0,'byteLength':12},{'buffer':2,'byteLength':48}],"
+             "'accessors':[{'bufferView':0,'componentType':5123,'count':6,'type':'SCALAR'},"
+             "{'bufferView':1,'componentType':5126,'count':4,'type':'VEC3'}],"
+             "'buffers':[{'byteLength':12,'uri':'i.bin'},{'byteLength':3,'uri':'data:application/octet-stream;base64,AAAA'},"
+             "{'byteLength':48,'uri':'p.bin'}]}");
+    CHECK_EQ_INT(rd(s, &o2, &d, &m, &e), CM_OK);
+    CHECK_EQ_INT(c2.calls, 2);
+    if (m) {
+        CHECK(m->nv == 4 && m->nf == 2 && tri_is(m, 1, 0, 2, 3));
+        CHECK_NEAR(m->pos[3 * 1 + 0], 1.0, 0.0);
+    }
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+    free(s);
+}
+
+/* Values of accessor ai of a .gltf written with an external buffer. */
+static int external_values(const char *json_text, size_t n, const uint8_t *bin, size_t bin_len, int ai,
+                           double *vals, int cap, int *count, int *ncomp)
+{
+    out_doc o;
+    if (!parse_out(json_text, n, 0, &o)) return 0;
+    free(o.buf[0]);
+    o.buf[0] = malloc(bin_len);
+    memcpy(o.buf[0], bin, bin_len);
+    o.len[0] = bin_len;
+    int ok = accessor_values(&o, ai, vals, cap, count, ncomp);
+    free_out(&o);
+    return ok;
+}
+
+static void test_write_external(void)
+{
+    char *s = textured_doc();
+    /* relative, percent-encoded, data:, scheme and absolute image URIs */
+    char *from = text("'images':[{'uri':'data:image/png;base64,iVBORw0KGgoAAAANSUhEUg=='}]");
+    char *to = text("'images':[{'uri':'data:image/png;base64,iVBORw0KGgoAAAANSUhEUg=='},{'uri':'tex/a%20b.png'},"
+                    "{'uri':'http://example.com/c.png'},{'uri':'/abs/d.png'},{'uri':'./e.jpg'}]");
+    char *t = subst(s, from, to);
+    free(s);
+    free(from);
+    free(to);
+    cm_gltf *d;
+    cm_mesh *m;
+    cm_error e;
+    CHECK_EQ_INT(rd(t, NULL, &d, &m, &e), CM_OK);
+    free(t);
+    if (!m) { fprintf(stderr, "%s\n", e.message); return; }
+    cm_result r;
+    make_result(&r, m, 0);
+
+    /* The embedded form, to compare with. */
+    char *emb = NULL;
+    size_t emb_len = 0;
+    CHECK_EQ_INT(cm_gltf_write(d, m, &r, 0, &emb, &emb_len, &e), CM_OK);
+    out_doc oe;
+    CHECK(parse_out(emb, emb_len, 0, &oe));
+    const int uv_acc = attr(&oe, "TEXCOORD_0");
+    double ve[64], vx[64];
+    int ne = 0, nx = 0, nc = 0;
+    CHECK(accessor_values(&oe, uv_acc, ve, 64, &ne, &nc) && ne == 4 && nc == 2);
+
+    cm_gltf_write_options wo = {.buffer_uri = "out%20file.bin", .image_uri_prefix = "../in%20dir/"};
+    char *js = NULL;
+    size_t js_len = 0;
+    uint8_t *bin = NULL;
+    size_t bin_len = 0;
+    CHECK_EQ_INT(cm_gltf_write_ex(d, m, &r, &wo, &js, &js_len, &bin, &bin_len, &e), CM_OK);
+    CHECK(js && bin && bin_len >= 60);
+    json_error_t je;
+    json_t *root = js ? json_loadb(js, js_len, 0, &je) : NULL;
+    CHECK(root != NULL);
+    json_t *bufs = json_object_get(root, "buffers");
+    CHECK_EQ_INT(json_array_size(bufs), 1);
+    CHECK(!strcmp(json_string_value(json_object_get(json_array_get(bufs, 0), "uri")), "out%20file.bin"));
+    CHECK_EQ_INT(json_integer_value(json_object_get(json_array_get(bufs, 0), "byteLength")), (long long)bin_len);
+    CHECK(js && !strstr(js, "application/octet-stream"));
+    /* image URIs: the relative ones prefixed, the others as they were */
+    const char *want[] = {"data:image/png;base64,iVBORw0KGgoAAAANSUhEUg==", "../in%20dir/tex/a%20b.png",
+                          "http://example.com/c.png", "/abs/d.png", "../in%20dir/./e.jpg"};
+    json_t *imgs = json_object_get(root, "images");
+    CHECK_EQ_INT(json_array_size(imgs), 5);
+    for (int i = 0; i < 5 && i < (int)json_array_size(imgs); i++) {
+        const char *u = json_string_value(json_object_get(json_array_get(imgs, i), "uri"));
+        if (!u || strcmp(u, want[i])) {
+            fprintf(stderr, "image %d: uri '%s', expected '%s'\n", i, u ? u : "(none)", want[i]);
+            CHECK(0);
+        }
+    }
+    json_decref(root);
+    /* The same UVs through the external buffer, and it reads again with a
+     * resolver handing back *bin under the decoded name. */
+    CHECK(js && external_values(js, js_len, bin, bin_len, uv_acc, vx, 64, &nx, &nc) && nx == 4);
+    for (int i = 0; i < 8 && nx == 4; i++) CHECK_NEAR(vx[i], ve[i], 0.0);
+    ext_file f[] = {{"out file.bin", bin, bin_len}};
+    ext_ctx c = {f, 1, 0, "", NULL};
+    cm_gltf_options ro = {.resolve = resolve_test, .resolve_user = &c};
+    cm_gltf *d2;
+    cm_mesh *m2;
+    CHECK_EQ_INT(js ? cm_gltf_read(js, js_len, &ro, &d2, &m2, &e) : CM_ERR_INTERNAL, CM_OK);
+    if (m2) {
+        int same = m2->nv == m->nv && m2->nf == m->nf;
+        for (int i = 0; same && i < 3 * m->nv; i++) same = m2->pos[i] == m->pos[i];
+        CHECK(same);
+    }
+    cm_gltf_free(d2);
+    cm_mesh_free(m2);
+    free(js);
+    free(bin);
+
+    /* GLB ignores buffer_uri (bin stays NULL) but takes the image prefix. */
+    wo.binary = 1;
+    bin = (uint8_t *)1;
+    bin_len = 7;
+    CHECK_EQ_INT(cm_gltf_write_ex(d, m, &r, &wo, &js, &js_len, &bin, &bin_len, &e), CM_OK);
+    CHECK(bin == NULL && bin_len == 0);
+    out_doc og;
+    CHECK(parse_out(js, js_len, 1, &og));
+    CHECK(!strcmp(json_string_value(json_object_get(path(og.root, "images", 1), "uri")), "../in%20dir/tex/a%20b.png"));
+    free_out(&og);
+    free(js);
+
+    /* buffer_uri without somewhere to put the bytes: BAD_OPTION, nothing out. */
+    wo.binary = 0;
+    js = (char *)1;
+    CHECK_EQ_INT(cm_gltf_write_ex(d, m, &r, &wo, &js, &js_len, NULL, NULL, &e), CM_ERR_BAD_OPTION);
+    CHECK(js == NULL && js_len == 0);
+    /* NULL options: cm_gltf_write(binary 0)'s bytes. */
+    CHECK_EQ_INT(cm_gltf_write_ex(d, m, &r, NULL, &js, &js_len, NULL, NULL, &e), CM_OK);
+    CHECK(js && js_len == emb_len && !memcmp(js, emb, emb_len));
+    free(js);
+
+    free_out(&oe);
+    free(emb);
+    free_result(&r);
+    cm_gltf_free(d);
+    cm_mesh_free(m);
+}
+
 /* ---- the fuzz seeds ----------------------------------------------------- */
 
 /* tests/fuzz/corpus/gltf replayed as fuzz_gltf.c does: each file reads or
@@ -1261,7 +1527,7 @@ static void test_corpus(void)
         memcpy(buf, text, len);
         free(text);
         files++;
-        cm_gltf_options o = {0, 0, 0, 0};
+        cm_gltf_options o = {0};
         cm_gltf *d = NULL;
         cm_mesh *m = NULL;
         cm_error e;
@@ -1325,6 +1591,8 @@ int main(void)
     test_write_split();
     test_write_empty_objects();
     test_write_two_buffers();
+    test_external_buffers();
+    test_write_external();
     test_corpus();
     return cm_test_finish("test_gltf");
 }
