@@ -11,11 +11,17 @@
  * primitives needs --mesh/--primitive, and the error lists them. The
  * output of a glTF input is the input document with TEXCOORD_0 added (GLB
  * or .gltf), or OBJ; an OBJ input can only be written as OBJ, because the
- * wrapper writes glTF by editing the document it read. */
+ * wrapper writes glTF by editing the document it read.
+ * A .gltf input's external buffers are read from files beside it and
+ * nowhere else (gltf_files: the library refuses schemes, absolute paths and
+ * '..' leaving the folder, realpath() here a symbolic link leading out); a
+ * .gltf output writes its buffer to OUT.bin beside it unless --embed, and
+ * relative image URIs are re-based onto OUT's folder. */
 #include "blas_select.h"
 #include "runtime_env.h"
 #include "circlemap.h"
 #include "gltf.h"
+#include "error.h"
 #include "stats_json.h"
 #include <errno.h>
 #include <signal.h>
@@ -44,13 +50,18 @@ static const char usage_text[] =
     "patterns (Kharevych, Springborn, Schroeder 2006) on its intrinsic Delaunay\n"
     "triangulation.\n"
     "\n"
-    "IN is Wavefront OBJ or glTF 2.0 (.glb, or .gltf with data: URI buffers),\n"
-    "told by its extension, else by its first bytes ('glTF' magic, a JSON '{');\n"
-    "IN '-' reads stdin, OUT '-' writes stdout.\n"
+    "IN is Wavefront OBJ or glTF 2.0 (.glb or .gltf), told by its extension, else\n"
+    "by its first bytes ('glTF' magic, a JSON '{'); IN '-' reads stdin, OUT '-'\n"
+    "writes stdout. A .gltf's buffers are data: URIs or files beside it, named by\n"
+    "relative URIs that stay inside IN's folder (no absolute path, scheme, '..'\n"
+    "or symbolic link out of it; none for IN '-'); images are never read.\n"
     "OUT's format comes from its extension (.obj, .glb, .gltf), else --format,\n"
     "else IN's format. An OBJ output has one vt per vertex and faces v/vt; a\n"
     "glTF output is the input document with TEXCOORD_0 added to the mapped\n"
     "primitive and everything else kept. glTF output needs glTF input.\n"
+    "A .gltf OUT writes its buffer to OUT.bin beside it (OUT's name with .gltf\n"
+    "replaced by .bin; embedded with --embed, and for OUT '-'); relative image\n"
+    "URIs are rewritten to reach the same files from OUT's folder.\n"
     "\n"
     "options:\n"
     "  --boundary KIND    natural (default) | curvature | polygon | rectangle | disk\n"
@@ -81,6 +92,8 @@ static const char usage_text[] =
     "                     several is refused with exit 4 and a list of them)\n"
     "  --format F         obj | glb | gltf: OUT's format when its extension is\n"
     "                     none of these (e.g. OUT '-' for stdout)\n"
+    "  --embed            .gltf OUT: the buffer as a base64 data: URI inside OUT\n"
+    "                     instead of the file OUT.bin\n"
     "  --unweighted       angle QP with the paper's plain sum of squares (default:\n"
     "                     weights 1/alpha^2, which protect small angles)\n"
     "  --angle-margin R   positivity margin of the angle QP, radians (default 1e-3)\n"
@@ -100,8 +113,9 @@ static const char usage_text[] =
     "  -h, --help         this text;  --version  the version\n"
     "\n"
     "exit codes: 0 ok, 1 usage (also: glTF output asked for an OBJ input),\n"
-    "2 input unreadable, 3 invalid mesh (malformed file, not a disk, a glTF\n"
-    "extension that cannot be read), 4 invalid or infeasible options (boundary,\n"
+    "2 input unreadable (also a buffer file beside a .gltf), 3 invalid mesh\n"
+    "(malformed file, not a disk, a glTF extension that cannot be read, a buffer\n"
+    "URI refused), 4 invalid or infeasible options (boundary,\n"
     "corners, centre, glTF primitive), 5 solver failure, 6 output not written,\n"
     "7 interrupted.\n";
 
@@ -302,6 +316,179 @@ static int read_file(const char *path, char **out, size_t *out_len)
     return 1;
 }
 
+/* ---- glTF files beside the input and the output ------------------------ */
+
+static int write_file(const char *path, const char *buf, size_t len);
+
+/* The folder of `path`, resolved by realpath(); malloc'd, NULL on failure. */
+static char *dir_realpath(const char *path)
+{
+    char *copy = strdup(path);
+    if (!copy) return NULL;
+    char *slash = strrchr(copy, '/');
+    const char *dir = copy;
+    if (!slash) dir = ".";
+    else if (slash == copy) dir = "/";
+    else *slash = 0;
+    char *real = realpath(dir, NULL);
+    free(copy);
+    return real;
+}
+
+/* s percent-encoded as a URI path (RFC 3986: unreserved characters and,
+ * with keep_slash, '/' as they are); malloc'd. */
+static char *uri_encode(const char *s, int keep_slash)
+{
+    char *out = malloc(3 * strlen(s) + 1), *o = out;
+    if (!out) return NULL;
+    for (const unsigned char *c = (const unsigned char *)s; *c; c++) {
+        if ((*c >= 'A' && *c <= 'Z') || (*c >= 'a' && *c <= 'z') || (*c >= '0' && *c <= '9') || *c == '-' ||
+            *c == '.' || *c == '_' || *c == '~' || (keep_slash && *c == '/'))
+            *o++ = (char)*c;
+        else
+            o += sprintf(o, "%%%02X", *c);
+    }
+    *o = 0;
+    return out;
+}
+
+/* External buffers of a glTF input, read from files beside it and only
+ * there: the library has refused schemes, absolute paths and '..' leaving
+ * the folder before asking; here realpath() catches a symbolic link (of the
+ * file or of a folder on the way) that leads out of it. */
+typedef struct gltf_files {
+    char *dir;    /* the input's folder, resolved; NULL for stdin (nothing is read) */
+    char **data;  /* the files read, kept until cm_gltf_read has copied them */
+    size_t n;
+    int io_error; /* the last refusal was a file that could not be read (exit 2) */
+} gltf_files;
+
+static int resolve_beside(void *user, const char *uri, const void **data, size_t *len, char *why, size_t why_len)
+{
+    gltf_files *g = user;
+    g->io_error = 0;
+    size_t n = strlen(g->dir) + strlen(uri) + 2, dl = strlen(g->dir);
+    char *path = malloc(n), *real = NULL, *bytes = NULL, **grown = NULL;
+    size_t nbytes = 0;
+    int ok = 0;
+    if (!path) { snprintf(why, why_len, "out of memory"); return 1; }
+    snprintf(path, n, "%s/%s", g->dir, uri);
+    if (!(real = realpath(path, NULL))) {
+        g->io_error = 1;
+        snprintf(why, why_len, "%s: %s", path, strerror(errno));
+    } else if (strncmp(real, g->dir, dl) != 0 || (real[dl] != '/' && dl > 1)) {
+        snprintf(why, why_len, "%s resolves to %s, outside the input's folder %s (a symbolic link out of it "
+                 "is not followed)", path, real, g->dir);
+    } else if (!read_file(real, &bytes, &nbytes)) {
+        g->io_error = 1;
+        snprintf(why, why_len, "%s: %s", real, strerror(errno));
+    } else if (!(grown = realloc(g->data, (g->n + 1) * sizeof *g->data))) {
+        snprintf(why, why_len, "out of memory");
+        free(bytes);
+    } else {
+        g->data = grown;
+        g->data[g->n++] = bytes;
+        *data = bytes;
+        *len = nbytes;
+        ok = 1;
+    }
+    free(real);
+    free(path);
+    return ok ? 0 : 1;
+}
+
+static void gltf_files_free(gltf_files *g)
+{
+    for (size_t i = 0; i < g->n; i++) free(g->data[i]);
+    free(g->data);
+    free(g->dir);
+}
+
+/* The path from folder `from` to folder `to` (both resolved, absolute),
+ * percent-encoded and ending in '/'; NULL when they are the same (or out of
+ * memory). */
+static char *relative_folder(const char *from, const char *to)
+{
+    size_t k = 0, common = 0;
+    while (from[k] && from[k] == to[k]) {
+        k++;
+        if (from[k - 1] == '/') common = k;
+    }
+    if ((from[k] == 0 || from[k] == '/') && (to[k] == 0 || to[k] == '/')) common = k;
+    const char *up = from + common, *down = to + common;
+    while (*down == '/') down++;
+    size_t ups = 0;
+    for (const char *c = up; *c; c++)
+        if (*c != '/' && (c == up || c[-1] == '/')) ups++;
+    if (ups == 0 && *down == 0) return NULL;
+    size_t n = 3 * ups + strlen(down) + 2;
+    char *rel = malloc(n);
+    if (!rel) return NULL;
+    rel[0] = 0;
+    for (size_t i = 0; i < ups; i++) strcat(rel, "../");
+    if (*down) {
+        strcat(rel, down);
+        strcat(rel, "/");
+    }
+    char *enc = uri_encode(rel, 1);
+    free(rel);
+    return enc;
+}
+
+/* OUT.bin for a .gltf OUT: its name with .gltf replaced by .bin, or .bin
+ * appended to another name; malloc'd. */
+static char *bin_path_for(const char *outp)
+{
+    size_t n = strlen(outp);
+    char *p = malloc(n + 5);
+    if (!p) return NULL;
+    memcpy(p, outp, n + 1);
+    if (n >= 5 && !strcasecmp(p + n - 5, ".gltf")) p[n - 5] = 0;
+    strcat(p, ".bin");
+    return p;
+}
+
+/* glTF output: the document (GLB, or .gltf), with a .gltf file's buffer
+ * written to OUT.bin first (unless embed or OUT is stdout) and named by
+ * its basename, and relative image URIs re-based from IN's folder onto
+ * OUT's. *buf is the document for the caller to write. */
+static cm_status write_gltf(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, const char *in,
+                            const char *outp, int binary, int embed, char **buf, size_t *len, cm_error *err)
+{
+    cm_gltf_write_options wo = {0};
+    wo.binary = binary;
+    const int to_file = strcmp(outp, "-") != 0;
+    char *bin_path = NULL, *bin_uri = NULL, *din = NULL, *dout = NULL, *prefix = NULL;
+    uint8_t *bin = NULL;
+    size_t bin_len = 0;
+    cm_status s = CM_OK;
+    if (!binary && !embed && to_file) {
+        const char *base;
+        if (!(bin_path = bin_path_for(outp)) ||
+            !(bin_uri = uri_encode((base = strrchr(bin_path, '/')) ? base + 1 : bin_path, 0)))
+            s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
+        wo.buffer_uri = bin_uri;
+    }
+    if (!s && to_file && strcmp(in, "-") != 0 && (din = dir_realpath(in)) && (dout = dir_realpath(outp)))
+        wo.image_uri_prefix = prefix = relative_folder(dout, din);
+    if (!s) s = cm_gltf_write_ex(doc, mesh, res, &wo, buf, len, &bin, &bin_len, err);
+    if (!s && bin_path) {
+        errno = 0;
+        if (!write_file(bin_path, (const char *)bin, bin_len)) {
+            s = cm_fail(err, CM_ERR_IO, 0, -1, "%s: %s", bin_path, strerror(errno ? errno : EIO));
+            free(*buf);
+            *buf = NULL;
+        }
+    }
+    free(bin);
+    free(bin_path);
+    free(bin_uri);
+    free(din);
+    free(dout);
+    free(prefix);
+    return s;
+}
+
 /* Strict non-negative int for --mesh / --primitive. */
 static int parse_index(const char *s, int *out)
 {
@@ -344,6 +531,7 @@ int main(int argc, char **argv)
     int quiet = 0;
     int weld = -1; /* -1: the format's default (glTF welds, OBJ does not) */
     int has_mesh = 0, has_prim = 0;
+    int embed = 0; /* --embed: a .gltf output keeps its buffer inside */
     mesh_format out_format = FMT_UNKNOWN;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -354,6 +542,7 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--normalize")) opts.normalize = 1;
         else if (!strcmp(a, "--weld")) weld = 1;
         else if (!strcmp(a, "--no-weld")) weld = 0;
+        else if (!strcmp(a, "--embed")) embed = 1;
         else if ((!strcmp(a, "--mesh") || !strcmp(a, "--primitive")) && has_next) {
             int is_mesh = a[2] == 'm';
             if (!parse_index(argv[++i], is_mesh ? &go.mesh_index : &go.primitive_index)) {
@@ -471,7 +660,14 @@ int main(int argc, char **argv)
         oo.weld = weld == 1;
         s = cm_obj_read(bytes, nbytes, &oo, &mesh, &err);
     } else {
+        gltf_files gf = {strcmp(in, "-") ? dir_realpath(in) : NULL, NULL, 0, 0};
+        if (gf.dir) {
+            go.resolve = resolve_beside;
+            go.resolve_user = &gf;
+        }
         s = cm_gltf_read(bytes, nbytes, &go, &doc, &mesh, &err);
+        if (s == CM_ERR_UNSUPPORTED && gf.io_error) s = CM_ERR_IO; /* a buffer file unreadable: exit 2 */
+        gltf_files_free(&gf);
     }
     free(bytes); /* the parsed mesh and document are all that is needed */
     if (s != CM_OK) {
@@ -491,7 +687,7 @@ int main(int argc, char **argv)
     size_t len = 0;
     errno = 0;
     s = out_format == FMT_OBJ ? cm_obj_write(mesh, res, &buf, &len, &err)
-                              : cm_gltf_write(doc, mesh, res, out_format == FMT_GLB, &buf, &len, &err);
+                              : write_gltf(doc, mesh, res, in, outp, out_format == FMT_GLB, embed, &buf, &len, &err);
     if (s != CM_OK || !write_file(outp, buf, len)) {
         fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
         free(buf);

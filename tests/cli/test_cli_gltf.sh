@@ -34,6 +34,10 @@
 # the strip and fan files map. Without the shared meshes part 2 cannot run:
 # the script then exits 77 (skipped) after part 1 passed.
 #
+# The .gltf outputs checked here are written with --embed (data: URI
+# buffers, which tests/cli/gltfcheck.py reads); the default .gltf + OUT.bin
+# output and separate inputs are test_cli_gltf_separate.sh's.
+#
 # Run by ctest (which sets CM_CLI and CM_SHARED_MESHES); by hand:
 #   CM_CLI=build/circlemap CM_SHARED_MESHES=../shared/data/meshes bash tests/cli/test_cli_gltf.sh
 set -uo pipefail
@@ -181,7 +185,7 @@ G="$TMP/grid.gltf"
 python3 "$TMP/gengltf.py" "$G" || bad "could not write the test glTF"
 
 for ext in glb gltf; do
-    run "$G" "$TMP/grid-out.$ext" --stats "$TMP/grid-stats.$ext.json"
+    run "$G" "$TMP/grid-out.$ext" --stats "$TMP/grid-stats.$ext.json" --embed
     if [[ $rc -eq 0 ]] && sanitizer_clean; then
         problems="$(check "$TMP/grid-out.$ext" "$G" --seam-equal)"
         if [[ -z "$problems" ]]; then ok ".gltf -> .$ext: TEXCOORD_0 added (POSITION count, finite, not constant), seam welded, the rest kept"
@@ -240,7 +244,7 @@ fi
 
 # Formats by content: no extension on either side.
 cp "$G" "$TMP/grid-noext"
-run "$TMP/grid-noext" "$TMP/grid-noext-out"
+run "$TMP/grid-noext" "$TMP/grid-noext-out" --embed
 if [[ $rc -eq 0 ]] && python3 -c 'import json,sys; json.load(open(sys.argv[1]))' "$TMP/grid-noext-out" 2>/dev/null &&
     [[ -z "$(check "$TMP/grid-noext-out" "$G")" ]]; then
     ok "glTF JSON without an extension is sniffed and written as .gltf JSON"
@@ -275,7 +279,7 @@ if [[ $rc -eq 0 ]]; then
 else
     bad "--mesh 1: expected exit 0" "$(what)"
 fi
-run "$G2" "$TMP/two-m0.gltf" --mesh 0 --primitive 0
+run "$G2" "$TMP/two-m0.gltf" --mesh 0 --primitive 0 --embed
 if [[ $rc -eq 0 && -z "$(check "$TMP/two-m0.gltf" "$G2" --mesh 0 --primitive 0 --seam-equal)" ]]; then
     ok "--mesh 0 --primitive 0: TEXCOORD_0 on the grid only"
 else
@@ -331,7 +335,7 @@ fi
 run "$C" "$TMP/camel2.glb"
 if [[ $rc -eq 0 ]] && cmp -s "$TMP/camel.glb" "$TMP/camel2.glb"; then ok "camelhead: a second run writes the same bytes"
 else bad "camelhead second run: expected exit 0 and identical bytes" "$(what)"; fi
-run "$C" "$TMP/camel.gltf" -q
+run "$C" "$TMP/camel.gltf" -q --embed
 if [[ $rc -eq 0 && -z "$(check "$TMP/camel.gltf" "$C")" ]]; then ok "camelhead-assimp.glb -> .gltf"
 else bad "camelhead -> .gltf" "$(what)" "$(check "$TMP/camel.gltf" "$C" 2>&1)"; fi
 
@@ -372,7 +376,7 @@ if [[ -f "$M/Box-Draco.gltf" ]]; then
 fi
 for f in Mesh_PrimitiveMode_04-embedded.gltf Mesh_PrimitiveMode_05-embedded.gltf SimpleSparseAccessor.gltf; do
     [[ -f "$M/$f" ]] || continue
-    run "$M/$f" "$TMP/small.gltf" -q
+    run "$M/$f" "$TMP/small.gltf" -q --embed
     if [[ $rc -eq 0 && -z "$(check "$TMP/small.gltf" "$M/$f")" ]]; then ok "$f maps"
     else bad "$f" "$(what)" "$(check "$TMP/small.gltf" "$M/$f" 2>&1)"; fi
 done
