@@ -207,3 +207,11 @@ const srv_part *srv_multipart_find(const srv_part *parts, size_t n, const char *
         if (!strcmp(parts[i].name, name)) return &parts[i];
     return NULL;
 }
+
+size_t srv_multipart_count(const srv_part *parts, size_t n, const char *name)
+{
+    size_t k = 0;
+    for (size_t i = 0; i < n; i++)
+        if (!strcmp(parts[i].name, name)) k++;
+    return k;
+}

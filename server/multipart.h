@@ -4,6 +4,7 @@
  *
  *   srv_multipart_boundary(content_type, buf, n)  the boundary parameter
  *   srv_multipart_parse(boundary, body, len, parts, max, &n, msg, msg_len)
+ *   srv_multipart_find(parts, n, name), srv_multipart_count(parts, n, name)
  *
  * The parser is strict where ambiguity could hide data (every delimiter
  * line must end in CRLF, the closing delimiter must be present, a part
@@ -35,4 +36,10 @@ int srv_multipart_parse(const char *boundary, const char *body, size_t len, srv_
 
 /* The first part named name, or NULL. */
 const srv_part *srv_multipart_find(const srv_part *parts, size_t n, const char *name);
+
+/* How many parts are named name. RFC 7578 (section 4.3) lets a form send
+ * several parts under one name; a caller that takes one value per name
+ * checks this is at most 1, so that a second value is refused instead of
+ * silently ignored (which one "wins" would be a guess). */
+size_t srv_multipart_count(const srv_part *parts, size_t n, const char *name);
 #endif

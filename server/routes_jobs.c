@@ -6,8 +6,8 @@
  *   1. shutting down -> 503; the upload's media type -> 415 (both also
  *      checked from the headers alone, before the body is read:
  *      srv_jobs_precheck, together with the queue -> 429)
- *   2. split the body (multipart parts "mesh" and "spec", or the raw mesh
- *      with ?spec=) -> 400 for a malformed request
+ *   2. split the body (multipart parts "mesh" and "spec", at most one of
+ *      each, or the raw mesh with ?spec=) -> 400 for a malformed request
  *   3. the spec (api/spec.h) -> 400 with the JSON path; turning angles or
  *      curvatures that do not sum to 360 degrees / 2 pi -> 422 (valid JSON
  *      and a valid spec, but a boundary no circle pattern can have)
@@ -26,6 +26,7 @@
  * any other token gets 404 for it, as if it did not exist.
  */
 #include "server.h"
+#include "memory_budget.h"
 #include "multipart.h"
 #include "problem.h"
 #include "sha256.h"
@@ -64,6 +65,7 @@ static void respond_status(srv_req *q, srv_resp *r, srv_job *job, int status, in
 {
     srv_ctx *ctx = q->ctx;
     json_t *doc = srv_job_status_doc(ctx->jobs, job, 1);
+    srv_memory_status(ctx, job, doc); /* waiting_for, memory_estimate_bytes */
     json_t *st = doc ? json_object_get(doc, "state") : NULL;
     const char *state = json_is_string(st) ? json_string_value(st) : "";
     int final = strcmp(state, "queued") && strcmp(state, "running");
@@ -204,6 +206,19 @@ static int split_upload(srv_req *q, srv_resp *r, upload *u)
                                  parts[i].name);
                 return -1;
             }
+        /* one value per name: a second "mesh" or "spec" is refused, since
+         * taking either one would be a guess at what the client meant */
+        static const char *const ONE_EACH[] = {"mesh", "spec"};
+        for (size_t i = 0; i < 2; i++) {
+            size_t k = srv_multipart_count(parts, n, ONE_EACH[i]);
+            if (k > 1) {
+                if (k == 2)
+                    srv_resp_problem(r, q, 400, "bad_request", "the multipart body has two \"%s\" parts", ONE_EACH[i]);
+                else
+                    srv_resp_problem(r, q, 400, "bad_request", "the multipart body has %zu \"%s\" parts", k, ONE_EACH[i]);
+                return -1;
+            }
+        }
         const srv_part *m = srv_multipart_find(parts, n, "mesh"), *s = srv_multipart_find(parts, n, "spec");
         if (!m) {
             srv_resp_problem(r, q, 400, "bad_request", "the multipart body has no \"mesh\" part");
@@ -276,8 +291,15 @@ static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *s
         cm_gltf_free(doc);
         return -1;
     }
-    if (!s) s = srv_mesh_check(mesh, spec, &err);
     if (mesh) job->triangles = (int64_t)cm_mesh_triangle_count(mesh);
+    json_t *too_large = s ? NULL : srv_memory_too_large(job, srv_job_memory_estimate(job), ctx->cfg.max_memory);
+    if (too_large) { /* 422 too_large: it could never run here (memory_budget.h) */
+        srv_resp_problem_doc(r, q, too_large);
+        cm_mesh_free(mesh);
+        cm_gltf_free(doc);
+        return -1;
+    }
+    if (!s) s = srv_mesh_check(mesh, spec, &err);
     cm_mesh_free(mesh);
     cm_gltf_free(doc);
     if (s) {

@@ -1,7 +1,7 @@
 /* test_server_multipart.c - server/multipart.c: the boundary parameter,
  * parts with names, file names and types, binary data that contains CR, LF
- * and partial boundaries, preamble and epilogue, and the malformed bodies
- * that must be refused. */
+ * and partial boundaries, preamble and epilogue, the malformed bodies
+ * that must be refused, and counting parts that share a name. */
 #include "../../server/multipart.c"
 #include "../../server/util.c"
 #include "testlib.h"
@@ -96,5 +96,24 @@ int main(void)
     CHECK_EQ_INT(srv_multipart_parse("b", three, sizeof three - 1, parts, 3, &n, msg, sizeof msg), 0);
     CHECK_EQ_INT(n, 3);
     CHECK(n == 3 && parts[2].len == 1 && parts[2].data[0] == '3');
+
+    /* two parts with one name parse (RFC 7578 allows it); srv_multipart_count
+     * tells the caller, which refuses a second "mesh" or "spec" */
+    static const char twice[] = "--b\r\nContent-Disposition: form-data; name=mesh; filename=a.obj\r\n\r\nA\r\n"
+                                "--b\r\nContent-Disposition: form-data; name=spec\r\n\r\n{}\r\n"
+                                "--b\r\nContent-Disposition: form-data; name=\"mesh\"; filename=b.obj\r\n\r\nB\r\n--b--";
+    CHECK_EQ_INT(parse("b", twice, sizeof twice - 1, parts, &n), 0);
+    CHECK_EQ_INT(n, 3);
+    CHECK_EQ_INT(srv_multipart_count(parts, n, "mesh"), 2);
+    CHECK_EQ_INT(srv_multipart_count(parts, n, "spec"), 1);
+    CHECK_EQ_INT(srv_multipart_count(parts, n, "other"), 0);
+    CHECK_EQ_INT(srv_multipart_count(parts, 0, "mesh"), 0);
+    m = srv_multipart_find(parts, n, "mesh");
+    CHECK(m && m->len == 1 && m->data[0] == 'A' && !strcmp(m->filename, "a.obj"));
+    /* names compare exactly: "Mesh" is another name (form field names are case-sensitive) */
+    static const char cased[] = "--b\r\nContent-Disposition: form-data; name=mesh\r\n\r\nA\r\n"
+                                "--b\r\nContent-Disposition: form-data; name=Mesh\r\n\r\nB\r\n--b--";
+    CHECK_EQ_INT(parse("b", cased, sizeof cased - 1, parts, &n), 0);
+    CHECK_EQ_INT(srv_multipart_count(parts, n, "mesh"), 1);
     return cm_test_finish("test_server_multipart");
 }
