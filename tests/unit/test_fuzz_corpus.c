@@ -3,8 +3,11 @@
  * fuzzer once found interesting stays a regression test under the normal
  * (sanitizer) build. Each file must either read or fail with a status and a
  * message; a mesh that reads goes through cm_topology_build(require_disk=1),
- * which must likewise succeed or refuse cleanly. Needs CM_SOURCE_DIR (set by
+ * which must likewise succeed or refuse cleanly. The multipart corpus
+ * (tests/fuzz/corpus/multipart) goes through fuzz_multipart.c's own entry
+ * point, which traps on a broken promise. Needs CM_SOURCE_DIR (set by
  * ctest); exits 77 without it. */
+#include "../fuzz/fuzz_multipart.c"
 #include "testlib.h"
 #include "circlemap.h"
 #include "topology.h"
@@ -74,5 +77,24 @@ int main(void)
     if (d) closedir(d);
     CHECK(files >= 8);
     printf("fuzz corpus: %d files, %d read, %d disks\n", files, meshes, disks);
+
+    snprintf(dir, sizeof dir, "%s/tests/fuzz/corpus/multipart", src);
+    d = opendir(dir);
+    CHECK(d != NULL);
+    files = 0;
+    for (struct dirent *de; d && (de = readdir(d));) {
+        if (de->d_name[0] == '.') continue;
+        snprintf(path, sizeof path, "%s/%s", dir, de->d_name);
+        size_t len = 0;
+        char *text = cm_test_read_file(path, &len);
+        CHECK(text != NULL);
+        if (!text) continue;
+        LLVMFuzzerTestOneInput((const uint8_t *)text, len); /* copies what it reads: exact sizes */
+        free(text);
+        files++;
+    }
+    if (d) closedir(d);
+    CHECK(files >= 8);
+    printf("multipart corpus: %d files\n", files);
     return cm_test_finish("fuzz_corpus");
 }
