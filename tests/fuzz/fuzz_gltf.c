@@ -3,6 +3,10 @@
  * leak. When a mesh is read, it is written back (GLB and .gltf, once with an
  * ear split of its first triangle) with fake UVs, and each output must read
  * again with the expected counts: the writer's output is always valid input.
+ * External buffers: the resolver hands out the input itself for every URI
+ * (so a document can name itself as its .bin), and each write is also made
+ * as a .gltf with its buffer apart (cm_gltf_write_ex, buffer_uri and an
+ * image prefix), read back through a resolver that returns that buffer.
  * Seeds: tests/fuzz/corpus/gltf/. */
 #include "gltf.h"
 #include "mesh.h"
@@ -14,6 +18,21 @@
 static void check(int ok)
 {
     if (!ok) __builtin_trap();
+}
+
+typedef struct bytes {
+    const void *p;
+    size_t n;
+} bytes;
+
+/* Every URI resolves to the same bytes (user: a bytes). */
+static int resolve_any(void *user, const char *uri, const void **data, size_t *len, char *why, size_t why_len)
+{
+    const bytes *b = user;
+    check(uri != NULL && why != NULL && why_len > 0);
+    *data = b->p;
+    *len = b->n;
+    return 0;
 }
 
 static void write_back(const cm_gltf *doc, const cm_mesh *m, const cm_gltf_options *opts, int split)
@@ -67,6 +86,32 @@ static void write_back(const cm_gltf *doc, const cm_mesh *m, const cm_gltf_optio
         cm_mesh_free(m2);
         free(out);
     }
+    /* .gltf with the buffer apart: the JSON names "b%20c.bin", the bytes come
+     * back in bin and are what the re-read's resolver supplies. */
+    cm_gltf_write_options wo = {0, "b%20c.bin", "../p/"};
+    char *out = NULL;
+    size_t len = 0;
+    uint8_t *bin = NULL;
+    size_t bin_len = 0;
+    cm_error err;
+    if (cm_gltf_write_ex(doc, m, &r, &wo, &out, &len, &bin, &bin_len, &err) == CM_OK) {
+        check(out != NULL && bin != NULL);
+        bytes b = {bin, bin_len};
+        cm_gltf_options o2 = *opts;
+        o2.keep_seams = 1;
+        o2.resolve = resolve_any;
+        o2.resolve_user = &b;
+        cm_gltf *d2 = NULL;
+        cm_mesh *m2 = NULL;
+        check(cm_gltf_read(out, len, &o2, &d2, &m2, &err) == CM_OK);
+        check(m2->nv == r.nv && m2->nf == r.nf && !cm_gltf_is_binary(d2));
+        cm_gltf_free(d2);
+        cm_mesh_free(m2);
+    } else {
+        check(out == NULL && bin == NULL);
+    }
+    free(out);
+    free(bin);
     free(r.uv);
     free(r.tri);
     free(r.tri_src);
@@ -76,6 +121,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     cm_gltf_options opts;
     memset(&opts, 0, sizeof opts);
+    bytes self = {data, size};
+    opts.resolve = resolve_any;
+    opts.resolve_user = &self;
     cm_gltf *doc = NULL;
     cm_mesh *m = NULL;
     cm_error err;

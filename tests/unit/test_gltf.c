@@ -1374,6 +1374,19 @@ static void test_external_buffers(void)
     free(s);
 }
 
+/* Any URI: the one file of the ext_ctx (as fuzz_gltf.c's resolver does). */
+static int resolve_self(void *user, const char *uri, const void **data, size_t *len, char *why, size_t why_len)
+{
+    ext_ctx *c = user;
+    (void)why;
+    (void)why_len;
+    c->calls++;
+    snprintf(c->last, sizeof c->last, "%s", uri);
+    *data = c->files[0].data;
+    *len = c->files[0].len;
+    return 0;
+}
+
 /* Values of accessor ai of a .gltf written with an external buffer. */
 static int external_values(const char *json_text, size_t n, const uint8_t *bin, size_t bin_len, int ai,
                            double *vals, int cap, int *count, int *ncomp)
@@ -1500,10 +1513,13 @@ static void test_write_external(void)
 /* ---- the fuzz seeds ----------------------------------------------------- */
 
 /* tests/fuzz/corpus/gltf replayed as fuzz_gltf.c does: each file reads or
- * fails with a status and a message; one that reads is written back (GLB
+ * fails with a status and a message (with a resolver that hands out the
+ * file itself for any external URI); one that reads is written back (GLB
  * and .gltf) and reads again with the same counts. The ref_* seeds are the
  * reference cases of test_reference_checks and must be CM_ERR_PARSE naming
- * the field. Skipped (with a line saying so) without CM_SOURCE_DIR. */
+ * the field; external_self.gltf names itself as its buffer and must read;
+ * the other external_* seeds are refused URIs (UNSUPPORTED). Skipped (with
+ * a line saying so) without CM_SOURCE_DIR. */
 static void test_corpus(void)
 {
     const char *src = getenv("CM_SOURCE_DIR");
@@ -1527,7 +1543,9 @@ static void test_corpus(void)
         memcpy(buf, text, len);
         free(text);
         files++;
-        cm_gltf_options o = {0};
+        ext_file self[] = {{NULL, (const uint8_t *)buf, len}};
+        ext_ctx sc = {self, 1, 0, "", NULL};
+        cm_gltf_options o = {.resolve = resolve_self, .resolve_user = &sc};
         cm_gltf *d = NULL;
         cm_mesh *m = NULL;
         cm_error e;
@@ -1537,6 +1555,14 @@ static void test_corpus(void)
             st = cm_gltf_read(buf, len, &o, &d, &m, &e);
         }
         CHECK_EQ_INT(e.status, st);
+        if (!strcmp(de->d_name, "external_self.gltf")) {
+            CHECK_EQ_INT(st, CM_OK);
+            CHECK(sc.calls == 1 && !strcmp(sc.last, "self file.bin"));
+            CHECK(m && m->nv == 3 && m->nf == 1);
+        } else if (!strncmp(de->d_name, "external_", 9)) {
+            CHECK_EQ_INT(st, CM_ERR_UNSUPPORTED);
+            CHECK_EQ_INT(sc.calls, 0);
+        }
         if (!strncmp(de->d_name, "ref_", 4)) {
             refs++;
             CHECK_EQ_INT(st, CM_ERR_PARSE);
@@ -1571,7 +1597,7 @@ static void test_corpus(void)
         free(buf);
     }
     if (dd) closedir(dd);
-    CHECK(files >= 12 && refs >= 7 && read_ok >= 8);
+    CHECK(files >= 16 && refs >= 7 && read_ok >= 11);
     printf("test_corpus: %d seeds, %d read and written back, %d ref_* refused\n", files, read_ok, refs);
 }
 
