@@ -1,7 +1,8 @@
 /* test_gltf_shared.c - core/gltf.cc on the shared glTF files (MANIFEST.md):
  * counts, welding, transforms, the negative Draco case, and that writing
- * UVs back and reading the output again gives the same mesh. Skips (77)
- * when the shared mesh directory is absent. */
+ * UVs back and reading the output again gives the same mesh (GLB, .gltf
+ * with data: URIs, and .gltf with its buffer apart read back through a
+ * resolver). Skips (77) when the shared mesh directory is absent. */
 #include "testlib.h"
 #include "gltf.h"
 #include "mesh.h"
@@ -68,20 +69,49 @@ static void free_result(cm_result *r)
     free(r);
 }
 
-/* Write back in both formats and check the re-read mesh is the same. */
+/* The one external buffer, "out.bin" (user: the bytes and their length). */
+typedef struct bin_file {
+    const uint8_t *p;
+    size_t n;
+    int calls;
+} bin_file;
+
+static int resolve_bin(void *user, const char *uri, const void **data, size_t *len, char *why, size_t why_len)
+{
+    bin_file *b = user;
+    b->calls++;
+    if (strcmp(uri, "out.bin") != 0) {
+        snprintf(why, why_len, "only out.bin exists");
+        return 1;
+    }
+    *data = b->p;
+    *len = b->n;
+    return 0;
+}
+
+/* Write back as .gltf (0), GLB (1) and .gltf with the buffer in "out.bin"
+ * (2), and check the re-read mesh is the same. */
 static void roundtrip(const char *name, const cm_gltf *doc, const cm_mesh *m)
 {
     cm_result *r = fake_result(m);
-    for (int binary = 0; binary <= 1; binary++) {
+    for (int form = 0; form <= 2; form++) {
+        const int binary = form == 1;
         char *out = NULL;
         size_t len = 0;
+        uint8_t *bin = NULL;
+        size_t bin_len = 0;
         cm_error err;
-        cm_status st = cm_gltf_write(doc, m, r, binary, &out, &len, &err);
+        cm_gltf_write_options wo = {binary, form == 2 ? "out.bin" : NULL, NULL};
+        cm_status st = cm_gltf_write_ex(doc, m, r, &wo, &out, &len, &bin, &bin_len, &err);
         CHECK_EQ_INT(st, CM_OK);
         if (st) { fprintf(stderr, "%s: write: %s\n", name, err.message); continue; }
+        CHECK((form == 2) == (bin != NULL));
+        bin_file bf = {bin, bin_len, 0};
+        cm_gltf_options ro = {.resolve = resolve_bin, .resolve_user = &bf};
         cm_gltf *d2 = NULL;
         cm_mesh *m2 = NULL;
-        st = cm_gltf_read(out, len, NULL, &d2, &m2, &err);
+        st = cm_gltf_read(out, len, &ro, &d2, &m2, &err);
+        CHECK_EQ_INT(bf.calls, form == 2 ? 1 : 0);
         CHECK_EQ_INT(st, CM_OK);
         if (st == CM_OK) {
             CHECK_EQ_INT(cm_gltf_is_binary(d2), binary);
@@ -97,6 +127,7 @@ static void roundtrip(const char *name, const cm_gltf *doc, const cm_mesh *m)
         cm_gltf_free(d2);
         cm_mesh_free(m2);
         free(out);
+        free(bin);
     }
     free_result(r);
 }
