@@ -279,7 +279,7 @@ static json_t *problem_schema(void)
         "out_of_memory, io, internal) or an HTTP "
         "one (bad_request, unauthorized, not_found, method_not_allowed, not_acceptable, "
         "idempotency_conflict, job_not_finished, job_failed, payload_too_large, "
-        "unsupported_media_type, queue_full, shutting_down). Clients should branch on \"code\", not "
+        "unsupported_media_type, queue_full, shutting_down, too_large). Clients should branch on \"code\", not "
         "on \"title\" or \"detail\".",
         "properties",
         "type", "type", "string", "format", "uri-reference",
@@ -332,6 +332,15 @@ static json_t *status_schema(doc *d)
     put(d, p, "progress", json_pack("{s:s,s:i,s:i,s:s}", "type", "number", "minimum", 0, "maximum", 1,
         "description", "best estimate of the fraction done (three decimals, never decreasing during "
                        "a run), 1 when succeeded"));
+    put(d, p, "waiting_for", json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "memory", "worker",
+        "description", "while queued, why: memory when the first waiting job's memory estimate does not "
+                       "fit in what the running jobs' estimates leave of limits.max_memory_bytes (jobs "
+                       "start in submission order, so every job behind it waits for memory too), worker "
+                       "when every worker is busy; absent otherwise"));
+    put(d, p, "memory_estimate_bytes", json_pack("{s:s,s:i,s:s}", "type", "integer", "minimum", 0,
+        "description", "while queued or running, the memory this job is counted for against "
+                       "limits.max_memory_bytes (an upper bound of its peak, from its size and spec); "
+                       "absent once it has ended"));
     put(d, p, "created_at", time_member("when the job was accepted; RFC 3339, UTC", 0));
     put(d, p, "started_at", time_member("when its (last) run started; RFC 3339, UTC; null while queued", 1));
     put(d, p, "finished_at", time_member("when it ended; RFC 3339, UTC; null until then", 1));
@@ -363,7 +372,8 @@ static json_t *info_schema(void)
     return json_pack(
         "{s:s,s:s,s:s,s:{s:{s:s,s:s},"
         "s:{s:s,s:s,s:{s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
-        "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s}},s:[s,s,s,s,s,s,s,s]},"
+        "s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},s:{s:s,s:i,s:s},"
+        "s:{s:s,s:i,s:s}},s:[s,s,s,s,s,s,s,s,s,s]},"
         "s:{s:s,s:{s:s,s:[s,s,s]},s:s},s:{s:s,s:s}},"
         "s:[s,s,s,s]}",
         "title", "Info", "type", "object",
@@ -388,8 +398,16 @@ static json_t *info_schema(void)
                                "seconds; 0: never (--result-ttl)",
             "max_wait_s", "type", "number", "minimum", 0,
                 "description", "the longest Prefer: wait=N honoured, seconds (--max-wait)",
+            "max_memory_bytes", "type", "integer", "minimum", 0,
+                "description", "what the memory estimates of the jobs running at once may add up to "
+                               "(--max-memory; by default the cgroup's memory limit, else 80 % of the "
+                               "machine's memory, less 256 MiB); a job waits while it does not fit beside "
+                               "the running ones, and one that alone needs more is refused (422 too_large)",
+            "memory_in_use_bytes", "type", "integer", "minimum", 0,
+                "description", "the running jobs' memory estimates added up, now",
             "required", "max_upload_bytes", "max_faces", "job_time_limit_s", "workers",
-            "queue_capacity", "queue_depth", "result_ttl_s", "max_wait_s",
+            "queue_capacity", "queue_depth", "result_ttl_s", "max_wait_s", "max_memory_bytes",
+            "memory_in_use_bytes",
         "input_formats", "type", "array", "items", "type", "string", "enum", "glb", "gltf", "obj",
             "description", "mesh formats POST /v1/jobs accepts",
         "authentication", "type", "boolean",
@@ -517,7 +535,9 @@ static json_t *responses_section(doc *d)
         "(N triangles)\"), corners or curvatures that do not sum to 360 degrees / 2 pi, or a "
         "spec that does not fit the mesh (bad_option: a vertex out of range or not on the "
         "boundary). \"index\" and \"line\" tell where when known. Also a glb or gltf result "
-        "asked for an OBJ upload (unsupported).", NULL));
+        "asked for an OBJ upload (unsupported), and a job whose memory estimate (from its triangles, "
+        "boundary kind, triangulation and upload size) is more than limits.max_memory_bytes, so that it "
+        "could never run here (too_large; the detail gives the estimate and the budget in MiB).", NULL));
     put(d, r, "TooManyRequests", problem_response(d,
         "The job queue is full (queue_full): limits.queue_depth has reached limits.queue_capacity; "
         "try again after Retry-After seconds.", retry_after()));

@@ -29,6 +29,7 @@
 #include "blas_select.h"
 #include "runtime_env.h"
 #include "server.h"
+#include "memory_budget.h"
 #include "error.h"
 #include "problem.h"
 #include <errno.h>
@@ -251,6 +252,7 @@ int main(int argc, char **argv)
         cm_fail(&err, CM_ERR_NOMEM, 0, -1, "cannot start %d worker threads", ctx.cfg.workers);
         goto fatal;
     }
+    srv_memory_budget_start(&ctx); /* --max-memory (or its default) into the queue, before any push */
     for (size_t i = 0; i < ntodo; i++) srv_queue_push_recovered(ctx.queue, todo[i]);
     free(todo);
 

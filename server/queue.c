@@ -1,7 +1,10 @@
 /* queue.c - the bounded FIFO of waiting jobs and the worker threads (see
  * queue.h). A linked list of nodes so that DELETE can take a waiting job
  * out of the middle; one mutex, one condition for "work or stop" and one
- * for "a worker became idle". */
+ * for "a worker became idle". With a memory budget, "work" means a first
+ * job that fits: it is broadcast whenever room is made (a run ends, the
+ * first job is taken out), since every idle worker waits on the same
+ * first job. */
 #include "queue.h"
 #include <errno.h>
 #include <stdlib.h>
@@ -9,6 +12,7 @@
 
 typedef struct node {
     srv_job *job;
+    int64_t need;   /* memory estimate, bytes */
     struct node *next, *prev;
 } node;
 
@@ -17,6 +21,8 @@ struct srv_queue {
     pthread_cond_t work, idle;
     node *head, *tail;
     int64_t depth, reserved, capacity;
+    int64_t budget, in_use;  /* memory: bytes; budget 0 = none */
+    srv_need_fn need;
     int busy, stopped, joined;
     int nthreads;
     pthread_t *threads;
@@ -24,25 +30,40 @@ struct srv_queue {
     void *user;
 };
 
+/* Nonzero when the first waiting job may start now (under the mutex):
+ * there is one, and it fits beside the running jobs or nothing runs. */
+static int head_fits(const srv_queue *q)
+{
+    if (!q->head) return 0;
+    if (q->budget <= 0 || q->in_use == 0) return 1;
+    return q->head->need <= q->budget - q->in_use;
+}
+
 static void *worker_main(void *arg)
 {
     srv_queue *q = arg;
     pthread_mutex_lock(&q->mu);
     for (;;) {
-        while (!q->stopped && !q->head) pthread_cond_wait(&q->work, &q->mu);
+        while (!q->stopped && !head_fits(q)) pthread_cond_wait(&q->work, &q->mu);
         if (q->stopped) break;
         node *n = q->head;
         q->head = n->next;
         if (q->head) q->head->prev = NULL; else q->tail = NULL;
         q->depth--;
         q->busy++;
+        int64_t need = n->need;
+        q->in_use += need;
+        /* the next job may fit too (a budget lets several start at once) */
+        if (head_fits(q)) pthread_cond_signal(&q->work);
         pthread_mutex_unlock(&q->mu);
         srv_job *job = n->job;
         free(n);
         q->run(q->user, job);
         pthread_mutex_lock(&q->mu);
         q->busy--;
+        q->in_use -= need;
         pthread_cond_broadcast(&q->idle);
+        if (q->budget > 0 && q->head) pthread_cond_broadcast(&q->work);
     }
     pthread_mutex_unlock(&q->mu);
     return NULL;
@@ -129,35 +150,58 @@ void srv_queue_unreserve(srv_queue *q)
     pthread_mutex_unlock(&q->mu);
 }
 
-/* Append (under the mutex). A node that cannot be allocated is retried:
- * dropping an accepted job is not an option, and the allocation is tiny. */
-static void append(srv_queue *q, srv_job *job)
+void srv_queue_set_memory(srv_queue *q, int64_t budget, srv_need_fn need)
 {
+    pthread_mutex_lock(&q->mu);
+    q->budget = budget > 0 ? budget : 0;
+    q->need = need;
+    pthread_cond_broadcast(&q->work);
+    pthread_mutex_unlock(&q->mu);
+}
+
+/* A node for the job with its estimate (asked before the mutex is taken:
+ * the estimate parses the job's spec). A node that cannot be allocated is
+ * retried: dropping an accepted job is not an option, and it is tiny. */
+static node *make_node(srv_queue *q, srv_job *job)
+{
+    pthread_mutex_lock(&q->mu);
+    srv_need_fn need = q->need;
+    pthread_mutex_unlock(&q->mu);
     node *n;
     while (!(n = calloc(1, sizeof *n))) {
         struct timespec ts = {0, 10 * 1000 * 1000};
         nanosleep(&ts, NULL);
     }
     n->job = job;
+    n->need = need ? need(q->user, job) : 0;
+    if (n->need < 0) n->need = 0;
+    return n;
+}
+
+/* Append (under the mutex). */
+static void append(srv_queue *q, node *n)
+{
     n->prev = q->tail;
     if (q->tail) q->tail->next = n; else q->head = n;
     q->tail = n;
     q->depth++;
-    pthread_cond_signal(&q->work);
+    if (head_fits(q)) pthread_cond_signal(&q->work);
 }
 
 void srv_queue_push_reserved(srv_queue *q, srv_job *job)
 {
+    node *n = make_node(q, job);
     pthread_mutex_lock(&q->mu);
     if (q->reserved > 0) q->reserved--;
-    append(q, job);
+    append(q, n);
     pthread_mutex_unlock(&q->mu);
 }
 
 void srv_queue_push_recovered(srv_queue *q, srv_job *job)
 {
+    node *n = make_node(q, job);
     pthread_mutex_lock(&q->mu);
-    append(q, job);
+    append(q, n);
     pthread_mutex_unlock(&q->mu);
 }
 
@@ -170,6 +214,8 @@ int srv_queue_remove(srv_queue *q, srv_job *job)
         if (n->prev) n->prev->next = n->next; else q->head = n->next;
         if (n->next) n->next->prev = n->prev; else q->tail = n->prev;
         q->depth--;
+        /* the first job gone, the next may fit where it did not */
+        if (head_fits(q)) pthread_cond_broadcast(&q->work);
     }
     pthread_mutex_unlock(&q->mu);
     int found = n != NULL;
@@ -189,6 +235,26 @@ int srv_queue_wait_idle(srv_queue *q, int64_t deadline_mono)
     return idle;
 }
 
+/* Under the mutex: the first job waits for memory, not for a worker. */
+static int head_blocked_by_memory(const srv_queue *q)
+{
+    return q->head && q->budget > 0 && q->in_use > 0 && q->head->need > q->budget - q->in_use;
+}
+
+const char *srv_queue_waiting_for(srv_queue *q, const srv_job *job, int64_t *need)
+{
+    pthread_mutex_lock(&q->mu);
+    const node *n = q->head;
+    while (n && n->job != job) n = n->next;
+    const char *why = NULL;
+    if (n) {
+        why = head_blocked_by_memory(q) ? "memory" : "worker";
+        if (need) *need = n->need;
+    }
+    pthread_mutex_unlock(&q->mu);
+    return why;
+}
+
 void srv_queue_stats_get(srv_queue *q, srv_queue_stats *out)
 {
     pthread_mutex_lock(&q->mu);
@@ -196,5 +262,8 @@ void srv_queue_stats_get(srv_queue *q, srv_queue_stats *out)
     out->capacity = q->capacity;
     out->workers = q->nthreads;
     out->busy = q->busy;
+    out->memory_budget = q->budget;
+    out->memory_in_use = q->in_use;
+    out->memory_waiting = head_blocked_by_memory(q);
     pthread_mutex_unlock(&q->mu);
 }

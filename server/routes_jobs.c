@@ -26,6 +26,7 @@
  * any other token gets 404 for it, as if it did not exist.
  */
 #include "server.h"
+#include "memory_budget.h"
 #include "multipart.h"
 #include "problem.h"
 #include "sha256.h"
@@ -64,6 +65,7 @@ static void respond_status(srv_req *q, srv_resp *r, srv_job *job, int status, in
 {
     srv_ctx *ctx = q->ctx;
     json_t *doc = srv_job_status_doc(ctx->jobs, job, 1);
+    srv_memory_status(ctx, job, doc); /* waiting_for, memory_estimate_bytes */
     json_t *st = doc ? json_object_get(doc, "state") : NULL;
     const char *state = json_is_string(st) ? json_string_value(st) : "";
     int final = strcmp(state, "queued") && strcmp(state, "running");
@@ -289,8 +291,15 @@ static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *s
         cm_gltf_free(doc);
         return -1;
     }
-    if (!s) s = srv_mesh_check(mesh, spec, &err);
     if (mesh) job->triangles = (int64_t)cm_mesh_triangle_count(mesh);
+    json_t *too_large = s ? NULL : srv_memory_too_large(job, srv_job_memory_estimate(job), ctx->cfg.max_memory);
+    if (too_large) { /* 422 too_large: it could never run here (memory_budget.h) */
+        srv_resp_problem_doc(r, q, too_large);
+        cm_mesh_free(mesh);
+        cm_gltf_free(doc);
+        return -1;
+    }
+    if (!s) s = srv_mesh_check(mesh, spec, &err);
     cm_mesh_free(mesh);
     cm_gltf_free(doc);
     if (s) {

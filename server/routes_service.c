@@ -19,7 +19,7 @@ void srv_h_info(srv_req *q, srv_resp *r)
     srv_ctx *ctx = q->ctx;
     srv_queue_stats qs;
     srv_queue_stats_get(ctx->queue, &qs);
-    json_t *doc = json_pack("{s:s,s:{s:I,s:I,s:f,s:I,s:I,s:I,s:f,s:f},s:[s,s,s],s:b}",
+    json_t *doc = json_pack("{s:s,s:{s:I,s:I,s:f,s:I,s:I,s:I,s:f,s:f,s:I,s:I},s:[s,s,s],s:b}",
         "version", CM_VERSION,
         "limits",
         "max_upload_bytes", (json_int_t)ctx->cfg.max_upload,
@@ -30,6 +30,8 @@ void srv_h_info(srv_req *q, srv_resp *r)
         "queue_depth", (json_int_t)qs.depth,
         "result_ttl_s", ctx->cfg.result_ttl,
         "max_wait_s", ctx->cfg.max_wait,
+        "max_memory_bytes", (json_int_t)qs.memory_budget,       /* memory_budget.h */
+        "memory_in_use_bytes", (json_int_t)qs.memory_in_use,    /* running jobs' estimates */
         "input_formats", "glb", "gltf", "obj",
         "authentication", ctx->tokens != NULL);
     srv_resp_json(r, 200, doc);

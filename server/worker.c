@@ -14,6 +14,7 @@
  * runs at the next start; that run does not count as an attempt).
  */
 #include "server.h"
+#include "memory_budget.h"
 #include "error.h"
 #include "problem.h"
 #include "stats_json.h"
@@ -137,6 +138,11 @@ void srv_worker_run(void *user, srv_job *job)
     cm_error perr;
     srv_job_persist(ctx, job, &perr);
     srv_job_event(ctx, "job.started", job, json_pack("{s:i,s:f}", "attempt", job->attempts, "queued_s", waited));
+    if (srv_memory_fail_too_large(ctx, job)) { /* alone more than --max-memory: memory_budget.h */
+        srv_jobs_end_run(jobs, job);
+        srv_jobs_release(jobs, job);
+        return;
+    }
 
     cm_mesh *mesh = NULL;
     cm_gltf *doc = NULL;
