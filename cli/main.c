@@ -22,6 +22,7 @@
 #include "circlemap.h"
 #include "gltf.h"
 #include "error.h"
+#include "memory_model.h"
 #include "stats_json.h"
 #include <errno.h>
 #include <signal.h>
@@ -109,6 +110,8 @@ static const char usage_text[] =
     "  --stats FILE       write the statistics document (JSON); '-' for stdout\n"
     "  --preview FILE     write an SVG of the UV layout coloured by distortion\n"
     "  --normalize        scale UVs into the unit square, keeping the aspect ratio\n"
+    "  --dry-run          read the mesh and print the memory estimate on stdout\n"
+    "                     (core/memory_model.h; OUT may be left out), map nothing\n"
     "  -q, --quiet        no progress and no summary on stderr\n"
     "  -h, --help         this text;  --version  the version\n"
     "\n"
@@ -518,6 +521,18 @@ static int write_file(const char *path, const char *buf, size_t len)
     return ok;
 }
 
+/* --dry-run: what the model says this run would need, as "name value"
+ * lines: peak_bytes is this program's (CM_MEMORY_PROCESS_BASE included),
+ * job_bytes what circlemapd counts against --max-memory for the same file. */
+static void print_estimate(const cm_mesh *mesh, const cm_options *opts, size_t file_bytes, int gltf)
+{
+    int64_t f = (int64_t)cm_mesh_triangle_count(mesh);
+    int64_t job = cm_memory_estimate_file(f, opts, (int64_t)file_bytes, gltf);
+    printf("triangles %lld\nvertices %lld\npeak_bytes %lld\npeak_mib %.1f\njob_bytes %lld\n", (long long)f,
+           (long long)cm_mesh_vertex_count(mesh), (long long)(job + CM_MEMORY_PROCESS_BASE),
+           (double)(job + CM_MEMORY_PROCESS_BASE) / (1024.0 * 1024.0), (long long)job);
+}
+
 int main(int argc, char **argv)
 {
     cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
@@ -528,7 +543,7 @@ int main(int argc, char **argv)
     memset(&opts, 0, sizeof opts);
     cm_gltf_options go;
     memset(&go, 0, sizeof go);
-    int quiet = 0;
+    int quiet = 0, dry_run = 0;
     int weld = -1; /* -1: the format's default (glTF welds, OBJ does not) */
     int has_mesh = 0, has_prim = 0;
     int embed = 0; /* --embed: a .gltf output keeps its buffer inside */
@@ -540,6 +555,7 @@ int main(int argc, char **argv)
         else if (!strcmp(a, "--version")) { printf("circlemap %s\n", CM_VERSION); return EXIT_OK; }
         else if (!strcmp(a, "-q") || !strcmp(a, "--quiet")) quiet = 1;
         else if (!strcmp(a, "--normalize")) opts.normalize = 1;
+        else if (!strcmp(a, "--dry-run")) dry_run = 1;
         else if (!strcmp(a, "--weld")) weld = 1;
         else if (!strcmp(a, "--no-weld")) weld = 0;
         else if (!strcmp(a, "--embed")) embed = 1;
@@ -596,6 +612,7 @@ int main(int argc, char **argv)
         else if (!outp) outp = a;
         else { fprintf(stderr, "circlemap: unexpected argument '%s'\n", a); return EXIT_USAGE; }
     }
+    if (dry_run && !outp) outp = "-"; /* nothing is written */
     if (!in || !outp) { fputs(usage_text, stderr); return EXIT_USAGE; }
     if (format_from_path(outp)) out_format = format_from_path(outp);
     go.has_primitive = has_mesh || has_prim;
@@ -675,6 +692,10 @@ int main(int argc, char **argv)
                 err.message);
         free(corners);
         return exit_code_for_read(s);
+    }
+    if (dry_run) {
+        print_estimate(mesh, &opts, nbytes, in_format != FMT_OBJ);
+        goto done;
     }
     s = cm_parameterize(mesh, &opts, &res, &err);
     if (ps.bar) fputs("\r\033[K", stderr);
