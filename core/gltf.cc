@@ -17,10 +17,13 @@
  * image bufferViews (it takes &data[byteOffset] without a bound), required
  * extensions and buffer URIs.
  *
- * Files: glTF URIs can never make this code read a file. Buffers must be
- * base64 data: URIs or the GLB BIN chunk; any other buffer URI is refused
- * (CM_ERR_UNSUPPORTED naming it) before tinygltf sees it, and tinygltf is
- * built with TINYGLTF_NO_FS and given file callbacks that refuse everything.
+ * Files: glTF URIs can never make this code read a file. Buffers are
+ * base64 data: URIs, the GLB BIN chunk, or bytes the caller's resolver
+ * (cm_gltf_options.resolve) supplies for a relative URI; without a resolver,
+ * and always for a URI with a scheme, an absolute path or a '..' leaving
+ * the document's folder, an external buffer is refused (CM_ERR_UNSUPPORTED
+ * naming it) before tinygltf sees it. tinygltf is built with TINYGLTF_NO_FS
+ * and given file callbacks whose only "files" are the resolved buffers.
  * Image URIs are never dereferenced either (TINYGLTF_NO_EXTERNAL_IMAGE):
  * images are not decoded; an image loader callback keeps each image's
  * original URI (data: or external) so that writing puts it back verbatim.
@@ -29,7 +32,8 @@
  * aligned views), and lets tinygltf serialize it; then it repairs what
  * tinygltf 2.7.0 gets wrong (objects with only defaults come out as null),
  * fills in POSITION min/max when the input lacked them (required), merges
- * all buffers into the BIN chunk for GLB, and checks the 4 GiB GLB limit.
+ * all buffers into the BIN chunk for GLB (or into the one external buffer
+ * of cm_gltf_write_ex's buffer_uri), and checks the 4 GiB GLB limit.
  * Every output is valid input again (the fuzz harness checks that), and the
  * outputs of the shared sample files pass the Khronos glTF validator with no
  * errors and load in three.js.
