@@ -550,6 +550,7 @@ static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls,
     if (rq->inflight) srv_inflight_give(h->inflight, rq->inflight);
     srv_spool_free(rq->spool);
     srv_resp_clear(&rq->resp);
+    free(rq->req.owned);
     free(rq);
 }
 

@@ -47,6 +47,7 @@ typedef struct srv_req {
     const char *(*query)(const struct srv_req *r, const char *name);
     void *conn;                /* http.c's connection, for header/query */
     char log_job_id[40];       /* set by a handler: the job the request was about */
+    void *owned;               /* set by a handler: a buffer freed with the request (body may point into it) */
 } srv_req;
 
 #define SRV_RESP_MAX_HEADERS 8

@@ -31,12 +31,14 @@
 #include "problem.h"
 #include "sha256.h"
 #include "spec.h"
+#include "gltf_files.h"
 #include "upload.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define MAX_KEY_LEN 255
+#define MAX_PARTS 72 /* mesh, spec and up to 70 files */
 
 /* Seconds a client should wait before asking again about a job. */
 static int retry_after_for(srv_ctx *ctx, srv_state st)
@@ -184,7 +186,52 @@ typedef struct upload {
     size_t mesh_len;
     const char *spec;
     size_t spec_len;
+    int external;  /* a .gltf whose buffers came as "file" parts */
 } upload;
+
+/* The "file" parts of a .gltf upload: its external buffers, embedded into
+ * the stored document (gltf_files.h); u->mesh then points into q->owned. */
+static int embed_files(srv_req *q, srv_resp *r, upload *u, const srv_part *parts, size_t n)
+{
+    srv_file_part files[MAX_PARTS];
+    size_t nf = 0;
+    for (size_t i = 0; i < n; i++) {
+        if (strcmp(parts[i].name, "file")) continue;
+        if (!parts[i].filename[0]) {
+            srv_resp_problem(r, q, 400, "bad_request",
+                             "a \"file\" part needs a filename: the relative URI it stands for (-F file=@scene.bin)");
+            return -1;
+        }
+        for (size_t k = 0; k < nf; k++)
+            if (!strcmp(files[k].name, parts[i].filename)) {
+                srv_resp_problem(r, q, 400, "bad_request", "two \"file\" parts are named \"%s\"", parts[i].filename);
+                return -1;
+            }
+        files[nf].name = parts[i].filename;
+        files[nf].data = parts[i].data;
+        files[nf].len = parts[i].len;
+        nf++;
+    }
+    if (!nf) return 0;
+    if (u->format != SRV_FMT_GLTF) {
+        srv_resp_problem(r, q, 400, "bad_request",
+                         "\"file\" parts hold the external buffers of a .gltf mesh; this mesh is %s",
+                         u->format == SRV_FMT_GLB ? "a GLB (its buffer is inside)" : "an OBJ");
+        return -1;
+    }
+    char *out = NULL;
+    size_t out_len = 0;
+    cm_error err;
+    if (srv_gltf_embed_files(u->mesh, u->mesh_len, files, nf, &out, &out_len, NULL, &err) != CM_OK) {
+        srv_resp_problem_doc(r, q, cm_problem_from_error(&err, err.status == CM_ERR_NOMEM ? 503 : 422));
+        return -1;
+    }
+    q->owned = out;
+    u->mesh = out;
+    u->mesh_len = out_len;
+    u->external = 1;
+    return 0;
+}
 
 static int split_upload(srv_req *q, srv_resp *r, upload *u)
 {
@@ -193,16 +240,17 @@ static int split_upload(srv_req *q, srv_resp *r, upload *u)
     char boundary[80];
     memset(u, 0, sizeof *u);
     if (ct && srv_multipart_boundary(ct, boundary, sizeof boundary) == 0) {
-        srv_part parts[8];
+        srv_part parts[MAX_PARTS];
         size_t n = 0;
         char msg[256];
-        if (srv_multipart_parse(boundary, q->body, q->body_len, parts, 8, &n, msg, sizeof msg) != 0) {
+        if (srv_multipart_parse(boundary, q->body, q->body_len, parts, MAX_PARTS, &n, msg, sizeof msg) != 0) {
             srv_resp_problem(r, q, 400, "bad_request", "%s", msg);
             return -1;
         }
         for (size_t i = 0; i < n; i++)
-            if (strcmp(parts[i].name, "mesh") && strcmp(parts[i].name, "spec")) {
-                srv_resp_problem(r, q, 400, "bad_request", "unexpected multipart part \"%s\" (expected \"mesh\" and \"spec\")",
+            if (strcmp(parts[i].name, "mesh") && strcmp(parts[i].name, "spec") && strcmp(parts[i].name, "file")) {
+                srv_resp_problem(r, q, 400, "bad_request",
+                                 "unexpected multipart part \"%s\" (expected \"mesh\", \"spec\" and \"file\")",
                                  parts[i].name);
                 return -1;
             }
@@ -240,6 +288,7 @@ static int split_upload(srv_req *q, srv_resp *r, upload *u)
             u->spec = qspec;
             u->spec_len = strlen(qspec);
         }
+        if (embed_files(q, r, u, parts, n) != 0) return -1;
     } else {
         u->format = srv_format_from_media_type(ct);
         if (!u->format) {
@@ -333,7 +382,7 @@ void srv_h_jobs_create(srv_req *q, srv_resp *r)
         return;
     }
     srv_format out = srv_format_from_name(spec->output);
-    if (!out) out = u.format;
+    if (!out) out = u.external ? SRV_FMT_GLB : u.format; /* separate files in, one GLB out */
     if (u.format == SRV_FMT_OBJ && out != SRV_FMT_OBJ) {
         srv_resp_problem(r, q, 422, "unsupported", "an OBJ upload can only be returned as OBJ, not as \"%s\"",
                          spec->output);
