@@ -2,10 +2,11 @@
  * the mesh's size and the options before anything runs, so that a caller
  * (circlemapd's queue, circlemap --dry-run) can decide whether a run fits.
  *
- * The model is fitted to measured peaks (VmHWM of the CLI, the README's
- * "Memory" section has the table) and is meant as an upper bound: for
- * every measured mesh and option set it is above the peak, by a margin
- * that is kept small so that a budget is not wasted. The peak grows a
+ * The model is fitted to measured peaks (VmHWM of the CLI; the README's
+ * "Memory budget" has the table, memory_model.c the classes) and is meant
+ * as an upper bound: for every measured mesh and option set it is above
+ * the peak (by 6-25 % on meshes of 200K faces and more), so that a budget
+ * made of estimates is not exceeded and not much wasted. The peak grows a
  * little faster than the faces (the sparse Cholesky factors of the
  * Newton and angle systems fill in like n log n on a surface), so the
  * per-face cost rises with log2 of the faces.
@@ -21,7 +22,9 @@
  * The vertex count is not an input: on the meshes measured, more vertices
  * per face (strips: V/F 0.75 against a grid's 0.5) needed less memory,
  * not more, since a strip's factors fill in less. What does matter is the
- * boundary kind and the triangulation (see memory_model.c).
+ * boundary kind (a disk can cost 2.4 times the natural boundary, when the
+ * angle QP falls back to its interior point) and the triangulation (see
+ * memory_model.c).
  */
 #ifndef CM_MEMORY_MODEL_H
 #define CM_MEMORY_MODEL_H
@@ -30,7 +33,7 @@
 
 /* Resident bytes of the CLI (or the daemon) before it reads a mesh: the
  * code, CHOLMOD, OpenBLAS, libc. */
-#define CM_MEMORY_PROCESS_BASE (12LL << 20)
+#define CM_MEMORY_PROCESS_BASE (10LL << 20) /* measured: 9.2 MiB, a 256-face run */
 
 /* Upper bound of the bytes a cm_parameterize run on a mesh of `faces`
  * triangles adds to the process's peak (the mesh itself included). opts

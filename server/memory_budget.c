@@ -185,20 +185,22 @@ int64_t srv_memory_default_budget(const char *cgroup_root, const char *self_cgro
 int64_t srv_job_memory_estimate(const srv_job *job)
 {
     cm_spec *spec = NULL;
-    cm_options worst;
-    const cm_options *o = NULL;
+    int gltf = strcmp(job->format, "obj") != 0;
     if (job->spec_text && cm_spec_parse(job->spec_text, strlen(job->spec_text), &spec, NULL) == CM_OK) {
-        o = &spec->options;
-    } else {
-        /* cannot happen for a job the daemon accepted; be safe rather than small */
-        memset(&worst, 0, sizeof worst);
-        worst.triangulation = CM_TRIANGULATION_INPUT;
-        worst.boundary = CM_BOUNDARY_DISK;
-        o = &worst;
+        int64_t e = cm_memory_estimate_file(job->triangles, &spec->options, job->mesh_bytes, gltf);
+        cm_spec_free(spec);
+        return e;
     }
-    int64_t e = cm_memory_estimate_file(job->triangles, o, job->mesh_bytes, strcmp(job->format, "obj") != 0);
-    cm_spec_free(spec);
-    return e;
+    /* cannot happen for a job the daemon accepted; be safe rather than
+     * small: the larger of the two largest classes at this size */
+    cm_options disk, input;
+    memset(&disk, 0, sizeof disk);
+    disk.boundary = CM_BOUNDARY_DISK;
+    input = disk;
+    input.triangulation = CM_TRIANGULATION_INPUT;
+    int64_t a = cm_memory_estimate_file(job->triangles, &disk, job->mesh_bytes, gltf);
+    int64_t b = cm_memory_estimate_file(job->triangles, &input, job->mesh_bytes, gltf);
+    return a > b ? a : b;
 }
 
 int64_t srv_job_memory_need(void *user, const srv_job *job)

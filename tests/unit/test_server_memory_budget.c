@@ -159,23 +159,50 @@ static void test_estimate(void)
         prev = e;
     }
     CHECK_EQ_INT(cm_memory_estimate(22704, NULL), cm_memory_estimate(22704, &o));
-    /* the options' order: natural <= a prescribed boundary <= the input triangulation */
-    cm_options disk = o, input = o;
+    /* the classes' order: natural < rectangle (polygon, curvature) < the
+     * input triangulation < disk (whose angle QP may need its interior point) */
+    cm_options disk = o, rect = o, poly = o, input = o;
     disk.boundary = CM_BOUNDARY_DISK;
+    rect.boundary = CM_BOUNDARY_RECTANGLE;
+    poly.boundary = CM_BOUNDARY_POLYGON;
     input.triangulation = CM_TRIANGULATION_INPUT;
-    CHECK(cm_memory_estimate(363264, &o) < cm_memory_estimate(363264, &disk));
-    CHECK(cm_memory_estimate(363264, &disk) < cm_memory_estimate(363264, &input));
-    /* the peaks of the README's table (CLI VmHWM, KiB, default options): the
-     * estimate plus the program's base is above each, and not by more than
-     * 50 % for the large ones (the budget is not wasted) */
-    static const struct { int64_t faces, kib; } natural[] = {
-        {22704, 37416}, {90816, 139876}, {274432, 385624}, {363264, 534312}, {382784, 491032},
-        {501329, 748704}, {0, 0}};
-    for (int i = 0; natural[i].faces; i++) {
-        double est = (double)(cm_memory_estimate_file(natural[i].faces, &o, 0, 0) + CM_MEMORY_PROCESS_BASE);
-        double peak = (double)natural[i].kib * 1024;
+    CHECK(cm_memory_estimate(363264, &o) < cm_memory_estimate(363264, &rect));
+    CHECK_EQ_INT(cm_memory_estimate(363264, &rect), cm_memory_estimate(363264, &poly));
+    CHECK(cm_memory_estimate(363264, &rect) < cm_memory_estimate(363264, &input));
+    CHECK(cm_memory_estimate(363264, &input) < cm_memory_estimate(363264, &disk));
+    /* the peaks of the README's table (CLI VmHWM, KiB; OBJ files of the
+     * bytes given): the estimate with the program's base is above each,
+     * and for 200K faces and more not by more than 35 % above the class's
+     * worst case (so a budget of estimates is not wasted; a disk on a mesh
+     * whose QP keeps its active set is overestimated 2.4-3.3 times, the price
+     * of covering the interior point) */
+    const struct { const cm_options *o; int64_t faces, bytes, kib; } m[] = {
+        {&o, 22704, 743987, 37416},        /* camelhead */
+        {&o, 90816, 3233103, 139876},      /* x4 */
+        {&o, 199712, 5821751, 332144},     /* a 316 x 316 grid */
+        {&o, 274432, 9951652, 385624},     /* inspired_mesh x64 */
+        {&o, 363264, 13996133, 534312},    /* camelhead x16 */
+        {&o, 501329, 20116698, 748704},    /* 500K patch of x64 */
+        {&o, 800001, 32567680, 1196140},   /* 800K patch */
+        {&o, 1000003, 40893179, 1474572},  /* 1M patch */
+        {&o, 1097728, 42645371, 1691692},  /* inspired_mesh x256 */
+        {&o, 1453056, 59774245, 2294380},  /* camelhead x64 */
+        {&disk, 363264, 13996133, 638416}, /* x16 */
+        {&disk, 250000, 9698154, 875464}, /* 250K patch: the QP's interior point */
+        {&disk, 501329, 20116698, 1902608},
+        {&disk, 800001, 32567680, 3046836},
+        {&rect, 363264, 13996133, 587512},
+        {&rect, 501329, 20116698, 758128},
+        {&input, 22704, 743987, 70840},
+        {&input, 90816, 3233103, 306464},
+        {&input, 363264, 13996133, 1387548},
+        {NULL, 0, 0, 0}};
+    for (int i = 0; m[i].o; i++) {
+        double est = (double)(cm_memory_estimate_file(m[i].faces, m[i].o, m[i].bytes, 0) + CM_MEMORY_PROCESS_BASE);
+        double peak = (double)m[i].kib * 1024;
         CHECK_LE(peak, est);
-        if (natural[i].faces > 300000) CHECK_LE(est, 1.5 * peak);
+        int tight = m[i].o != &disk || m[i].kib * 1024.0 > 3.0 * 1024 * m[i].faces;
+        if (m[i].faces >= 199712 && tight) CHECK_LE(est, 1.35 * peak);
     }
     /* the figures: 1.2 GB at 827K faces, 2.2 GB at 1.45M */
     CHECK_LE(1.2e9, (double)cm_memory_estimate(827000, &o));
@@ -194,6 +221,11 @@ static void test_estimate(void)
     CHECK_EQ_INT(srv_job_memory_estimate(b), cm_memory_estimate(363264, &disk) + 28000000);
     CHECK_EQ_INT(srv_job_memory_estimate(c), cm_memory_estimate(363264, &o) + 42000000);
     CHECK(srv_job_memory_estimate(d) >= srv_job_memory_estimate(b)); /* unreadable: the largest class */
+    srv_job *e = job_of("e", 4000000, 0, "obj", "not json");
+    srv_job *f = job_of("f", 4000000, 0, "obj", "{\"triangulation\":\"input\"}");
+    CHECK(srv_job_memory_estimate(e) >= srv_job_memory_estimate(f));
+    job_free(e);
+    job_free(f);
     CHECK_EQ_INT(srv_job_memory_need(NULL, a), srv_job_memory_estimate(a));
 
     /* too_large: only above the budget, with both figures in the detail */
