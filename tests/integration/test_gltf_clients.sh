@@ -13,7 +13,8 @@
 # tests/clients/make_test_gltf.py's document with a node tree, three meshes,
 # a textured material, an existing TEXCOORD_0, extras and an animation,
 # mapped on a primitive named by the spec, as .gltf and as a raw .glb
-# upload), and every .gltf/.glb of ../shared/data/meshes when it is there:
+# upload, and exported "separate" as .gltf + .bin multipart file parts), and
+# every .gltf/.glb of ../shared/data/meshes when it is there:
 # those MANIFEST.md classes as not disks must be refused with 422, every
 # other one must succeed. Each result is fetched as glb and as gltf
 # (?format=), then:
@@ -80,6 +81,13 @@ req POST /v1/jobs -H 'Content-Type: model/gltf-binary' --data-binary "@$IN/rich.
     --url-query 'spec={"gltf":{"mesh":1,"primitive":1},"boundary":"rectangle","normalize":true}'
 expect_eq "rich.glb (raw body) accepted" "$CODE" 202
 JOBS+=("$(body_get id)|$IN/rich.glb|1|1|normalized")
+# the same document exported "separate" (.gltf + .bin as multipart file
+# parts): its result is a GLB, checked against rich.glb like the others
+mkdir -p "$IN/separate"
+check "glb_to_gltf.py (rich)" python3 "$SRC/tools/glb_to_gltf.py" "$IN/rich.glb" "$IN/separate/rich.gltf"
+req POST /v1/jobs -F "mesh=@$IN/separate/rich.gltf" -F "file=@$IN/separate/rich.bin" -F 'spec={"gltf":{"mesh":1,"primitive":1}}'
+expect_eq "rich.gltf + rich.bin (file parts) accepted" "$CODE" 202
+JOBS+=("$(body_get id)|$IN/rich.glb|1|1|")
 
 # ../shared/data/meshes: MANIFEST.md classes these as no disk (closed when
 # welded, several components apart, or Draco-compressed without its buffer)
