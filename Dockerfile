@@ -36,6 +36,17 @@
 # 10 s (podman stop, two 960K-face jobs: exit 137 after SIGKILL; the jobs
 # were re-queued, nothing lost). Give --stop-timeout 45 and
 # -e CIRCLEMAPD_DRAIN_SECONDS=30 to let long jobs finish instead of re-running.
+#
+# Memory: --max-memory (CIRCLEMAPD_MAX_MEMORY) is left to its default, which
+# is the container's cgroup memory limit (cgroup v2 memory.max, v1
+# memory.limit_in_bytes; `docker run --memory 4g`, a pod's
+# resources.limits.memory) less 256 MiB for the daemon itself, or 80 % of
+# the host's memory when the container has no limit. Jobs whose estimated
+# peaks do not fit together wait in the queue, and one that alone would not
+# fit is refused with 422 too_large, so the kernel's OOM killer is not what
+# decides. The daemon logs the budget at start ("memory.budget") and
+# /v1/info shows it (limits.max_memory_bytes); set the variable only to
+# leave more (or less) room than the limit minus 256 MiB.
 
 # Package versions are not pinned: bookworm's point and security updates
 # replace them in the archive, and a pinned version would stop building.

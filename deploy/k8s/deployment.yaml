@@ -12,12 +12,18 @@
 # startup probe that gives the recovery of the stored jobs at start-up time
 # before liveness counts.
 #
-# Sizing: the solver's peak memory is about 1 KB per triangle per running
-# job (measured with the CLI: 153,600 triangles, 144 MB resident), and an
-# upload is held in memory while it is parsed. The limits below fit
-# 2 workers x 1M triangles plus a 128 MB upload; change workers (from the
-# CPU limit), CIRCLEMAPD_MAX_FACES, CIRCLEMAPD_MAX_UPLOAD and the memory
-# limit together.
+# Sizing: a job's peak memory grows with its triangles (about 1.5 KiB each
+# with the natural boundary, up to about 4 KiB with a prescribed one; the
+# README's "Memory budget" has the model and its measurements). circlemapd
+# follows the memory limit below by itself: --max-memory
+# (CIRCLEMAPD_MAX_MEMORY) is not set, so it defaults to the container's
+# cgroup limit (4Gi) less 256 MiB for the daemon, 3.75 GiB that the
+# estimates of the jobs running at once must fit in. Jobs that do not fit
+# beside the running ones wait (their status says waiting_for "memory"),
+# and one that alone needs more than the budget is refused with 422
+# too_large, instead of the kernel killing the pod and every job in it.
+# So raising or lowering limits.memory is all it takes; CIRCLEMAPD_WORKERS
+# (from the CPU limit) only caps how many run at once when they fit.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -89,6 +95,8 @@ spec:
               value: "1000000"
             - name: CIRCLEMAPD_MAX_UPLOAD
               value: 128M
+            # CIRCLEMAPD_MAX_MEMORY is left out on purpose: its default is
+            # limits.memory below, less 256 MiB (see Sizing above).
           ports:
             - name: http
               containerPort: 8080
