@@ -276,7 +276,7 @@ static json_t *problem_schema(void)
         "several_components, several_boundary_loops, closed_surface, not_a_disk, bad_option, "
         "infeasible, not_converged, folded (flipped or collapsed faces left after repair), canceled "
         "(also a job stopped by the time limit), unsupported, "
-        "out_of_memory, io, internal) or an HTTP "
+        "out_of_memory, io, insufficient_storage (the server's disk is full: 507), internal) or an HTTP "
         "one (bad_request, unauthorized, not_found, method_not_allowed, not_acceptable, "
         "idempotency_conflict, job_not_finished, job_failed, payload_too_large, "
         "unsupported_media_type, queue_full, shutting_down, too_large). Clients should branch on \"code\", not "
@@ -351,6 +351,18 @@ static json_t *status_schema(doc *d)
     put(d, p, "error", json_pack("{s:[o],s:s}", "allOf", ref("schemas", "Problem"),
         "description", "when failed: why, as a problem document whose instance is the job's URL "
                        "(its status is the HTTP status the same error gets at submission)"));
+    put(d, p, "retry", json_pack("{s:s,s:s,s:{s:{s:[o],s:s},s:o,s:{s:s,s:i,s:s}},s:[s,s,s]}",
+        "type", "object",
+        "description", "while queued after a run whose results could not be stored because the "
+                       "server's disk was full: why, and when it runs again. That run counts against "
+                       "the server's --max-attempts; once they are used up the job fails with "
+                       "error.code insufficient_storage. Absent otherwise (also once the job runs again)",
+        "properties",
+            "reason", "allOf", ref("schemas", "Problem"),
+                "description", "a problem document, code insufficient_storage, status 507",
+            "not_before", time_member("when the next run starts at the earliest; RFC 3339, UTC", 0),
+            "attempts", "type", "integer", "minimum", 1, "description", "runs so far",
+        "required", "reason", "not_before", "attempts"));
     put(d, p, "stats", json_pack("{s:[o],s:s}", "allOf", ref("schemas", "Stats"),
         "description", "when succeeded (not in the job list: follow links.stats)"));
     json_t *links = json_object();
@@ -538,6 +550,10 @@ static json_t *responses_section(doc *d)
         "asked for an OBJ upload (unsupported), and a job whose memory estimate (from its triangles, "
         "boundary kind, triangulation and upload size) is more than limits.max_memory_bytes, so that it "
         "could never run here (too_large; the detail gives the estimate and the budget in MiB).", NULL));
+    put(d, r, "InsufficientStorage", problem_response(d,
+        "The server's disk is full (insufficient_storage): the upload could not be kept. Finished "
+        "jobs are still served (status, result, stats, preview); try again after Retry-After "
+        "seconds, by when old jobs may have expired or space been freed.", retry_after()));
     put(d, r, "TooManyRequests", problem_response(d,
         "The job queue is full (queue_full): limits.queue_depth has reached limits.queue_capacity; "
         "try again after Retry-After seconds.", retry_after()));
@@ -667,6 +683,7 @@ static json_t *post_jobs(doc *d)
     put(d, responses, "429", ref("responses", "TooManyRequests"));
     put(d, responses, "500", ref("responses", "InternalError"));
     put(d, responses, "503", ref("responses", "ServiceUnavailable"));
+    put(d, responses, "507", ref("responses", "InsufficientStorage"));
     return operation(d, "createJob", "jobs", "Submit a mesh to parameterize",
         "Queues a job that computes a conformal UV map of the uploaded disk-topology mesh with the "
         "boundary given by the spec. Before anything is read, a shutting-down server answers 503, "

@@ -54,6 +54,7 @@ static const code_title TITLES[] = {
     {"unsupported_media_type", "Unsupported media type"},
     {"queue_full", "Job queue is full"},
     {"shutting_down", "Server is shutting down"},
+    {"insufficient_storage", "Not enough storage space"},
     {"uri_too_long", "Request target too long"},
     {"header_too_large", "Request head too large"},
     {"http_version_not_supported", "HTTP version not supported"},
@@ -128,6 +129,7 @@ int cm_http_status_for(cm_status s)
         return 422;
     case CM_ERR_CANCELED: return 409;
     case CM_ERR_INTERNAL: return 500;
+    case CM_ERR_NO_SPACE: return 507; /* may pass: the client can retry once space is freed */
     }
     return 500;
 }

@@ -57,7 +57,8 @@ char *cm_problem_text(const json_t *problem);
  * a mesh or options that cannot be parameterized (parse errors of the mesh,
  * topology, degenerate or non-finite input, bad options, infeasible
  * boundary data, no convergence, unsupported content), 409 for canceled,
- * 503 for out of memory, 500 for I/O and internal errors, 200 for CM_OK.
+ * 503 for out of memory, 507 for a full disk (CM_ERR_NO_SPACE, code
+ * insufficient_storage), 500 for I/O and internal errors, 200 for CM_OK.
  *
  * The caller knows where an error came from: for the boundary spec of a
  * request use cm_http_status_for_spec instead, which gives 400 for

@@ -55,8 +55,9 @@ typedef enum cm_status {
     CM_ERR_CANCELED = -18,          /* the progress callback asked to stop */
     CM_ERR_UNSUPPORTED = -19,       /* valid input this version cannot handle */
     CM_ERR_INTERNAL = -20,          /* a bug: please report */
-    CM_ERR_FOLDED = -21             /* the map still has flipped or collapsed faces after
+    CM_ERR_FOLDED = -21,            /* the map still has flipped or collapsed faces after
                                        repair (cm_options.keep_folded returns it anyway) */
+    CM_ERR_NO_SPACE = -22           /* storage full (ENOSPC, EDQUOT): may pass once space is freed */
 } cm_status;
 
 /* Error details, filled by the function that fails. index is the first

@@ -62,6 +62,7 @@ const char *cm_status_name(cm_status s)
     case CM_ERR_UNSUPPORTED: return "unsupported";
     case CM_ERR_INTERNAL: return "internal";
     case CM_ERR_FOLDED: return "folded";
+    case CM_ERR_NO_SPACE: return "insufficient_storage";
     }
     return "unknown";
 }

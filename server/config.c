@@ -39,7 +39,7 @@ static const option_row ROWS[] = {
     {"result-ttl", NUM(K_SECONDS, result_ttl, 0), "24h", "finished jobs and their results are deleted this long after they end (0: never)"},
     {"drain-seconds", NUM(K_SECONDS, drain_seconds, 0), "30", "at SIGTERM/SIGINT, running jobs get this long to finish before they are re-queued"},
     {"max-wait", NUM(K_SECONDS, max_wait, 0), "60", "cap of Prefer: wait=N, seconds"},
-    {"max-attempts", NUM(K_COUNT, max_attempts, 1), "3", "runs of a job cut short by a crash or restart before it is failed"},
+    {"max-attempts", NUM(K_COUNT, max_attempts, 1), "3", "runs of a job cut short by a crash, a restart or a full disk before it is failed"},
     {"connection-timeout", NUM(K_SECONDS, connection_timeout, 1), "30", "idle connections are closed after this many seconds"},
     {"header-timeout", NUM(K_SECONDS, header_timeout, 1), "10", "a request head must arrive within this long from the connection's start (or the previous answer); 408 and closed otherwise"},
     {"min-upload-rate", NUM(K_SIZE, min_upload_rate, 0), "1K", "an upload averaging fewer bytes/s over any 10 s window is cut off (K/M suffixes; 0: no minimum)"},

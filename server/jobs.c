@@ -72,6 +72,7 @@ static void job_free(srv_job *j)
     free(j->idem_key);
     json_decref(j->error);
     json_decref(j->stats);
+    json_decref(j->retry);
     free(j);
 }
 
@@ -376,6 +377,9 @@ int srv_jobs_start_run(srv_jobs *x, srv_job *j, int64_t now_us, int64_t deadline
     j->progress = 0;
     j->deadline_mono = deadline_mono;
     j->cancel = SRV_CANCEL_NONE;
+    json_decref(j->retry); /* the reason of a retry lasts until it runs */
+    j->retry = NULL;
+    j->retry_at_us = 0;
     set_state(x, j, SRV_RUNNING);
     pthread_mutex_unlock(&x->mu);
     return 0;
@@ -437,6 +441,39 @@ void srv_jobs_requeue(srv_jobs *x, srv_job *j)
     j->cancel = SRV_CANCEL_NONE;
     if (!j->deleted) set_state(x, j, SRV_QUEUED);
     pthread_mutex_unlock(&x->mu);
+}
+
+void srv_jobs_requeue_retry(srv_jobs *x, srv_job *j, json_t *reason, int64_t retry_at_us)
+{
+    pthread_mutex_lock(&x->mu);
+    j->started_us = 0;
+    j->finished_us = 0;
+    j->stage = -1;
+    j->progress = 0;
+    json_decref(j->retry);
+    j->retry = reason;
+    j->retry_at_us = retry_at_us;
+    if (!j->deleted) set_state(x, j, SRV_QUEUED);
+    pthread_mutex_unlock(&x->mu);
+}
+
+int srv_jobs_wait_interrupted(srv_jobs *x, srv_job *j, int64_t deadline_mono)
+{
+    pthread_mutex_lock(&x->mu);
+    int stop;
+    while (!(stop = j->deleted || j->cancel != SRV_CANCEL_NONE || x->woken) && srv_mono_us() < deadline_mono)
+        if (timed_wait(x, deadline_mono) == ETIMEDOUT) break;
+    stop = j->deleted || j->cancel != SRV_CANCEL_NONE || x->woken;
+    pthread_mutex_unlock(&x->mu);
+    return stop;
+}
+
+int64_t srv_jobs_retry_at(srv_jobs *x, srv_job *j)
+{
+    pthread_mutex_lock(&x->mu);
+    int64_t t = j->retry && j->state == SRV_QUEUED ? j->retry_at_us : 0;
+    pthread_mutex_unlock(&x->mu);
+    return t;
 }
 
 int srv_jobs_end_run(srv_jobs *x, srv_job *j)
@@ -536,6 +573,10 @@ static json_t *status_doc_locked(srv_jobs *x, const srv_job *j, int with_stats)
     if (srv_state_final(j->state) && x->ttl_us > 0 && j->finished_us > 0)
         fail |= json_object_set_new(d, "expires_at", time_or_null(j->finished_us + x->ttl_us));
     if (j->error) fail |= json_object_set(d, "error", j->error);
+    if (j->retry && j->state == SRV_QUEUED)
+        fail |= json_object_set_new(d, "retry", json_pack("{s:O,s:o,s:i}", "reason", j->retry,
+                                                          "not_before", time_or_null(j->retry_at_us),
+                                                          "attempts", j->attempts));
     if (with_stats && j->stats) fail |= json_object_set(d, "stats", j->stats);
     fail |= json_object_set_new(links, "self", json_string(self));
     if (j->state == SRV_SUCCEEDED) {

@@ -9,6 +9,9 @@
  *     queued --DELETE--> canceled (then forgotten)
  *     running, after a crash: queued again at start-up (attempts counts the
  *       runs; after --max-attempts it fails instead)
+ *     running --results could not be stored (disk full)--> queued, with
+ *       "retry" saying why and when it runs again (the run counts as an
+ *       attempt; after --max-attempts it fails instead)
  *     succeeded | failed --result TTL--> forgotten (404)
  *
  * Every field of a job that changes is guarded by the index's one mutex;
@@ -69,6 +72,8 @@ typedef struct srv_job {
     int attempts;            /* runs started */
     json_t *error;           /* problem document when failed/canceled, owned */
     json_t *stats;           /* statistics document when succeeded, owned */
+    json_t *retry;           /* why a queued job waits to run again (a problem document), owned, or NULL */
+    int64_t retry_at_us;     /* when it runs again (wall clock), with retry */
     /* run-time only, under the index mutex */
     int refs;
     srv_cancel cancel;
@@ -139,6 +144,17 @@ void srv_jobs_finish(srv_jobs *x, srv_job *j, srv_state state, json_t *stats, js
                      int64_t now_us);
 /* Back to queued (a drain stopped the run; the attempt is not counted). */
 void srv_jobs_requeue(srv_jobs *x, srv_job *j);
+/* Back to queued after a run that could not store its results, to run again
+ * at retry_at_us: the attempt counts, and the status document shows
+ * "retry" with reason (a problem document, stolen) until the next run
+ * starts. */
+void srv_jobs_requeue_retry(srv_jobs *x, srv_job *j, json_t *reason, int64_t retry_at_us);
+/* Wait until deadline_mono unless the job is removed, asked to stop (any
+ * srv_cancel) or srv_jobs_wake_all is called first: then nonzero. The
+ * worker waits out a retry delay with it. */
+int srv_jobs_wait_interrupted(srv_jobs *x, srv_job *j, int64_t deadline_mono);
+/* When a job waiting to be retried runs again (wall clock us), 0 if it is not. */
+int64_t srv_jobs_retry_at(srv_jobs *x, srv_job *j);
 /* The worker lets go of the job; returns nonzero if it was deleted meanwhile. */
 int srv_jobs_end_run(srv_jobs *x, srv_job *j);
 /* Nonzero once the job was removed from the index. */

@@ -18,7 +18,11 @@
  *   6. parse the mesh and the quick topology check (upload.h) -> 422,
  *      more triangles than --max-faces -> 422
  *   7. store the upload, then the record (both durable: fsync) -> only
- *      then the job is listed, queued, and answered 202 with Location.
+ *      then the job is listed, queued, and answered 202 with Location; a
+ *      full disk -> 507 insufficient_storage with Retry-After (what was
+ *      written is removed again), any other store error -> 500 io.
+ * Reading needs no space, so the results, statistics and previews of
+ * finished jobs are served on a full disk as ever.
  * Prefer: wait=N then holds the answer until the job ends (condition
  * variable, no polling) or N seconds (capped by --max-wait) pass.
  *
@@ -47,6 +51,22 @@ static int retry_after_for(srv_ctx *ctx, srv_state st)
     double mean = srv_metrics_mean_run_seconds(ctx->metrics);
     int s = mean > 0 ? (int)(mean + 0.999) : 1;
     return s < 1 ? 1 : s > 30 ? 30 : s;
+}
+
+/* For a full disk (507): space comes back when finished jobs expire (the
+ * janitor looks every quarter TTL, at most every 60 s) or when an operator
+ * frees some, neither of which can be predicted; half a minute is what the
+ * HTTP layer's own 507 (an upload that cannot be spooled) says too. */
+#define RETRY_AFTER_NO_SPACE 30
+
+/* A queued job that waits out a retry delay: the seconds left (at least 1),
+ * else the usual estimate. */
+static int retry_after_job(srv_ctx *ctx, srv_job *job, srv_state st)
+{
+    int64_t at = st == SRV_QUEUED ? srv_jobs_retry_at(ctx->jobs, job) : 0;
+    if (at <= 0) return retry_after_for(ctx, st);
+    int64_t left = (at - srv_now_us() + 999999) / 1000000;
+    return left < 1 ? 1 : left > 3600 ? 3600 : (int)left;
 }
 
 /* For a full queue: roughly when a place frees up. */
@@ -78,7 +98,7 @@ static void respond_status(srv_req *q, srv_resp *r, srv_job *job, int status, in
     snprintf(etag, sizeof etag, "\"%016llx\"", (unsigned long long)srv_fnv1a64(r->body, r->len));
     srv_resp_header(r, "ETag", "%s", etag);
     srv_resp_header(r, "Cache-Control", "no-cache");
-    if (!final) srv_resp_header(r, "Retry-After", "%d", retry_after_for(ctx, sv));
+    if (!final) srv_resp_header(r, "Retry-After", "%d", retry_after_job(ctx, job, sv));
     if (status == 200 || status == 202) {
         if (q->route == SRV_ROUTE_JOBS) srv_resp_header(r, "Location", "/v1/jobs/%s", job->id);
     }
@@ -361,6 +381,12 @@ static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *s
         cm_error derr;
         srv_store_delete_job(ctx->store, job->id, &derr);
         srv_log_emit(ctx->log, "error", "store.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", err.message));
+        if (s == CM_ERR_NO_SPACE) { /* may pass: say so, and when to try again */
+            srv_resp_problem(r, q, 507, "insufficient_storage",
+                             "the upload could not be stored, the server's data directory is full: %s", err.message);
+            srv_resp_header(r, "Retry-After", "%d", RETRY_AFTER_NO_SPACE);
+            return -1;
+        }
         srv_resp_problem(r, q, s == CM_ERR_NOMEM ? 503 : 500, s == CM_ERR_NOMEM ? "out_of_memory" : "io",
                          "the upload could not be stored: %s", err.message);
         return -1;
@@ -534,7 +560,7 @@ static srv_job *finished_job(srv_req *q, srv_resp *r)
     }
     if (state && (!strcmp(state, "queued") || !strcmp(state, "running"))) {
         srv_resp_problem(r, q, 409, "job_not_finished", "job %s is %s", job->id, state);
-        srv_resp_header(r, "Retry-After", "%d", retry_after_for(q->ctx, !strcmp(state, "queued") ? SRV_QUEUED : SRV_RUNNING));
+        srv_resp_header(r, "Retry-After", "%d", retry_after_job(q->ctx, job, !strcmp(state, "queued") ? SRV_QUEUED : SRV_RUNNING));
     } else {
         json_t *e = doc ? json_object_get(doc, "error") : NULL;
         const char *why = e ? json_string_value(json_object_get(e, "detail")) : NULL;

@@ -18,8 +18,16 @@
  *  - get_record/get_blob of something absent return CM_OK with *data NULL;
  *  - calls on different jobs may run concurrently from any thread; the
  *    daemon never writes one job from two threads at once.
+ *  - a put that fails leaves the target as it was and takes no space
+ *    (nothing half-written is left behind);
+ *  - delete_blob removes one blob (the job and its other blobs stay);
+ *    removing one that does not exist is not an error.
  * Errors are CM_ERR_IO (or CM_ERR_NOMEM, CM_ERR_BAD_OPTION for a bad id or
- * name) with a message naming the operation, the job and the system error.
+ * name) with a message naming the operation, the job and the system error;
+ * a write refused for lack of space (ENOSPC, EDQUOT: the disk or a quota is
+ * full) is CM_ERR_NO_SPACE instead, so that the daemon can tell a client to
+ * come back later (507) and run a job's write again once space is freed,
+ * where any other I/O error is final.
  *
  * Ids are what util.h makes (32 hex digits); blob names are 1-64 bytes of
  * [a-z0-9._-], not starting with '.'.
@@ -40,6 +48,7 @@ typedef struct srv_store_ops {
                           size_t len, cm_error *err);
     cm_status (*get_blob)(void *impl, const char *id, const char *name, char **data,
                           size_t *len, cm_error *err);
+    cm_status (*delete_blob)(void *impl, const char *id, const char *name, cm_error *err);
     cm_status (*delete_job)(void *impl, const char *id, cm_error *err);
     /* CM_OK when a write would succeed now (the readiness probe). */
     cm_status (*check_writable)(void *impl, cm_error *err);
@@ -65,6 +74,9 @@ static inline cm_status srv_store_put_blob(srv_store *s, const char *id, const c
 static inline cm_status srv_store_get_blob(srv_store *s, const char *id, const char *name,
                                            char **data, size_t *len, cm_error *err)
 { return s->ops->get_blob(s->impl, id, name, data, len, err); }
+static inline cm_status srv_store_delete_blob(srv_store *s, const char *id, const char *name,
+                                              cm_error *err)
+{ return s->ops->delete_blob(s->impl, id, name, err); }
 static inline cm_status srv_store_delete_job(srv_store *s, const char *id, cm_error *err)
 { return s->ops->delete_job(s->impl, id, err); }
 static inline cm_status srv_store_check_writable(srv_store *s, cm_error *err)

@@ -16,6 +16,13 @@
  * On open, leftovers are cleaned: the trash, temporary files, and job
  * directories without a record (a crash while a job was being submitted:
  * the client never got its 202, so nothing is lost).
+ *
+ * A full file system (ENOSPC, or EDQUOT for a quota) is CM_ERR_NO_SPACE, not
+ * CM_ERR_IO, wherever a write can meet it (creating, writing, syncing or
+ * renaming the temporary file, making a job directory): the daemon answers
+ * 507 and retries a job's results later instead of failing it for good. A
+ * failed write removes its temporary file, so it gives back what it took.
+ * Reads need no space, so finished results are served on a full disk.
  */
 #include "store.h"
 #include "error.h"
@@ -47,6 +54,13 @@ static int valid_blob_name(const char *s)
             return 0;
     }
     return 1;
+}
+
+/* The status for a failed system call: a full device or quota is
+ * CM_ERR_NO_SPACE (the one a caller may wait out), the rest CM_ERR_IO. */
+static cm_status status_for_errno(int e)
+{
+    return (e == ENOSPC || e == EDQUOT) ? CM_ERR_NO_SPACE : CM_ERR_IO;
 }
 
 static cm_status check_id(const char *id, cm_error *err)
@@ -81,24 +95,32 @@ static cm_status write_atomic(int dirfd, const char *what, const char *name, con
     srv_hex(r, sizeof r, rhex);
     snprintf(tmp, sizeof tmp, ".%s.tmp.%s", name, rhex);
     int fd = openat(dirfd, tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-    if (fd < 0) return cm_fail(err, CM_ERR_IO, 0, -1, "%s: cannot create %s: %s", what, tmp, strerror(errno));
+    if (fd < 0) {
+        int e = errno;
+        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot create %s: %s", what, tmp, strerror(e));
+    }
     if (write_all(fd, data, len) != 0 || fsync(fd) != 0) {
         int e = errno;
         close(fd);
         unlinkat(dirfd, tmp, 0);
-        return cm_fail(err, CM_ERR_IO, 0, -1, "%s: cannot write %s (%zu bytes): %s", what, name, len, strerror(e));
+        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot write %s (%zu bytes): %s", what, name, len,
+                       strerror(e));
     }
     if (close(fd) != 0) {
         int e = errno;
         unlinkat(dirfd, tmp, 0);
-        return cm_fail(err, CM_ERR_IO, 0, -1, "%s: cannot close %s: %s", what, name, strerror(e));
+        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot close %s: %s", what, name, strerror(e));
     }
     if (renameat(dirfd, tmp, dirfd, name) != 0) {
         int e = errno;
         unlinkat(dirfd, tmp, 0);
-        return cm_fail(err, CM_ERR_IO, 0, -1, "%s: cannot rename %s: %s", what, name, strerror(e));
+        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot rename %s: %s", what, name, strerror(e));
     }
-    if (fsync(dirfd) != 0) return cm_fail(err, CM_ERR_IO, 0, -1, "%s: cannot sync the directory of %s: %s", what, name, strerror(errno));
+    if (fsync(dirfd) != 0) {
+        int e = errno;
+        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot sync the directory of %s: %s", what, name,
+                       strerror(e));
+    }
     return CM_OK;
 }
 
@@ -182,7 +204,11 @@ static cm_status fs_put_record(void *impl, const char *id, const char *data, siz
     cm_status st = check_id(id, err);
     if (st) return st;
     int fd = open_job_dir(s, id, 1);
-    if (fd < 0) return cm_fail(err, CM_ERR_IO, 0, -1, "store: job %s: cannot create its directory: %s", id, strerror(errno));
+    if (fd < 0) {
+        int e = errno;
+        return cm_fail(err, status_for_errno(e), 0, -1, "store: job %s: cannot create its directory: %s", id,
+                       strerror(e));
+    }
     st = write_atomic(fd, "store: record", RECORD_NAME, data, len, err);
     close(fd);
     return st;
@@ -255,7 +281,11 @@ static cm_status fs_put_blob(void *impl, const char *id, const char *name, const
     if (!valid_blob_name(name) || !strcmp(name, RECORD_NAME))
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "store: bad blob name '%s'", name);
     int fd = open_job_dir(s, id, 1);
-    if (fd < 0) return cm_fail(err, CM_ERR_IO, 0, -1, "store: job %s: cannot create its directory: %s", id, strerror(errno));
+    if (fd < 0) {
+        int e = errno;
+        return cm_fail(err, status_for_errno(e), 0, -1, "store: job %s: cannot create its directory: %s", id,
+                       strerror(e));
+    }
     st = write_atomic(fd, "store: blob", name, data, len, err);
     close(fd);
     return st;
@@ -277,6 +307,32 @@ static cm_status fs_get_blob(void *impl, const char *id, const char *name, char 
     st = read_whole(fd, "store: blob", name, data, len, err);
     close(fd);
     return st;
+}
+
+static cm_status fs_delete_blob(void *impl, const char *id, const char *name, cm_error *err)
+{
+    fs_store *s = impl;
+    cm_status st = check_id(id, err);
+    if (st) return st;
+    if (!valid_blob_name(name) || !strcmp(name, RECORD_NAME))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "store: bad blob name '%s'", name);
+    int fd = open_job_dir(s, id, 0);
+    if (fd < 0) {
+        if (errno == ENOENT) return CM_OK;
+        return cm_fail(err, CM_ERR_IO, 0, -1, "store: job %s: %s", id, strerror(errno));
+    }
+    if (unlinkat(fd, name, 0) != 0) {
+        int e = errno;
+        close(fd);
+        if (e == ENOENT) return CM_OK;
+        return cm_fail(err, CM_ERR_IO, 0, -1, "store: job %s: cannot remove %s: %s", id, name, strerror(e));
+    }
+    /* the unlink on disk before the caller counts on the blob being gone */
+    int rc = fsync(fd);
+    int e = errno;
+    close(fd);
+    if (rc != 0) return cm_fail(err, CM_ERR_IO, 0, -1, "store: job %s: cannot sync its directory: %s", id, strerror(e));
+    return CM_OK;
 }
 
 static cm_status fs_delete_job(void *impl, const char *id, cm_error *err)
@@ -323,7 +379,7 @@ static void fs_close(void *impl)
 
 static const srv_store_ops FS_OPS = {
     "fs", fs_put_record, fs_get_record, fs_list_records, fs_put_blob,
-    fs_get_blob, fs_delete_job, fs_check_writable, fs_close,
+    fs_get_blob, fs_delete_blob, fs_delete_job, fs_check_writable, fs_close,
 };
 
 void srv_store_close(srv_store *s)

@@ -12,6 +12,18 @@
  * removed), the time limit (the job fails with an error saying so) and the
  * drain deadline of a shutdown (the job goes back to "queued" on disk and
  * runs at the next start; that run does not count as an attempt).
+ *
+ * A full disk (CM_ERR_NO_SPACE from the store) while the results are
+ * written is not the job's fault and may pass (the TTL expires old jobs, an
+ * operator frees space): the blobs written so far are removed, so the run
+ * gives back what it took, and the job goes back to "queued" with "retry"
+ * in its status saying why. The run counts as an attempt; the next one
+ * starts after RETRY_BASE_S doubling per attempt (5, 10, 20 s...), so a disk
+ * that stays full costs a run per delay, not a spin. After --max-attempts
+ * runs the job fails with code insufficient_storage. The worker waits the
+ * delay out itself (no other thread or timer to own the job meanwhile),
+ * woken early by DELETE or a drain, then puts the job at the back of the
+ * queue, behind the jobs that waited meanwhile.
  */
 #include "server.h"
 #include "memory_budget.h"
@@ -21,6 +33,10 @@
 #include "upload.h"
 #include <stdlib.h>
 #include <string.h>
+
+/* The first retry after a full disk waits this long; each next one twice as long, at most RETRY_MAX_S. */
+#define RETRY_BASE_S 5.0
+#define RETRY_MAX_S 300.0
 
 typedef struct run_state {
     srv_ctx *ctx;
@@ -92,6 +108,42 @@ static cm_status write_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, 
     return s;
 }
 
+/* Remove whatever write_outputs stored before it failed (absent blobs are
+ * no error), so that a run stopped by a full disk gives its space back. */
+static void remove_outputs(srv_ctx *ctx, srv_job *job)
+{
+    static const char *const NAMES[] = {SRV_BLOB_RESULT_PREFIX "obj", SRV_BLOB_RESULT_PREFIX "glb",
+                                        SRV_BLOB_RESULT_PREFIX "gltf", SRV_BLOB_PREVIEW, SRV_BLOB_STATS};
+    for (size_t i = 0; i < sizeof NAMES / sizeof NAMES[0]; i++) {
+        cm_error err;
+        if (srv_store_delete_blob(ctx->store, job->id, NAMES[i], &err) != CM_OK)
+            srv_log_emit(ctx->log, "error", "store.error",
+                         json_pack("{s:s,s:s}", "job_id", job->id, "message", err.message));
+    }
+}
+
+/* Seconds before run number attempts + 1 after a full disk. */
+static double retry_delay(int attempts)
+{
+    double d = RETRY_BASE_S;
+    for (int i = 1; i < attempts && d < RETRY_MAX_S; i++) d *= 2;
+    return d < RETRY_MAX_S ? d : RETRY_MAX_S;
+}
+
+/* Wait until the job may run again, in steps short enough to see a drain
+ * start (which does not wake the index); 0 when the delay has passed, -1
+ * when it was cut short (DELETE, drain, shutdown). */
+static int wait_retry(srv_ctx *ctx, srv_job *job, int64_t until_mono)
+{
+    for (;;) {
+        if (atomic_load(&ctx->draining)) return -1;
+        int64_t now = srv_mono_us();
+        if (now >= until_mono) return 0;
+        int64_t step = now + 250000 < until_mono ? now + 250000 : until_mono;
+        if (srv_jobs_wait_interrupted(ctx->jobs, job, step)) return -1;
+    }
+}
+
 /* Read, parse and run; fills *res (or err). */
 static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_gltf **doc,
                               cm_result **res, cm_error *err)
@@ -147,6 +199,7 @@ void srv_worker_run(void *user, srv_job *job)
     cm_mesh *mesh = NULL;
     cm_gltf *doc = NULL;
     cm_result *res = NULL;
+    int64_t requeue_after = 0; /* nonzero: back into the queue at this time (monotonic us) */
     cm_error err;
     cm_error_clear(&err);
     cm_status s = run_pipeline(ctx, job, &mesh, &doc, &res, &err);
@@ -172,7 +225,30 @@ void srv_worker_run(void *user, srv_job *job)
     } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_DELETE) {
         /* the DELETE handler counted and logged the cancellation */
         srv_job_event(ctx, "job.run_stopped", job, json_pack("{s:f}", "run_s", run_s));
+    } else if (s == CM_ERR_NO_SPACE && job->attempts < ctx->cfg.max_attempts) {
+        remove_outputs(ctx, job);
+        double delay = retry_delay(job->attempts);
+        char msg[sizeof err.message];
+        snprintf(msg, sizeof msg, "%s", err.message);
+        cm_fail(&err, CM_ERR_NO_SPACE, 0, -1,
+                "the results could not be stored, the data directory is full (run %d of at most %d, "
+                "--max-attempts); the job runs again in %g s: %.300s", job->attempts, ctx->cfg.max_attempts,
+                delay, msg);
+        srv_jobs_requeue_retry(jobs, job, job_problem(job, &err), srv_now_us() + (int64_t)(delay * 1e6));
+        srv_job_persist(ctx, job, &perr);
+        srv_job_event(ctx, "job.requeued", job,
+                      json_pack("{s:f,s:s,s:i,s:f,s:s}", "run_s", run_s, "reason", "no_space", "attempt",
+                                job->attempts, "retry_in_s", delay, "message", msg));
+        requeue_after = srv_mono_us() + (int64_t)(delay * 1e6);
     } else {
+        if (s == CM_ERR_NO_SPACE) {
+            remove_outputs(ctx, job);
+            char msg[sizeof err.message];
+            snprintf(msg, sizeof msg, "%s", err.message);
+            cm_fail(&err, CM_ERR_NO_SPACE, 0, -1,
+                    "the results could not be stored, the data directory is full, in %d runs (--max-attempts "
+                    "%d); the job is not tried again: %.300s", job->attempts, ctx->cfg.max_attempts, msg);
+        }
         if (s == CM_ERR_CANCELED && why == SRV_CANCEL_TIMEOUT) {
             int stage = job->stage;
             cm_fail(&err, CM_ERR_CANCELED, 0, -1,
@@ -192,7 +268,17 @@ void srv_worker_run(void *user, srv_job *job)
     cm_result_free(res);
     cm_gltf_free(doc);
     cm_mesh_free(mesh);
-    if (srv_jobs_end_run(jobs, job)) { /* deleted while it ran: its files go too */
+    /* a retry waits out its delay first (a drain or DELETE cuts it short:
+     * on disk the job is queued, so it runs at the next start) */
+    int again = requeue_after && wait_retry(ctx, job, requeue_after) == 0;
+    int deleted = srv_jobs_end_run(jobs, job);
+    if (again && !deleted) {
+        /* the reference passes to the queue; a DELETE from now on finds the
+         * job there, or its next worker finds it deleted */
+        srv_queue_push_recovered(ctx->queue, job);
+        return;
+    }
+    if (deleted) { /* deleted while it ran: its files go too */
         cm_error derr;
         if (srv_store_delete_job(ctx->store, job->id, &derr) != CM_OK)
             srv_log_emit(ctx->log, "error", "store.error",

@@ -79,7 +79,7 @@ static void test_new(void)
 static void test_statuses(void)
 {
     /* every library status: a 4xx/5xx, a title, and the right class */
-    for (int s = CM_ERR_FOLDED; s <= CM_ERR_NOMEM; s++) {
+    for (int s = CM_ERR_NO_SPACE; s <= CM_ERR_NOMEM; s++) {
         int h = cm_http_status_for((cm_status)s);
         CHECK(h >= 400 && h <= 599);
         CHECK(cm_problem_title(cm_status_name((cm_status)s)) != NULL);
@@ -98,6 +98,8 @@ static void test_statuses(void)
     CHECK_EQ_INT(cm_http_status_for(CM_ERR_IO), 500);
     CHECK_EQ_INT(cm_http_status_for(CM_ERR_NOMEM), 503);
     CHECK_EQ_INT(cm_http_status_for(CM_ERR_CANCELED), 409);
+    CHECK_EQ_INT(cm_http_status_for(CM_ERR_NO_SPACE), 507); /* a full disk: retry later */
+    CHECK(!strcmp(cm_status_name(CM_ERR_NO_SPACE), "insufficient_storage"));
     /* every HTTP-level code of problem.h has a title */
     const char *http[] = {"bad_request", "unauthorized", "not_found", "method_not_allowed",
         "not_acceptable", "idempotency_conflict", "job_not_finished", "job_failed",

@@ -1,9 +1,12 @@
 /* test_server_jobs.c - server/jobs.c, the job model: the state machine and
  * its per-state counts, records that round-trip, idempotency keys (same,
  * conflict, per owner, free again after removal), pages and cursors newest
- * first, progress that only moves forward, the time limit, expiry. */
+ * first, progress that only moves forward, the time limit, expiry, and the
+ * requeue of a run whose results met a full disk ("retry" in the status,
+ * the attempt counted, the delay's wait cut short by a stop request). */
 #include "../../server/jobs.c"
 #include "../../server/util.c"
+#include "problem.h"
 #include "testlib.h"
 #include <string.h>
 
@@ -74,6 +77,44 @@ int main(void)
     srv_jobs_requeue(x, b);
     srv_jobs_end_run(x, b);
     CHECK(b->state == SRV_QUEUED && b->attempts == 0 && b->stage == -1 && b->started_us == 0);
+
+    /* requeue after a run whose results met a full disk: queued, the
+     * attempt counted, "retry" in the status until the next run starts */
+    srv_jobs_start_run(x, b, srv_now_us(), 0);
+    int64_t at = srv_now_us() + 5 * 1000000;
+    srv_jobs_requeue_retry(x, b, cm_problem_new(507, "insufficient_storage", "disk full"), at);
+    CHECK(b->state == SRV_QUEUED && b->attempts == 1 && b->stage == -1 && b->started_us == 0);
+    CHECK_EQ_INT(srv_jobs_retry_at(x, b), at);
+    srv_jobs_count(x, by);
+    CHECK_EQ_INT(by[SRV_RUNNING], 0);
+    doc = srv_job_status_doc(x, b, 1);
+    json_t *retry = doc ? json_object_get(doc, "retry") : NULL;
+    CHECK(retry != NULL);
+    CHECK(retry && !strcmp(json_string_value(json_object_get(json_object_get(retry, "reason"), "code")),
+                           "insufficient_storage"));
+    CHECK(retry && json_integer_value(json_object_get(retry, "attempts")) == 1);
+    CHECK(retry && json_is_string(json_object_get(retry, "not_before")));
+    CHECK(doc && json_object_get(doc, "error") == NULL && json_is_null(json_object_get(doc, "started_at")));
+    json_decref(doc);
+    /* the worker waits the delay out: a deadline passes (0), a DELETE or a
+     * stop request cuts it short (nonzero) */
+    int64_t w0 = srv_mono_us();
+    CHECK_EQ_INT(srv_jobs_wait_interrupted(x, b, w0 + 20000), 0);
+    CHECK(srv_mono_us() - w0 >= 20000);
+    srv_jobs_cancel_running(x, SRV_CANCEL_SHUTDOWN); /* b is still held by its worker */
+    CHECK_EQ_INT(srv_jobs_wait_interrupted(x, b, srv_mono_us() + 10 * 1000000), 1);
+    CHECK_EQ_INT(srv_jobs_end_run(x, b), 0);
+    /* the next run clears it */
+    srv_jobs_start_run(x, b, srv_now_us(), 0);
+    CHECK_EQ_INT(b->attempts, 2);
+    CHECK_EQ_INT(srv_jobs_retry_at(x, b), 0);
+    doc = srv_job_status_doc(x, b, 1);
+    CHECK(doc && json_object_get(doc, "retry") == NULL);
+    json_decref(doc);
+    srv_jobs_requeue(x, b);
+    srv_jobs_end_run(x, b);
+    CHECK_EQ_INT(b->attempts, 1);
+    b->attempts = 0; /* as before, for the checks below */
 
     /* records round-trip */
     char *rec = srv_job_record_text(x, a);
