@@ -41,6 +41,7 @@
 #include "conn_watch.h"
 #include "error.h"
 #include "problem.h"
+#include "router.h"
 #include "routes.h"
 #include "spool.h"
 #include "util.h"
@@ -117,53 +118,6 @@ static const char *lookup_query(const srv_req *q, const char *name)
     return MHD_lookup_connection_value((struct MHD_Connection *)q->conn, MHD_GET_ARGUMENT_KIND, name);
 }
 
-/* The route of a path, and the job id in it. */
-static srv_route match_route(const char *url, char *job_id, size_t n)
-{
-    job_id[0] = 0;
-    if (!strcmp(url, "/v1/jobs") || !strcmp(url, "/v1/jobs/")) return SRV_ROUTE_JOBS;
-    if (!strcmp(url, "/v1/info")) return SRV_ROUTE_INFO;
-    if (!strcmp(url, "/v1/openapi.json")) return SRV_ROUTE_OPENAPI;
-    if (!strcmp(url, "/healthz")) return SRV_ROUTE_HEALTHZ;
-    if (!strcmp(url, "/readyz")) return SRV_ROUTE_READYZ;
-    if (!strcmp(url, "/metrics")) return SRV_ROUTE_METRICS;
-    if (strncmp(url, "/v1/jobs/", 9) != 0) return SRV_ROUTE_NONE;
-    const char *id = url + 9, *slash = strchr(id, '/');
-    size_t len = slash ? (size_t)(slash - id) : strlen(id);
-    if (len == 0 || len >= n || len > 64) return SRV_ROUTE_NONE;
-    memcpy(job_id, id, len);
-    job_id[len] = 0;
-    if (!slash) return SRV_ROUTE_JOB;
-    if (!strcmp(slash, "/result")) return SRV_ROUTE_JOB_RESULT;
-    if (!strcmp(slash, "/stats")) return SRV_ROUTE_JOB_STATS;
-    if (!strcmp(slash, "/preview.svg")) return SRV_ROUTE_JOB_PREVIEW;
-    job_id[0] = 0;
-    return SRV_ROUTE_NONE;
-}
-
-static const char *allowed_methods(srv_route r)
-{
-    switch (r) {
-    case SRV_ROUTE_JOBS: return "GET, HEAD, POST";
-    case SRV_ROUTE_JOB: return "GET, HEAD, DELETE";
-    case SRV_ROUTE_NONE: return NULL;
-    default: return "GET, HEAD";
-    }
-}
-
-static int method_allowed(srv_route r, const char *m)
-{
-    if (!strcmp(m, "GET") || !strcmp(m, "HEAD")) return r != SRV_ROUTE_NONE;
-    if (!strcmp(m, "POST")) return r == SRV_ROUTE_JOBS;
-    if (!strcmp(m, "DELETE")) return r == SRV_ROUTE_JOB;
-    return 0;
-}
-
-static int needs_token(srv_route r)
-{
-    return r != SRV_ROUTE_HEALTHZ && r != SRV_ROUTE_READYZ && r != SRV_ROUTE_OPENAPI && r != SRV_ROUTE_NONE;
-}
-
 /* Send r (its body is handed to MHD). */
 static enum MHD_Result send_resp(request *rq, srv_resp *r)
 {
@@ -189,27 +143,6 @@ static enum MHD_Result send_resp(request *rq, srv_resp *r)
     srv_resp_clear(r);
     if (ok == MHD_YES) rq->queued = 1;
     return ok;
-}
-
-/* The route's handler. */
-static void dispatch(request *rq, srv_resp *r)
-{
-    srv_req *q = &rq->req;
-    int post = !strcmp(rq->method, "POST"), del = !strcmp(rq->method, "DELETE");
-    switch (q->route) {
-    case SRV_ROUTE_JOBS: post ? srv_h_jobs_create(q, r) : srv_h_jobs_list(q, r); break;
-    case SRV_ROUTE_JOB: del ? srv_h_job_delete(q, r) : srv_h_job_get(q, r); break;
-    case SRV_ROUTE_JOB_RESULT: srv_h_job_result(q, r); break;
-    case SRV_ROUTE_JOB_STATS: srv_h_job_stats(q, r); break;
-    case SRV_ROUTE_JOB_PREVIEW: srv_h_job_preview(q, r); break;
-    case SRV_ROUTE_INFO: srv_h_info(q, r); break;
-    case SRV_ROUTE_OPENAPI: srv_h_openapi(q, r); break;
-    case SRV_ROUTE_HEALTHZ: srv_h_healthz(q, r); break;
-    case SRV_ROUTE_READYZ: srv_h_readyz(q, r); break;
-    case SRV_ROUTE_METRICS: srv_h_metrics(q, r); break;
-    default: srv_resp_problem(r, q, 404, "not_found", "no such path"); break;
-    }
-    if (r->status == 0) srv_resp_problem(r, q, 500, "internal", "the handler gave no response");
 }
 
 /* The checks every request gets at its first call, for requests whose head
@@ -269,13 +202,13 @@ static int first_checks(request *rq, srv_resp *r)
         srv_resp_problem(r, q, 404, "not_found", "no such path: %s", rq->path);
         return 1;
     }
-    if (!method_allowed(q->route, rq->method)) {
+    if (!srv_route_method_allowed(q->route, rq->method)) {
         srv_resp_problem(r, q, 405, "method_not_allowed", "%s is not allowed on %s (allowed: %s)", rq->method,
-                         srv_route_name(q->route), allowed_methods(q->route));
-        srv_resp_header(r, "Allow", "%s", allowed_methods(q->route));
+                         srv_route_name(q->route), srv_route_allowed_methods(q->route));
+        srv_resp_header(r, "Allow", "%s", srv_route_allowed_methods(q->route));
         return 1;
     }
-    if (ctx->tokens && needs_token(q->route) &&
+    if (ctx->tokens && srv_route_needs_token(q->route) &&
         !srv_tokens_check(ctx->tokens, lookup_header(q, MHD_HTTP_HEADER_AUTHORIZATION), rq->owner)) {
         srv_resp_problem(r, q, 401, "unauthorized", "this server needs Authorization: Bearer <token>");
         srv_resp_header(r, "WWW-Authenticate", "Bearer realm=\"circlemapd\"");
@@ -321,7 +254,7 @@ static void *offload_main(void *arg)
 {
     request *rq = arg;
     srv_http *h = rq->http;
-    dispatch(rq, &rq->resp);
+    srv_route_dispatch(&rq->req, &rq->resp);
     rq->ready = 1;
     MHD_resume_connection(rq->conn);
     pthread_mutex_lock(&h->mu);
@@ -430,7 +363,7 @@ static void end_upload(request *rq, srv_resp *resp)
         q->body = data;
         q->body_len = len;
         if (offload(rq) == 0) return;
-        dispatch(rq, resp);
+        srv_route_dispatch(&rq->req, resp);
     }
 }
 
@@ -466,7 +399,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         snprintf(rq->method, sizeof rq->method, "%s", method);
         srv_req *q = &rq->req;
         q->ctx = h->ctx;
-        q->route = match_route(url, q->job_id, sizeof q->job_id);
+        q->route = srv_route_match(url, q->job_id, sizeof q->job_id);
         q->method = rq->method;
         q->path = rq->path;
         q->owner = rq->owner;
@@ -504,7 +437,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     if (strcmp(rq->method, "POST") != 0) {
         if (first_checks(rq, &resp)) return send_resp(rq, &resp);
         if (blocking_route(rq) && offload(rq) == 0) return MHD_YES;
-        dispatch(rq, &resp);
+        srv_route_dispatch(&rq->req, &resp);
         return send_resp(rq, &resp);
     }
     end_upload(rq, &resp);
