@@ -24,6 +24,29 @@
  * delay out itself (no other thread or timer to own the job meanwhile),
  * woken early by DELETE or a drain, then puts the job at the back of the
  * queue, behind the jobs that waited meanwhile.
+ *
+ * Memory after a job: glibc's malloc keeps what a job freed for the next
+ * allocations of the same arena (one per worker thread, roughly). Its
+ * default mmap threshold is dynamic: each large block freed raises it (up
+ * to 32 MiB) and the trim threshold with it (to twice that), so the
+ * pipeline's big arrays soon come from the arenas' heaps, and a heap's free
+ * top of up to 64 MiB is never returned; malloc_trim does not help there,
+ * as it shrinks only the main arena's top. So the daemon's resident set
+ * climbed by ~150 MB over a burst of jobs and stayed there, without a leak.
+ * Fixed thresholds end that: blocks of MALLOC_MMAP_THRESHOLD and more (the
+ * factors, the per-face and per-edge arrays) are mapped for the job and
+ * unmapped when it frees them (with glibc.malloc.hugetlb=1, the programs'
+ * setting, the big ones get huge pages, so mapping afresh costs few page
+ * faults: measured about 5 % more than with the default), the smaller
+ * ones stay in the arenas, whose free tops are given back past
+ * MALLOC_TRIM_THRESHOLD, and malloc_trim(0) after each job returns the
+ * free pages inside the heaps. The roads not taken, measured the same way
+ * (see the commit): malloc_trim alone (most of the growth stays), a fixed
+ * trim threshold alone (the mmap threshold then stays at 128 KiB: a
+ * quarter more page faults), M_ARENA_MAX 2 (worse: the workers and the
+ * HTTP threads fragment the arenas they share). Set once, at the first
+ * job: mallopt changes process-wide settings, and glibc has no per-job
+ * arenas to ask for.
  */
 #include "server.h"
 #include "memory_budget.h"
@@ -31,8 +54,24 @@
 #include "problem.h"
 #include "stats_json.h"
 #include "upload.h"
+#include <malloc.h>
+#include <pthread.h>
 #include <stdlib.h>
 #include <string.h>
+
+/* malloc's fixed thresholds (see above): blocks from this size up are
+ * mapped and unmapped on their own; an arena's free top past the trim
+ * threshold is given back. */
+#define MALLOC_MMAP_THRESHOLD (1 << 20)
+#define MALLOC_TRIM_THRESHOLD (1 << 20)
+
+static pthread_once_t malloc_once = PTHREAD_ONCE_INIT;
+
+static void malloc_setup(void)
+{
+    mallopt(M_MMAP_THRESHOLD, MALLOC_MMAP_THRESHOLD);
+    mallopt(M_TRIM_THRESHOLD, MALLOC_TRIM_THRESHOLD);
+}
 
 /* The first retry after a full disk waits this long; each next one twice as long, at most RETRY_MAX_S. */
 #define RETRY_BASE_S 5.0
@@ -180,6 +219,7 @@ void srv_worker_run(void *user, srv_job *job)
 {
     srv_ctx *ctx = user;
     srv_jobs *jobs = ctx->jobs;
+    pthread_once(&malloc_once, malloc_setup);
     int64_t t0 = srv_mono_us(), now = srv_now_us();
     int64_t deadline = ctx->cfg.job_timeout > 0 ? t0 + (int64_t)(ctx->cfg.job_timeout * 1e6) : 0;
     if (srv_jobs_start_run(jobs, job, now, deadline) != 0) { /* deleted while it waited */
@@ -268,6 +308,7 @@ void srv_worker_run(void *user, srv_job *job)
     cm_result_free(res);
     cm_gltf_free(doc);
     cm_mesh_free(mesh);
+    malloc_trim(0); /* the free pages inside the heaps back to the system (see above) */
     /* a retry waits out its delay first (a drain or DELETE cuts it short:
      * on disk the job is queued, so it runs at the next start) */
     int again = requeue_after && wait_retry(ctx, job, requeue_after) == 0;
