@@ -279,7 +279,8 @@ static json_t *problem_schema(void)
         "out_of_memory, io, insufficient_storage (the server's disk is full: 507), internal) or an HTTP "
         "one (bad_request, unauthorized, not_found, method_not_allowed, not_acceptable, "
         "idempotency_conflict, job_not_finished, job_failed, payload_too_large, "
-        "unsupported_media_type, queue_full, shutting_down, too_large). Clients should branch on \"code\", not "
+        "unsupported_media_type, queue_full, shutting_down, too_large, uploads_in_flight, request_timeout, "
+        "uri_too_long, header_too_large, not_implemented, http_version_not_supported). Clients should branch on \"code\", not "
         "on \"title\" or \"detail\".",
         "properties",
         "type", "type", "string", "format", "uri-reference",
@@ -513,7 +514,11 @@ static json_t *responses_section(doc *d)
         "bad_option, \"path\" the JSON path of the first problem), a multipart body without a "
         "\"mesh\" part, with an unknown part or without a boundary parameter, the spec given both "
         "as a part and in the query, an empty mesh, an Idempotency-Key longer than 255 characters, "
-        "or a bad query parameter (bad_request).", NULL));
+        "or a bad query parameter (bad_request). Also a request head the server refuses before any "
+        "route: a malformed request line, a bare LF, a NUL, whitespace before a colon, a folded "
+        "line, HTTP/1.1 without exactly one Host, two Content-Length fields or one with "
+        "Transfer-Encoding (request smuggling, RFC 9112 6.3), a target not starting with / or "
+        "holding %00, and %00 in a query parameter; the connection is then closed.", NULL));
     put(d, r, "Unauthorized", problem_response(d,
         "The server was started with bearer tokens (--token-file) and the request had no "
         "Authorization: Bearer header or a token it does not know (unauthorized). There is no 403: "
@@ -558,8 +563,24 @@ static json_t *responses_section(doc *d)
         "The job queue is full (queue_full): limits.queue_depth has reached limits.queue_capacity; "
         "try again after Retry-After seconds.", retry_after()));
     put(d, r, "ServiceUnavailable", problem_response(d,
-        "The server cannot take the job now: it is shutting down (shutting_down, Retry-After 10) or "
+        "The server cannot take the job now: it is shutting down (shutting_down, Retry-After 10), "
+        "the uploads being received would pass --max-inflight bytes together (uploads_in_flight, "
+        "Retry-After 5; with a Content-Length the answer comes before the body is read), or it is "
         "out of memory (out_of_memory); try again later.", retry_after()));
+    put(d, r, "RequestTimeout", problem_response(d,
+        "The request head did not arrive within --header-timeout seconds of the connection's start "
+        "(request_timeout); the connection is closed. An upload slower than --min-upload-rate is "
+        "cut off without an answer.", NULL));
+    put(d, r, "UriTooLong", problem_response(d,
+        "The request target is longer than 8192 bytes (uri_too_long); the connection is closed.", NULL));
+    put(d, r, "HeaderTooLarge", problem_response(d,
+        "The request head is longer than 16384 bytes or has more than 100 fields (header_too_large); "
+        "the connection is closed.", NULL));
+    put(d, r, "NotImplemented", problem_response(d,
+        "A Transfer-Encoding other than chunked (not_implemented); the connection is closed.", NULL));
+    put(d, r, "VersionNotSupported", problem_response(d,
+        "An HTTP version other than 1.0 and 1.1 (http_version_not_supported); the connection is "
+        "closed.", NULL));
     put(d, r, "InternalError", problem_response(d,
         "The job store could not be read or written (io; the detail says what failed), or another "
         "internal error (internal).", NULL));
@@ -573,6 +594,12 @@ static void common_responses(doc *d, json_t *responses, int authenticated)
 {
     if (authenticated) put(d, responses, "401", ref("responses", "Unauthorized"));
     put(d, responses, "405", ref("responses", "MethodNotAllowed"));
+    /* refused from the request head alone, before any route (the gate, http_head.h) */
+    put(d, responses, "408", ref("responses", "RequestTimeout"));
+    put(d, responses, "414", ref("responses", "UriTooLong"));
+    put(d, responses, "431", ref("responses", "HeaderTooLarge"));
+    put(d, responses, "501", ref("responses", "NotImplemented"));
+    put(d, responses, "505", ref("responses", "VersionNotSupported"));
 }
 
 /* An operation object; params and body may be NULL. Steals params, body
@@ -645,20 +672,33 @@ static json_t *post_jobs(doc *d)
                            "empty or {}: natural boundary with the defaults.",
             "content", "application/json", "schema", ref("schemas", "BoundarySpec"));
     json_t *multipart = json_pack(
-        "{s:{s:s,s:[s],s:{s:{s:s,s:s,s:s},s:o}},s:{s:{s:s},s:{s:s}}}",
+        "{s:{s:s,s:[s],s:{s:{s:s,s:s,s:s},s:o,s:{s:s,s:{s:s,s:s},s:i,s:s}}},s:{s:{s:s},s:{s:s},s:{s:s}}}",
         "schema", "type", "object", "required", "mesh", "properties",
             "mesh", "type", "string", "contentMediaType", "application/octet-stream",
-                "description", "the mesh file: .glb, .gltf (buffers embedded as data: URIs) or .obj; "
-                               "the format comes from the part's Content-Type, else from the file name's "
-                               "extension, else from the content ('glTF' magic: glb; '{': gltf; else obj)",
+                "description", "the mesh file: .glb, .gltf or .obj; the format comes from the part's "
+                               "Content-Type, else from the file name's extension, else from the content "
+                               "('glTF' magic: glb; '{': gltf; else obj). A .gltf's buffers are data: URIs "
+                               "or come as \"file\" parts",
             "spec", ref("schemas", "BoundarySpec"),
+            "file", "type", "array", "items", "type", "string", "contentMediaType", "application/octet-stream",
+                "maxItems", 70,
+                "description", "the external buffers of a .gltf mesh exported \"separate\" (-F "
+                               "file=@scene.bin): each part's filename is the relative URI it satisfies "
+                               "(matched percent-decoded, \"./\" ignored; a sub-folder through the "
+                               "filename, -F \"file=@a.bin;filename=sub/a.bin\"). Buffers resolve only "
+                               "against these parts, never against files of the server; one no part "
+                               "satisfies is 422 naming its URI; parts no buffer names (textures) are "
+                               "ignored. With file parts the result is a GLB unless the spec's output asks "
+                               "for gltf (then buffers as data: URIs). --max-upload counts all parts together",
         "encoding",
             "mesh", "contentType", "model/gltf-binary, model/gltf+json, model/obj, application/octet-stream",
-            "spec", "contentType", "application/json");
+            "spec", "contentType", "application/json",
+            "file", "contentType", "application/octet-stream");
     json_t *body = json_pack(
         "{s:s,s:b,s:{s:o,s:{s:{s:s,s:s}},s:{s:{s:s,s:s}},s:{s:{s:s,s:s}}}}",
-        "description", "The mesh and the boundary spec: multipart/form-data with parts \"mesh\" and "
-                       "\"spec\" (no others), or the mesh alone as the body with the spec in the query.",
+        "description", "The mesh and the boundary spec: multipart/form-data with parts \"mesh\", "
+                       "\"spec\" and, for a .gltf with separate buffers, \"file\" (no others; one \"mesh\" "
+                       "and at most one \"spec\"), or the mesh alone as the body with the spec in the query.",
         "required", 1,
         "content",
             "multipart/form-data", multipart,

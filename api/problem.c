@@ -61,6 +61,7 @@ static const code_title TITLES[] = {
     {"not_implemented", "Not implemented"},
     {"request_timeout", "Request head or body too slow"},
     {"uploads_in_flight", "Too many bytes of uploads in flight"},
+    {"too_large", "Job needs more memory than this server may use"},
 };
 
 const char *cm_problem_title(const char *code)

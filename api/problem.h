@@ -20,7 +20,10 @@
  * method_not_allowed (405), not_acceptable (406), idempotency_conflict
  * (409), job_not_finished (409), job_failed (409), payload_too_large (413),
  * unsupported_media_type (415), queue_full (429 or 503), shutting_down
- * (503), internal (500).
+ * (503), internal (500), too_large (422), uploads_in_flight (503),
+ * insufficient_storage (507), and those of a refused request head:
+ * request_timeout (408), uri_too_long (414), header_too_large (431),
+ * not_implemented (501), http_version_not_supported (505).
  */
 #ifndef CM_PROBLEM_H
 #define CM_PROBLEM_H
