@@ -12,7 +12,9 @@
 #    and its partial results removed, and succeeds once space is freed;
 #  - with the disk kept full, the next run fails for good after
 #    --max-attempts runs, with error code insufficient_storage (status 507)
-#    and a detail that says so.
+#    and a detail that says so;
+#  - a DELETE or a drain (SIGTERM) while a job waits out its retry delay
+#    does not wait for the delay; after the drain the job runs at restart.
 # Needs root and a kernel that lets it mount tmpfs: exits 77 (skipped)
 # otherwise.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
@@ -170,5 +172,46 @@ expect_eq "T's result" "$CODE $(body_get code)" "409 job_failed"
 req GET "/v1/jobs/$A/result"
 expect_eq "A's result at the end" "$CODE" 200
 check "A's result unchanged" cmp -s "$CM_T/body" "$CM_T/A.result"
+req DELETE "/v1/jobs/$T"
+expect_eq "T deleted" "$CODE" 204
 unfill
+
+# 5. a DELETE while a job waits out its retry delay: answered at once, the
+# job and its files gone
+submit_obj "$CM_T/slow.obj"
+expect_eq "job R accepted" "$CODE" 202
+R=$JOB
+wait_busy "$R" 120 || fail "job R did not start"
+fill
+wait_state "$R" queued 120 || fail "job R was not queued again"
+t0=$(date +%s%N)
+req DELETE "/v1/jobs/$R"
+ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+expect_eq "R deleted while it waits" "$CODE" 204
+(( ms < 3000 )) || fail "the DELETE of a job waiting for its retry took $ms ms (its delay is 5 s)"
+req GET "/v1/jobs/$R"
+expect_eq "R is gone" "$CODE" 404
+[[ ! -e "$DISK/data/jobs/$R" ]] || fail "R's files are still there: $(ls "$DISK/data/jobs/$R")"
+unfill
+
+# 6. a drain while a job waits out its retry delay does not wait for it;
+# the job runs after the restart
+submit_obj "$CM_T/slow.obj"
+expect_eq "job Q accepted" "$CODE" 202
+Q=$JOB
+wait_busy "$Q" 120 || fail "job Q did not start"
+fill
+wait_state "$Q" queued 120 || fail "job Q was not queued again"
+t0=$(date +%s%N)
+stop_daemon TERM
+ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+expect_eq "the drain's exit code" "$DAEMON_RC" 0
+(( ms < 3000 )) || fail "the drain took $ms ms with a job waiting for its retry (its delay is 5 s)"
+unfill
+start_daemon "$DISK/data" --workers 1 --max-attempts 2 --result-ttl 0
+expect_eq "Q runs after the restart" "$(wait_final "$Q" 120)" succeeded
+req GET "/v1/jobs/$A/result"
+expect_eq "A's result after the restart" "$CODE" 200
+stop_daemon TERM
+expect_eq "the last exit code" "$DAEMON_RC" 0
 finish
