@@ -323,8 +323,7 @@ static void take_chunk(request *rq, const char *data, size_t n)
     cm_status s = rq->spool ? CM_OK : srv_spool_open(h->spool_dir, &rq->spool, &err);
     if (!s) s = srv_spool_write(rq->spool, data, n, &err);
     if (s) {
-        rq->store_failed = (s == CM_ERR_IO && (!rq->spool || srv_spool_nospace(rq->spool))) ? 2 : 1;
-        if (s == CM_ERR_IO && !rq->spool && errno != ENOSPC && errno != EDQUOT) rq->store_failed = 1;
+        rq->store_failed = s == CM_ERR_NO_SPACE ? 2 : 1;
         snprintf(rq->store_msg, sizeof rq->store_msg, "%s", err.message);
         srv_spool_free(rq->spool);
         rq->spool = NULL;
@@ -355,7 +354,13 @@ static void end_upload(request *rq, srv_resp *resp)
         cm_error err;
         const char *data = "";
         size_t len = 0;
-        if (rq->spool && srv_spool_map(rq->spool, &data, &len, &err) != CM_OK) {
+        cm_status ms = rq->spool ? srv_spool_map(rq->spool, &data, &len, &err) : CM_OK;
+        if (ms == CM_ERR_NO_SPACE) { /* the last buffer of a small upload meets a full disk here */
+            srv_resp_problem(resp, q, 507, "insufficient_storage", "the upload could not be kept: %s", err.message);
+            srv_resp_header(resp, "Retry-After", "%d", 30);
+            return;
+        }
+        if (ms) {
             srv_resp_problem(resp, q, 503, "out_of_memory", "the upload could not be read back: %s", err.message);
             srv_resp_header(resp, "Retry-After", "%d", 10);
             return;

@@ -47,7 +47,8 @@ cm_status srv_spool_open(const char *dir, srv_spool **out, cm_error *err)
     if (s->fd < 0) {
         int e = errno;
         s->nospace = e == ENOSPC || e == EDQUOT;
-        cm_status st = cm_fail(err, CM_ERR_IO, 0, -1, "cannot create an upload file in %s: %s", dir, strerror(e));
+        cm_status st = cm_fail(err, s->nospace ? CM_ERR_NO_SPACE : CM_ERR_IO, 0, -1,
+                               "cannot create an upload file in %s: %s", dir, strerror(e));
         free(s->buf);
         free(s);
         errno = e;
@@ -57,7 +58,6 @@ cm_status srv_spool_open(const char *dir, srv_spool **out, cm_error *err)
     return CM_OK;
 }
 
-int srv_spool_nospace(const srv_spool *s) { return s && s->nospace; }
 uint64_t srv_spool_size(const srv_spool *s) { return s ? s->size : 0; }
 
 static cm_status flush(srv_spool *s, cm_error *err)
@@ -69,7 +69,8 @@ static cm_status flush(srv_spool *s, cm_error *err)
         if (n <= 0) {
             int e = n < 0 ? errno : ENOSPC;
             s->nospace = e == ENOSPC || e == EDQUOT;
-            return cm_fail(err, CM_ERR_IO, 0, -1, "cannot write an upload file in %s: %s", s->dir, strerror(e));
+            return cm_fail(err, s->nospace ? CM_ERR_NO_SPACE : CM_ERR_IO, 0, -1,
+                           "cannot write an upload file in %s: %s", s->dir, strerror(e));
         }
         off += (size_t)n;
     }

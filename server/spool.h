@@ -22,8 +22,9 @@
 typedef struct srv_spool srv_spool;
 
 /* A new empty spool file in dir (which must exist). *out freed with
- * srv_spool_free. Errors: CM_ERR_IO (message names dir and the system
- * error; srv_spool_nospace tells a full disk), CM_ERR_NOMEM. */
+ * srv_spool_free. Errors: CM_ERR_NO_SPACE (the disk or quota is full),
+ * CM_ERR_IO (message names dir and the system error), CM_ERR_NOMEM. The
+ * same for srv_spool_write and srv_spool_map. */
 cm_status srv_spool_open(const char *dir, srv_spool **out, cm_error *err);
 /* Append n bytes. On failure the spool is unusable (free it). */
 cm_status srv_spool_write(srv_spool *s, const void *data, size_t n, cm_error *err);
@@ -32,8 +33,6 @@ cm_status srv_spool_write(srv_spool *s, const void *data, size_t n, cm_error *er
 cm_status srv_spool_map(srv_spool *s, const char **data, size_t *len, cm_error *err);
 /* Bytes written so far. */
 uint64_t srv_spool_size(const srv_spool *s);
-/* Whether the last failure was the disk or quota being full. */
-int srv_spool_nospace(const srv_spool *s);
 void srv_spool_free(srv_spool *s); /* unmaps, closes (the file goes with it); accepts NULL */
 
 /* The in-flight counter. cap <= 0: no cap. NULL when out of memory. */

@@ -88,15 +88,9 @@ expect_eq "multipart upload on a full disk" "$CODE" 507
 expect_eq "its code" "$(body_get code)" insufficient_storage
 [[ "$(header Retry-After)" =~ ^[1-9][0-9]*$ ]] || fail "multipart 507 without a positive Retry-After"
 # An upload smaller than the spool's 64 KiB buffer reaches the disk only
-# when the spool is mapped (server/http.c), which today answers a full disk
-# there with 503 out_of_memory: a clean refusal with Retry-After, but not
-# the 507 it should be. Asserted in both forms until http.c tells it apart.
+# when the spool is mapped for the handler: a full disk there is 507 too
 submit_obj "$CM_T/small.obj"
-case "$CODE $(body_get code)" in
-    "507 insufficient_storage") ;;
-    "503 out_of_memory") note "known: a small upload on a full disk is answered 503 out_of_memory (the spool's map in http.c), not 507" ;;
-    *) fail "small upload on a full disk: got $CODE $(body_get code)" ;;
-esac
+expect_eq "small upload on a full disk" "$CODE $(body_get code)" "507 insufficient_storage"
 [[ "$(header Retry-After)" =~ ^[1-9][0-9]*$ ]] || fail "small upload on a full disk without a positive Retry-After"
 
 # finished results are still served
