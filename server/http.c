@@ -148,9 +148,11 @@ static enum MHD_Result send_resp(request *rq, srv_resp *r)
 /* The checks every request gets at its first call, for requests whose head
  * the gate did not see (a kept-alive connection's later requests, TLS):
  * one Content-Length at most and not with Transfer-Encoding (RFC 9112 6.3:
- * 400 and close), no NUL in a query parameter (%00 would cut it short). */
+ * 400 and close), no NUL in a query parameter (%00 would cut it short),
+ * exactly one Host in HTTP/1.1 (the gate's rules, which the library is
+ * more lenient about). */
 typedef struct head_scan {
-    int lengths, codings, nul;
+    int lengths, codings, hosts, nul;
     char nul_key[64];
 } head_scan;
 
@@ -161,6 +163,7 @@ static enum MHD_Result scan_header(void *cls, enum MHD_ValueKind kind, const cha
     head_scan *h = cls;
     if (key && srv_strcaseeq(key, "Content-Length")) h->lengths++;
     if (key && srv_strcaseeq(key, "Transfer-Encoding")) h->codings++;
+    if (key && srv_strcaseeq(key, "Host")) h->hosts++;
     return MHD_YES;
 }
 
@@ -175,7 +178,7 @@ static enum MHD_Result scan_arg(void *cls, enum MHD_ValueKind kind, const char *
     return MHD_YES;
 }
 
-static int strict_checks(request *rq, srv_resp *r)
+static int strict_checks(request *rq, const char *version, srv_resp *r)
 {
     head_scan h;
     memset(&h, 0, sizeof h);
@@ -187,6 +190,9 @@ static int strict_checks(request *rq, srv_resp *r)
         srv_resp_problem(r, q, 400, "bad_request", "Content-Length and Transfer-Encoding together (RFC 9112 6.3)");
     else if (h.nul)
         srv_resp_problem(r, q, 400, "bad_request", "query parameter \"%s\" holds %%00 (a NUL byte)", h.nul_key);
+    else if (version && !strcmp(version, "HTTP/1.1") && h.hosts != 1)
+        srv_resp_problem(r, q, 400, "bad_request",
+                         h.hosts ? "Host is given %d times" : "an HTTP/1.1 request needs a Host header", h.hosts);
     else return 0;
     srv_resp_header(r, "Connection", "close");
     return 1;
@@ -384,7 +390,6 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
                                   const char *version, const char *upload_data, size_t *upload_data_size,
                                   void **con_cls)
 {
-    (void)version;
     srv_http *h = cls;
     request *rq = *con_cls;
     srv_resp resp;
@@ -411,7 +416,7 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
         q->header = lookup_header;
         q->query = lookup_query;
         q->conn = conn;
-        if (strict_checks(rq, &resp)) return send_resp(rq, &resp);
+        if (strict_checks(rq, version, &resp)) return send_resp(rq, &resp);
         /* Only an upload is refused at once: a response queued at this
          * first call makes libmicrohttpd skip the body and close the
          * connection, which is right for a refused upload but would end

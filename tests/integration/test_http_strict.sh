@@ -78,6 +78,8 @@ check_all() {
     # the same on a kept-alive connection's second request (checked by the handler, not the gate)
     expect_eq "a good request, then two Content-Length fields on the same connection" \
         "$(raw 'GET /healthz HTTP/1.1\r\nHost: x\r\n\r\nPOST /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\nContent-Length: 1\r\nContent-Length: 40\r\n\r\nvGET /healthz HTTP/1.1\r\nHost: x\r\n\r\n' | cut -d'|' -f4,5)" "2|1"
+    expect_eq "a good request, then one without Host on the same connection" \
+        "$(raw 'GET /healthz HTTP/1.1\r\nHost: x\r\n\r\nGET /healthz HTTP/1.1\r\n\r\nGET /healthz HTTP/1.1\r\nHost: x\r\n\r\n' | cut -d'|' -f4,5)" "2|1"
     expect_eq "a good request, then %00 in ?spec= on the same connection" \
         "$(raw 'GET /healthz HTTP/1.1\r\nHost: x\r\n\r\nPOST /v1/jobs?spec=%7B%7D%00x HTTP/1.1\r\nHost: x\r\nContent-Type: model/obj\r\nContent-Length: 1\r\n\r\nv' | cut -d'|' -f4,5)" "2|1"
     # and a good request still works
