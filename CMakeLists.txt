@@ -83,7 +83,7 @@ foreach(src ${CM_INTEGRATION_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_test(NAME integration_${name} COMMAND bash ${src})
   set_tests_properties(integration_${name} PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
-    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_DAEMON=$<TARGET_FILE_DIR:circlemap>/circlemapd;CM_CLI=$<TARGET_FILE:circlemap>;CM_MAKE_SAMPLE=$<TARGET_FILE:make_sample>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+    ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_DAEMON=$<TARGET_FILE_DIR:circlemap>/circlemapd;CM_CLI=$<TARGET_FILE:circlemap>;CM_MAKE_SAMPLE=$<TARGET_FILE:make_sample>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR};CM_SANITIZED=$<BOOL:${CM_SANITIZE}>")
 endforeach()
 
 # CLI-level tests (shell scripts driving the real binary).

@@ -29,6 +29,13 @@
 # ${TMPDIR:-/tmp}/circlemap-mesh-cache), since making them takes longer
 # than the rest of the test.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+# Resident memory of a sanitizer build is mostly the sanitizer's (shadow
+# memory, the quarantine of freed blocks): its figures say nothing about the
+# daemon's, so this test runs in the Release stage only.
+if [[ "${CM_SANITIZED:-0}" == 1 ]]; then
+    echo "test_memory_budget: a sanitizer build (CM_SANITIZED=1): memory figures not meaningful, skipped (run in the Release stage)"
+    exit 77
+fi
 need_tools
 M="${CM_SHARED_MESHES:-}"
 SUB="$M/../../tools/subdivide.py"

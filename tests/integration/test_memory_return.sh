@@ -10,6 +10,13 @@
 # prove nothing; the programs run with glibc.malloc.hugetlb=1 as usual
 # (core/runtime_env.c), which is part of what is measured.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
+# Resident memory of a sanitizer build is mostly the sanitizer's (shadow
+# memory, the quarantine of freed blocks): its figures say nothing about the
+# daemon's, so this test runs in the Release stage only.
+if [[ "${CM_SANITIZED:-0}" == 1 ]]; then
+    echo "test_memory_return: a sanitizer build (CM_SANITIZED=1): memory figures not meaningful, skipped (run in the Release stage)"
+    exit 77
+fi
 need_tools
 
 JOBS=60
