@@ -41,7 +41,7 @@ static const option_row ROWS[] = {
     {"max-wait", NUM(K_SECONDS, max_wait, 0), "60", "cap of Prefer: wait=N, seconds"},
     {"max-attempts", NUM(K_COUNT, max_attempts, 1), "3", "runs of a job cut short by a crash, a restart or a full disk before it is failed"},
     {"connection-timeout", NUM(K_SECONDS, connection_timeout, 1), "30", "idle connections are closed after this many seconds"},
-    {"header-timeout", NUM(K_SECONDS, header_timeout, 1), "10", "a request head must arrive within this long from the connection's start (or the previous answer); 408 and closed otherwise"},
+    {"header-timeout", NUM(K_SECONDS, header_timeout, 1), "10", "a request head must arrive within this long from the connection's start (a kept-alive request: from its request line); 408 and closed otherwise"},
     {"min-upload-rate", NUM(K_SIZE, min_upload_rate, 0), "1K", "an upload averaging fewer bytes/s over any 10 s window is cut off (K/M suffixes; 0: no minimum)"},
     {"max-inflight", NUM(K_SIZE, max_inflight, 0), NULL, "upload bytes being received at once, all connections together; 503 uploads_in_flight beyond (default: a quarter of the data directory's free space at start-up, at least --max-upload)"},
     {"http-threads", NUM(K_COUNT, http_threads, 1), "2", "threads serving HTTP connections, each an epoll loop (slow work runs on threads of its own)"},
