@@ -44,7 +44,7 @@ static const option_row ROWS[] = {
     {"header-timeout", NUM(K_SECONDS, header_timeout, 1), "10", "a request head must arrive within this long from the connection's start (a kept-alive request: from its request line); 408 and closed otherwise"},
     {"min-upload-rate", NUM(K_SIZE, min_upload_rate, 0), "1K", "an upload averaging fewer bytes/s over any 10 s window is cut off (K/M suffixes; 0: no minimum)"},
     {"max-inflight", NUM(K_SIZE, max_inflight, 0), NULL, "upload bytes being received at once, all connections together; 503 uploads_in_flight beyond (default: a quarter of the data directory's free space at start-up, at least --max-upload)"},
-    {"http-threads", NUM(K_COUNT, http_threads, 1), "2", "threads serving HTTP connections, each an epoll loop (slow work runs on threads of its own)"},
+    {"http-threads", NUM(K_COUNT, http_threads, 1), "4", "threads serving HTTP connections, each an epoll loop (slow work runs on threads of its own)"},
     {"max-connections", NUM(K_COUNT, max_connections, 1), "4096", "connections at once (waiting for their head or served)"},
     {"per-ip-connections", NUM(K_COUNT, per_ip_connections, 0), "32", "connections at once from one address (0: no limit)"},
     {"token-file", STR(token_file), "", "file of bearer tokens, one per line; when set every job request needs one"},
