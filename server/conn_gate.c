@@ -57,7 +57,6 @@ struct srv_gate {
     pthread_t thread;
     atomic_int stop;
     plist heads, lingering;
-    atomic_int waiting;
     char *peek;          /* max_head + 1 bytes, the thread's own */
     size_t peek_len;
     /* connection counts, shared with the library's threads */
@@ -151,12 +150,9 @@ void srv_gate_closed(srv_gate *g, const struct sockaddr *sa)
     if (g && sa) count_out(g, sa);
 }
 
-int srv_gate_waiting(srv_gate *g) { return g ? atomic_load(&g->waiting) : 0; }
-
 static void drop(srv_gate *g, pending *p, plist *from)
 {
     plist_remove(from, p);
-    if (from == &g->heads) atomic_fetch_sub(&g->waiting, 1);
     epoll_ctl(g->ep, EPOLL_CTL_DEL, p->fd, NULL);
     close(p->fd);
     count_out(g, (const struct sockaddr *)&p->sa);
@@ -186,7 +182,6 @@ static void answer(srv_gate *g, pending *p, srv_head_verdict *v)
         g->cfg.answered(g->cfg.user, (const struct sockaddr *)&p->sa, v, (double)(srv_mono_us() - p->t0) / 1e6);
     shutdown(p->fd, SHUT_WR);
     plist_remove(&g->heads, p);
-    atomic_fetch_sub(&g->waiting, 1);
     p->state = PEND_LINGER;
     p->deadline = srv_mono_us() + LINGER_US;
     plist_push(&g->lingering, p);
@@ -209,7 +204,6 @@ static void on_head_event(srv_gate *g, pending *p)
         return;
     }
     plist_remove(&g->heads, p);
-    atomic_fetch_sub(&g->waiting, 1);
     epoll_ctl(g->ep, EPOLL_CTL_DEL, p->fd, NULL);
     struct sockaddr_storage sa = p->sa;
     socklen_t salen = p->salen;
@@ -269,7 +263,6 @@ static void accept_all(srv_gate *g)
             continue;
         }
         plist_push(&g->heads, p);
-        atomic_fetch_add(&g->waiting, 1);
         on_head_event(g, p); /* the head may be there already */
     }
 }
@@ -281,10 +274,10 @@ static void accept_all(srv_gate *g)
  * 408 at the head deadline. */
 static void expire(srv_gate *g, int64_t now)
 {
-    int64_t idle = (int64_t)(g->cfg.idle_timeout * 1e6);
-    pending *p = g->heads.first;
-    while (p && p->t0 + (idle < p->deadline - p->t0 ? idle : p->deadline - p->t0) <= now) {
-        pending *next = p->next;
+    int64_t idle = (int64_t)(g->cfg.idle_timeout * 1e6), head = (int64_t)(g->cfg.header_timeout * 1e6);
+    int64_t soonest = idle > 0 && idle < head ? idle : head; /* after accept, the first deadline of any */
+    for (pending *p = g->heads.first, *next; p && p->t0 + soonest <= now; p = next) {
+        next = p->next;
         if (!p->got_bytes && idle > 0 && p->t0 + idle <= now) {
             drop(g, p, &g->heads);
         } else if (p->deadline <= now) {
@@ -296,7 +289,6 @@ static void expire(srv_gate *g, int64_t now)
                      g->cfg.header_timeout);
             answer(g, p, &v);
         }
-        p = next;
     }
     while (g->lingering.first && g->lingering.first->deadline <= now) drop(g, g->lingering.first, &g->lingering);
 }
@@ -357,7 +349,6 @@ cm_status srv_gate_start(const srv_gate_config *cfg, srv_gate **out, cm_error *e
     g->peek = malloc(g->peek_len);
     pthread_mutex_init(&g->mu, NULL);
     atomic_init(&g->stop, 0);
-    atomic_init(&g->waiting, 0);
     g->ep = epoll_create1(EPOLL_CLOEXEC);
     g->wake = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     struct epoll_event lev = {.events = EPOLLIN, .data.ptr = &LISTEN_TAG};

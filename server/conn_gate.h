@@ -56,9 +56,6 @@ cm_status srv_gate_start(const srv_gate_config *cfg, srv_gate **out, cm_error *e
  * in the limits is free again. Any thread. */
 void srv_gate_closed(srv_gate *g, const struct sockaddr *sa);
 
-/* Connections waiting for their head now (for /metrics). */
-int srv_gate_waiting(srv_gate *g);
-
 /* Stop accepting, close every connection still waiting here and join the
  * thread; srv_gate_closed still works afterwards (the library closes the
  * connections handed over when it stops). Accepts NULL; idempotent. */

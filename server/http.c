@@ -47,7 +47,6 @@
 #include "util.h"
 #include <arpa/inet.h>
 #include <errno.h>
-#include <fcntl.h>
 #include <microhttpd.h>
 #include <netdb.h>
 #include <netinet/in.h>
@@ -59,6 +58,7 @@
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/statvfs.h>
+#include <time.h>
 #include <unistd.h>
 
 #define MAX_OFFLOAD_THREADS 256 /* handlers off the loops at once; more run on the loop */
@@ -96,7 +96,7 @@ typedef struct request {
     int64_t declared;  /* Content-Length, or -1 */
     uint64_t bytes_in;
     int too_large;     /* the body passed --max-upload: nothing more is kept */
-    int store_failed;  /* the body could not be written: 1 I/O, 2 disk full */
+    cm_status store_status; /* CM_OK, or why the body could not be kept (CM_ERR_NO_SPACE: disk full) */
     int busy;          /* the body would pass --max-inflight */
     int queued;        /* a response is queued */
     int offloaded;     /* the handler runs on a thread of its own */
@@ -250,10 +250,12 @@ static int first_checks(request *rq, srv_resp *r)
     return 0;
 }
 
-/* Routes whose handler may block: run off the loop. */
-static int blocking_route(const request *rq)
+/* An offloaded handler's slot is free again (srv_http_stop waits for all). */
+static void offload_done(srv_http *h)
 {
-    return !strcmp(rq->method, "POST") || !strcmp(rq->method, "DELETE");
+    pthread_mutex_lock(&h->mu);
+    if (--h->offloaded == 0) pthread_cond_broadcast(&h->cv);
+    pthread_mutex_unlock(&h->mu);
 }
 
 static void *offload_main(void *arg)
@@ -263,9 +265,7 @@ static void *offload_main(void *arg)
     srv_route_dispatch(&rq->req, &rq->resp);
     rq->ready = 1;
     MHD_resume_connection(rq->conn);
-    pthread_mutex_lock(&h->mu);
-    if (--h->offloaded == 0) pthread_cond_broadcast(&h->cv);
-    pthread_mutex_unlock(&h->mu);
+    offload_done(h);
     return NULL;
 }
 
@@ -290,9 +290,7 @@ static int offload(request *rq)
     if (rc == 0) return 0;
     MHD_resume_connection(rq->conn);
     rq->offloaded = 0;
-    pthread_mutex_lock(&h->mu);
-    if (--h->offloaded == 0) pthread_cond_broadcast(&h->cv);
-    pthread_mutex_unlock(&h->mu);
+    offload_done(h);
     return -1;
 }
 
@@ -308,7 +306,7 @@ static void take_chunk(request *rq, const char *data, size_t n)
     srv_http *h = rq->http;
     rq->bytes_in += n;
     srv_watch_bytes(rq->wc, n);
-    if (rq->too_large || rq->store_failed || rq->busy) return;
+    if (rq->too_large || rq->store_status || rq->busy) return;
     if (rq->bytes_in > (uint64_t)h->ctx->cfg.max_upload) {
         rq->too_large = 1; /* keep nothing more; answer 413 at the end */
         srv_spool_free(rq->spool);
@@ -329,7 +327,7 @@ static void take_chunk(request *rq, const char *data, size_t n)
     cm_status s = rq->spool ? CM_OK : srv_spool_open(h->spool_dir, &rq->spool, &err);
     if (!s) s = srv_spool_write(rq->spool, data, n, &err);
     if (s) {
-        rq->store_failed = s == CM_ERR_NO_SPACE ? 2 : 1;
+        rq->store_status = s;
         snprintf(rq->store_msg, sizeof rq->store_msg, "%s", err.message);
         srv_spool_free(rq->spool);
         rq->spool = NULL;
@@ -345,32 +343,28 @@ static void end_upload(request *rq, srv_resp *resp)
         srv_resp_problem(resp, q, 413, "payload_too_large",
                          "the upload is larger than this server's limit of %lld bytes (--max-upload)",
                          (long long)ctx->cfg.max_upload);
-    } else if (rq->busy) {
+        return;
+    }
+    if (rq->busy) {
         srv_resp_problem(resp, q, 503, "uploads_in_flight",
                          "the uploads being received would pass this server's limit of %lld bytes (--max-inflight)",
                          (long long)srv_inflight_cap(rq->http->inflight));
         srv_resp_header(resp, "Retry-After", "%d", 5);
-    } else if (rq->store_failed == 2) {
+        return;
+    }
+    /* mapping flushes the last buffer: a small upload meets a full disk here */
+    const char *data = "";
+    size_t len = 0;
+    cm_error err;
+    if (!rq->store_status && rq->spool && (rq->store_status = srv_spool_map(rq->spool, &data, &len, &err)) != CM_OK)
+        snprintf(rq->store_msg, sizeof rq->store_msg, "%s", err.message);
+    if (rq->store_status == CM_ERR_NO_SPACE) {
         srv_resp_problem(resp, q, 507, "insufficient_storage", "the upload could not be kept: %s", rq->store_msg);
         srv_resp_header(resp, "Retry-After", "%d", 30);
-    } else if (rq->store_failed) {
+    } else if (rq->store_status) {
         srv_resp_problem(resp, q, 503, "out_of_memory", "the upload could not be kept: %s", rq->store_msg);
         srv_resp_header(resp, "Retry-After", "%d", 10);
     } else {
-        cm_error err;
-        const char *data = "";
-        size_t len = 0;
-        cm_status ms = rq->spool ? srv_spool_map(rq->spool, &data, &len, &err) : CM_OK;
-        if (ms == CM_ERR_NO_SPACE) { /* the last buffer of a small upload meets a full disk here */
-            srv_resp_problem(resp, q, 507, "insufficient_storage", "the upload could not be kept: %s", err.message);
-            srv_resp_header(resp, "Retry-After", "%d", 30);
-            return;
-        }
-        if (ms) {
-            srv_resp_problem(resp, q, 503, "out_of_memory", "the upload could not be read back: %s", err.message);
-            srv_resp_header(resp, "Retry-After", "%d", 10);
-            return;
-        }
         q->body = data;
         q->body_len = len;
         if (offload(rq) == 0) return;
@@ -446,7 +440,8 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     srv_watch_handling(rq->wc);
     if (strcmp(rq->method, "POST") != 0) {
         if (first_checks(rq, &resp)) return send_resp(rq, &resp);
-        if (blocking_route(rq) && offload(rq) == 0) return MHD_YES;
+        /* a DELETE waits for its job to stop: off the loop (a POST is, by end_upload) */
+        if (!strcmp(rq->method, "DELETE") && offload(rq) == 0) return MHD_YES;
         srv_route_dispatch(&rq->req, &resp);
         return send_resp(rq, &resp);
     }
@@ -455,17 +450,20 @@ static enum MHD_Result on_request(void *cls, struct MHD_Connection *conn, const 
     return send_resp(rq, &resp);
 }
 
-static void client_address(struct MHD_Connection *conn, char *addr, size_t n)
+/* The address of sa as text ("" for other families), for the log. */
+static void address_text(const struct sockaddr *sa, char *addr, size_t n)
 {
     addr[0] = 0;
+    if (sa && sa->sa_family == AF_INET)
+        inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, addr, (socklen_t)n);
+    else if (sa && sa->sa_family == AF_INET6)
+        inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr, addr, (socklen_t)n);
+}
+
+static void client_address(struct MHD_Connection *conn, char *addr, size_t n)
+{
     const union MHD_ConnectionInfo *ci = MHD_get_connection_info(conn, MHD_CONNECTION_INFO_CLIENT_ADDRESS);
-    if (ci && ci->client_addr) {
-        const struct sockaddr *sa = ci->client_addr;
-        if (sa->sa_family == AF_INET)
-            inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, addr, (socklen_t)n);
-        else if (sa->sa_family == AF_INET6)
-            inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr, addr, (socklen_t)n);
-    }
+    address_text(ci ? ci->client_addr : NULL, addr, n);
 }
 
 static void on_completed(void *cls, struct MHD_Connection *conn, void **con_cls, enum MHD_RequestTerminationCode toe)
@@ -535,11 +533,8 @@ static int gate_handoff(void *user, int fd, const struct sockaddr *sa, socklen_t
 static void gate_answered(void *user, const struct sockaddr *sa, const srv_head_verdict *v, double secs)
 {
     srv_http *h = user;
-    char addr[64] = "";
-    if (sa->sa_family == AF_INET)
-        inet_ntop(AF_INET, &((const struct sockaddr_in *)(const void *)sa)->sin_addr, addr, sizeof addr);
-    else if (sa->sa_family == AF_INET6)
-        inet_ntop(AF_INET6, &((const struct sockaddr_in6 *)(const void *)sa)->sin6_addr, addr, sizeof addr);
+    char addr[64];
+    address_text(sa, addr, sizeof addr);
     srv_log_emit(h->ctx->log, "info", "request",
                  json_pack("{s:s,s:s,s:s,s:i,s:s,s:f,s:s,s:s}", "method", v->method, "path", v->path, "route",
                            "other", "status", v->status, "code", v->code ? v->code : "", "duration_ms", secs * 1e3,
@@ -699,7 +694,11 @@ cm_status srv_http_start(srv_ctx *ctx, srv_http **out, cm_error *err)
     if (!h) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
     h->ctx = ctx;
     pthread_mutex_init(&h->mu, NULL);
-    pthread_cond_init(&h->cv, NULL);
+    pthread_condattr_t ca; /* srv_http_stop's deadline is monotonic */
+    pthread_condattr_init(&ca);
+    pthread_condattr_setclock(&ca, CLOCK_MONOTONIC);
+    pthread_cond_init(&h->cv, &ca);
+    pthread_condattr_destroy(&ca);
     atomic_init(&h->next, 0);
     fit_fd_limit(ctx);
     snprintf(h->spool_dir, sizeof h->spool_dir, "%s/tmp", ctx->cfg.data_dir);
@@ -776,13 +775,10 @@ void srv_http_stop(srv_http *h)
     srv_gate_stop(h->gate); /* no new connections */
     /* handlers running off the loops resume their connections when done
      * (their waits end: main woke every waiter before stopping us) */
-    pthread_mutex_lock(&h->mu);
     int64_t until = srv_mono_us() + 90 * 1000000LL;
-    while (h->offloaded > 0 && srv_mono_us() < until) {
-        pthread_mutex_unlock(&h->mu);
-        usleep(10000);
-        pthread_mutex_lock(&h->mu);
-    }
+    struct timespec ts = {(time_t)(until / 1000000), (long)(until % 1000000) * 1000};
+    pthread_mutex_lock(&h->mu);
+    while (h->offloaded > 0 && pthread_cond_timedwait(&h->cv, &h->mu, &ts) != ETIMEDOUT) {}
     pthread_mutex_unlock(&h->mu);
     for (int i = 0; i < h->nd; i++) MHD_stop_daemon(h->d[i]);
     srv_watch_free(h->watch);

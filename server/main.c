@@ -275,10 +275,11 @@ int main(int argc, char **argv)
 
     if (srv_http_start(&ctx, &http, &err) != CM_OK) goto fatal;
     srv_log_emit(ctx.log, "info", "listening",
-                 json_pack("{s:s,s:i,s:s,s:s,s:i,s:i,s:I,s:I,s:f,s:f,s:b,s:b}", "version", CM_VERSION, "port",
+                 json_pack("{s:s,s:i,s:s,s:s,s:i,s:i,s:I,s:I,s:I,s:f,s:f,s:b,s:b}", "version", CM_VERSION, "port",
                            srv_http_port(http), "listen", ctx.cfg.listen, "data_dir", ctx.cfg.data_dir, "workers",
                            ctx.cfg.workers, "queue_length", ctx.cfg.queue_length, "max_upload",
-                           (json_int_t)ctx.cfg.max_upload, "max_faces", (json_int_t)ctx.cfg.max_faces,
+                           (json_int_t)ctx.cfg.max_upload, "max_inflight", (json_int_t)srv_http_inflight_cap(http),
+                           "max_faces", (json_int_t)ctx.cfg.max_faces,
                            "job_timeout_s", ctx.cfg.job_timeout, "result_ttl_s", ctx.cfg.result_ttl, "tls",
                            ctx.cfg.tls_cert[0] != 0, "tokens", ctx.tokens != NULL));
 

@@ -2,6 +2,7 @@
 #define _GNU_SOURCE /* accept4, O_TMPFILE, mkostemp */
 #include "spool.h"
 #include "error.h"
+#include "util.h"
 #include <errno.h>
 #include <fcntl.h>
 #include <stdatomic.h>
@@ -20,7 +21,6 @@ struct srv_spool {
     uint64_t size; /* bytes appended, buffered ones included */
     void *map;
     size_t map_len;
-    int nospace;
     char dir[256];
 };
 
@@ -46,8 +46,7 @@ cm_status srv_spool_open(const char *dir, srv_spool **out, cm_error *err)
     }
     if (s->fd < 0) {
         int e = errno;
-        s->nospace = e == ENOSPC || e == EDQUOT;
-        cm_status st = cm_fail(err, s->nospace ? CM_ERR_NO_SPACE : CM_ERR_IO, 0, -1,
+        cm_status st = cm_fail(err, srv_status_for_errno(e), 0, -1,
                                "cannot create an upload file in %s: %s", dir, strerror(e));
         free(s->buf);
         free(s);
@@ -68,8 +67,7 @@ static cm_status flush(srv_spool *s, cm_error *err)
         if (n < 0 && errno == EINTR) continue;
         if (n <= 0) {
             int e = n < 0 ? errno : ENOSPC;
-            s->nospace = e == ENOSPC || e == EDQUOT;
-            return cm_fail(err, s->nospace ? CM_ERR_NO_SPACE : CM_ERR_IO, 0, -1,
+            return cm_fail(err, srv_status_for_errno(e), 0, -1,
                            "cannot write an upload file in %s: %s", s->dir, strerror(e));
         }
         off += (size_t)n;

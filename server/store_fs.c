@@ -56,13 +56,6 @@ static int valid_blob_name(const char *s)
     return 1;
 }
 
-/* The status for a failed system call: a full device or quota is
- * CM_ERR_NO_SPACE (the one a caller may wait out), the rest CM_ERR_IO. */
-static cm_status status_for_errno(int e)
-{
-    return (e == ENOSPC || e == EDQUOT) ? CM_ERR_NO_SPACE : CM_ERR_IO;
-}
-
 static cm_status check_id(const char *id, cm_error *err)
 {
     if (!srv_valid_job_id(id)) return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "store: bad job id");
@@ -97,28 +90,28 @@ static cm_status write_atomic(int dirfd, const char *what, const char *name, con
     int fd = openat(dirfd, tmp, O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
     if (fd < 0) {
         int e = errno;
-        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot create %s: %s", what, tmp, strerror(e));
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "%s: cannot create %s: %s", what, tmp, strerror(e));
     }
     if (write_all(fd, data, len) != 0 || fsync(fd) != 0) {
         int e = errno;
         close(fd);
         unlinkat(dirfd, tmp, 0);
-        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot write %s (%zu bytes): %s", what, name, len,
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "%s: cannot write %s (%zu bytes): %s", what, name, len,
                        strerror(e));
     }
     if (close(fd) != 0) {
         int e = errno;
         unlinkat(dirfd, tmp, 0);
-        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot close %s: %s", what, name, strerror(e));
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "%s: cannot close %s: %s", what, name, strerror(e));
     }
     if (renameat(dirfd, tmp, dirfd, name) != 0) {
         int e = errno;
         unlinkat(dirfd, tmp, 0);
-        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot rename %s: %s", what, name, strerror(e));
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "%s: cannot rename %s: %s", what, name, strerror(e));
     }
     if (fsync(dirfd) != 0) {
         int e = errno;
-        return cm_fail(err, status_for_errno(e), 0, -1, "%s: cannot sync the directory of %s: %s", what, name,
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "%s: cannot sync the directory of %s: %s", what, name,
                        strerror(e));
     }
     return CM_OK;
@@ -206,7 +199,7 @@ static cm_status fs_put_record(void *impl, const char *id, const char *data, siz
     int fd = open_job_dir(s, id, 1);
     if (fd < 0) {
         int e = errno;
-        return cm_fail(err, status_for_errno(e), 0, -1, "store: job %s: cannot create its directory: %s", id,
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "store: job %s: cannot create its directory: %s", id,
                        strerror(e));
     }
     st = write_atomic(fd, "store: record", RECORD_NAME, data, len, err);
@@ -283,7 +276,7 @@ static cm_status fs_put_blob(void *impl, const char *id, const char *name, const
     int fd = open_job_dir(s, id, 1);
     if (fd < 0) {
         int e = errno;
-        return cm_fail(err, status_for_errno(e), 0, -1, "store: job %s: cannot create its directory: %s", id,
+        return cm_fail(err, srv_status_for_errno(e), 0, -1, "store: job %s: cannot create its directory: %s", id,
                        strerror(e));
     }
     st = write_atomic(fd, "store: blob", name, data, len, err);

@@ -154,3 +154,8 @@ int srv_strcaseeq(const char *a, const char *b)
         if (!*a) return 1;
     }
 }
+
+cm_status srv_status_for_errno(int e)
+{
+    return (e == ENOSPC || e == EDQUOT) ? CM_ERR_NO_SPACE : CM_ERR_IO;
+}

@@ -7,6 +7,7 @@
  * server runs without tokens) and safe as a file name. */
 #ifndef SRV_UTIL_H
 #define SRV_UTIL_H
+#include "circlemap.h"
 #include <stddef.h>
 #include <stdint.h>
 
@@ -54,4 +55,8 @@ void srv_buf_free(srv_buf *b);
 /* Case-insensitive ASCII comparison of the first n bytes / whole strings. */
 int srv_strncaseeq(const char *a, const char *b, size_t n);
 int srv_strcaseeq(const char *a, const char *b);
+/* The status for a failed system call's errno: a full device or quota
+ * (ENOSPC, EDQUOT) is CM_ERR_NO_SPACE, the one a caller may wait out (the
+ * daemon answers 507 and retries results later), anything else CM_ERR_IO. */
+cm_status srv_status_for_errno(int e);
 #endif

@@ -203,11 +203,11 @@ int main(void)
     CHECK(data != NULL);
     free(data);
     /* the status of a failed system call: only a full device or quota is "no space" */
-    CHECK_EQ_INT(status_for_errno(ENOSPC), CM_ERR_NO_SPACE);
-    CHECK_EQ_INT(status_for_errno(EDQUOT), CM_ERR_NO_SPACE);
-    CHECK_EQ_INT(status_for_errno(EIO), CM_ERR_IO);
-    CHECK_EQ_INT(status_for_errno(EACCES), CM_ERR_IO);
-    CHECK_EQ_INT(status_for_errno(EROFS), CM_ERR_IO);
+    CHECK_EQ_INT(srv_status_for_errno(ENOSPC), CM_ERR_NO_SPACE);
+    CHECK_EQ_INT(srv_status_for_errno(EDQUOT), CM_ERR_NO_SPACE);
+    CHECK_EQ_INT(srv_status_for_errno(EIO), CM_ERR_IO);
+    CHECK_EQ_INT(srv_status_for_errno(EACCES), CM_ERR_IO);
+    CHECK_EQ_INT(srv_status_for_errno(EROFS), CM_ERR_IO);
 
     /* nothing temporary is left after writes */
     char jd[1200];
