@@ -22,7 +22,6 @@
 Only the standard library; loopback only.
 """
 import json
-import selectors
 import socket
 import sys
 import time
@@ -98,21 +97,32 @@ def read_answer(s, t0):
     return (time.time() - t0, data.split(b"\r\n", 1)[0].decode("latin-1"))
 
 
-def drip(port, interval):
-    s = connect(port)
-    t0 = time.time()
-    lines = [b"GET /healthz HTTP/1.1\r\n", b"Host: x\r\n"] + [b"X-Drip-%d: 1\r\n" % i for i in range(1000)]
-    for line in lines:
+def send_slowly(s, pieces, interval, t0, limit=None):
+    """Send pieces one every interval seconds until the server answers or
+    closes: (seconds since t0, status line or "closed"), or None."""
+    for piece in pieces:
         try:
-            s.send(line)
+            s.send(piece)
         except OSError:
-            break
+            return None
         t_next = time.time() + interval
         while time.time() < t_next:
             r = read_answer(s, t0)
             if r:
-                print(json.dumps({"seconds": round(r[0], 2), "answer": r[1]}))
-                return
+                return r
+        if limit and time.time() - t0 > limit:
+            return None
+    return None
+
+
+def drip(port, interval):
+    s = connect(port)
+    t0 = time.time()
+    lines = [b"GET /healthz HTTP/1.1\r\n", b"Host: x\r\n"] + [b"X-Drip-%d: 1\r\n" % i for i in range(1000)]
+    r = send_slowly(s, lines, interval, t0)
+    if r:
+        print(json.dumps({"seconds": round(r[0], 2), "answer": r[1]}))
+        return
     print(json.dumps({"seconds": round(time.time() - t0, 2), "answer": "none"}))
 
 
@@ -142,19 +152,11 @@ def keepalive_drip(port, interval):
     s.settimeout(5)
     first = s.recv(4096).split(b"\r\n", 1)[0].decode("latin-1")
     t0 = time.time()
-    for b in b"GET /healthz HTTP/1.1\r\nHost: x\r\n" + b"X-Drip: " + b"a" * 4000:
-        try:
-            s.send(bytes([b]))
-        except OSError:
-            break
-        t_next = time.time() + interval
-        while time.time() < t_next:
-            r = read_answer(s, t0)
-            if r:
-                print(json.dumps({"first": first, "seconds": round(r[0], 2), "answer": r[1]}))
-                return
-        if time.time() - t0 > 120:
-            break
+    head = b"GET /healthz HTTP/1.1\r\nHost: x\r\n" + b"X-Drip: " + b"a" * 4000
+    r = send_slowly(s, [bytes([b]) for b in head], interval, t0, limit=120)
+    if r:
+        print(json.dumps({"first": first, "seconds": round(r[0], 2), "answer": r[1]}))
+        return
     print(json.dumps({"first": first, "seconds": round(time.time() - t0, 2), "answer": "none"}))
 
 
