@@ -360,7 +360,7 @@ static void end_upload(request *rq, srv_resp *resp)
         snprintf(rq->store_msg, sizeof rq->store_msg, "%s", err.message);
     if (rq->store_status == CM_ERR_NO_SPACE) {
         srv_resp_problem(resp, q, 507, "insufficient_storage", "the upload could not be kept: %s", rq->store_msg);
-        srv_resp_header(resp, "Retry-After", "%d", 30);
+        srv_resp_header(resp, "Retry-After", "%d", SRV_RETRY_AFTER_NO_SPACE);
     } else if (rq->store_status) {
         srv_resp_problem(resp, q, 503, "out_of_memory", "the upload could not be kept: %s", rq->store_msg);
         srv_resp_header(resp, "Retry-After", "%d", 10);

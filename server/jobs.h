@@ -64,6 +64,10 @@ typedef struct srv_job {
     char payload_hash[65];   /* sha256 of the upload and canonical spec */
     int64_t mesh_bytes, triangles;
     int64_t created_us;
+    /* memory_budget.c's estimate, bytes: computed from the fields above on
+     * first use and kept (0: not yet); read and written atomically, since a
+     * status request and the queue may ask at once */
+    int64_t memory_estimate;
     /* changing: under the index mutex */
     srv_state state;
     int stage;               /* cm_stage, or -1 (none yet) */

@@ -182,7 +182,8 @@ int64_t srv_memory_default_budget(const char *cgroup_root, const char *self_cgro
     return budget;
 }
 
-int64_t srv_job_memory_estimate(const srv_job *job)
+/* The estimate from the job's fixed fields (parses its spec). */
+static int64_t estimate_now(const srv_job *job)
 {
     cm_spec *spec = NULL;
     int gltf = strcmp(job->format, "obj") != 0;
@@ -201,6 +202,21 @@ int64_t srv_job_memory_estimate(const srv_job *job)
     int64_t a = cm_memory_estimate_file(job->triangles, &disk, job->mesh_bytes, gltf);
     int64_t b = cm_memory_estimate_file(job->triangles, &input, job->mesh_bytes, gltf);
     return a > b ? a : b;
+}
+
+/* Kept on the job: status polls of a running job ask for it every time,
+ * and it depends only on fields fixed at submission. Two threads may both
+ * compute it; they store the same value. */
+int64_t srv_job_memory_estimate(const srv_job *job)
+{
+    int64_t *cache = (int64_t *)&job->memory_estimate;
+    int64_t e = __atomic_load_n(cache, __ATOMIC_RELAXED);
+    if (e > 0) return e;
+    e = estimate_now(job);
+    /* a job still being submitted (a concurrent replay of its key may ask)
+     * has no triangle count yet: not kept */
+    if (e > 0 && job->triangles > 0) __atomic_store_n(cache, e, __ATOMIC_RELAXED);
+    return e;
 }
 
 int64_t srv_job_memory_need(void *user, const srv_job *job)

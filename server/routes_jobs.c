@@ -53,12 +53,6 @@ static int retry_after_for(srv_ctx *ctx, srv_state st)
     return s < 1 ? 1 : s > 30 ? 30 : s;
 }
 
-/* For a full disk (507): space comes back when finished jobs expire (the
- * janitor looks every quarter TTL, at most every 60 s) or when an operator
- * frees some, neither of which can be predicted; half a minute is what the
- * HTTP layer's own 507 (an upload that cannot be spooled) says too. */
-#define RETRY_AFTER_NO_SPACE 30
-
 /* A queued job that waits out a retry delay: the seconds left (at least 1),
  * else the usual estimate. */
 static int retry_after_job(srv_ctx *ctx, srv_job *job, srv_state st)
@@ -384,7 +378,7 @@ static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *s
         if (s == CM_ERR_NO_SPACE) { /* may pass: say so, and when to try again */
             srv_resp_problem(r, q, 507, "insufficient_storage",
                              "the upload could not be stored, the server's data directory is full: %s", err.message);
-            srv_resp_header(r, "Retry-After", "%d", RETRY_AFTER_NO_SPACE);
+            srv_resp_header(r, "Retry-After", "%d", SRV_RETRY_AFTER_NO_SPACE);
             return -1;
         }
         srv_resp_problem(r, q, s == CM_ERR_NOMEM ? 503 : 500, s == CM_ERR_NOMEM ? "out_of_memory" : "io",

@@ -24,6 +24,12 @@
 /* "result.obj", "result.glb", "result.gltf" */
 #define SRV_BLOB_RESULT_PREFIX "result."
 
+/* Retry-After of a 507 (a full disk, while spooling or storing an upload):
+ * space comes back when finished jobs expire (the janitor looks every
+ * quarter TTL, at most every 60 s) or an operator frees some, neither of
+ * which can be predicted; half a minute. */
+#define SRV_RETRY_AFTER_NO_SPACE 30
+
 typedef struct srv_ctx {
     srv_config cfg;
     srv_log *log;
