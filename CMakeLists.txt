@@ -26,12 +26,46 @@ find_path(JANSSON_INCLUDE_DIR jansson.h REQUIRED)
 find_library(JANSSON_LIBRARY jansson REQUIRED)
 find_package(Threads REQUIRED)
 
-# core: the numerical pipeline and mesh I/O. Every core/*.c belongs to it.
-file(GLOB CM_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/*.c ${CMAKE_SOURCE_DIR}/core/*.cc)
-add_library(circlemap_core STATIC ${CM_CORE_SOURCES})
-target_include_directories(circlemap_core PUBLIC ${CMAKE_SOURCE_DIR}/core)
-target_include_directories(circlemap_core PRIVATE ${CHOLMOD_INCLUDE_DIR})
+# core: the numerical pipeline and mesh I/O, one static library built from
+# one object library per folder. core/include/ is the library's only public
+# include path; each folder sees its own headers and those of the folders it
+# names in USES (the include graph is acyclic: base <- mesh <- io, solve <-
+# disk <- atlas), so that a layer cannot reach into one above it.
+set(CM_CORE_MODULES base mesh io solve disk atlas)
+set(CM_CORE_INTERNAL_DIRS)
+foreach(m ${CM_CORE_MODULES})
+  list(APPEND CM_CORE_INTERNAL_DIRS ${CMAKE_SOURCE_DIR}/core/${m})
+endforeach()
+set(CM_CORE_OBJECTS)
+function(cm_core_module name)
+  cmake_parse_arguments(M "" "" "USES" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/core/${name}/*.c ${CMAKE_SOURCE_DIR}/core/${name}/*.cc)
+  if(NOT srcs)
+    return()
+  endif()
+  add_library(cm_${name} OBJECT ${srcs})
+  set(dirs ${CMAKE_SOURCE_DIR}/core/include ${CMAKE_SOURCE_DIR}/core/${name})
+  foreach(u ${M_USES})
+    list(APPEND dirs ${CMAKE_SOURCE_DIR}/core/${u})
+  endforeach()
+  target_include_directories(cm_${name} PRIVATE ${dirs} ${CHOLMOD_INCLUDE_DIR})
+  set(CM_CORE_OBJECTS ${CM_CORE_OBJECTS} $<TARGET_OBJECTS:cm_${name}> PARENT_SCOPE)
+endfunction()
+cm_core_module(base)
+cm_core_module(mesh USES base)
+cm_core_module(io USES base mesh)
+cm_core_module(solve USES base mesh)
+cm_core_module(disk USES base mesh solve)
+cm_core_module(atlas USES base mesh solve disk)
+add_library(circlemap_core STATIC ${CM_CORE_OBJECTS})
+target_include_directories(circlemap_core PUBLIC ${CMAKE_SOURCE_DIR}/core/include)
 target_link_libraries(circlemap_core PUBLIC ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} m Threads::Threads)
+
+# progs: process set-up for the programs' main() (the re-exec for OpenBLAS's
+# kernels and huge pages, BLAS and OpenMP threads), not part of the library.
+add_library(circlemap_progs STATIC progs/runtime_env.c progs/blas_select.c)
+target_include_directories(circlemap_progs PUBLIC ${CMAKE_SOURCE_DIR}/progs)
+target_link_libraries(circlemap_progs PUBLIC ${CMAKE_DL_LIBS})
 
 # api: JSON documents (jansson), bytes in and bytes out.
 file(GLOB CM_API_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/api/*.c)
@@ -42,7 +76,7 @@ if(CM_API_SOURCES)
 endif()
 
 add_executable(circlemap cli/main.c)
-target_link_libraries(circlemap PRIVATE circlemap_api circlemap_core)
+target_link_libraries(circlemap PRIVATE circlemap_api circlemap_core circlemap_progs)
 
 # circlemapd: the HTTP job service (libmicrohttpd), every server/*.c.
 find_path(MHD_INCLUDE_DIR microhttpd.h)
@@ -51,27 +85,29 @@ file(GLOB CM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.c)
 if(CM_SERVER_SOURCES AND MHD_LIBRARY)
   add_executable(circlemapd ${CM_SERVER_SOURCES})
   target_include_directories(circlemapd PRIVATE ${CMAKE_SOURCE_DIR}/server ${MHD_INCLUDE_DIR})
-  target_link_libraries(circlemapd PRIVATE circlemap_api circlemap_core ${MHD_LIBRARY} Threads::Threads)
+  target_link_libraries(circlemapd PRIVATE circlemap_api circlemap_core circlemap_progs ${MHD_LIBRARY} Threads::Threads)
 endif()
 
 add_executable(make_sample tools/make_sample.c)
 target_link_libraries(make_sample PRIVATE m)
 
 add_executable(circlemap_bench bench/bench.c)
-target_link_libraries(circlemap_bench PRIVATE circlemap_api circlemap_core)
+target_link_libraries(circlemap_bench PRIVATE circlemap_api circlemap_core circlemap_progs)
 
 enable_testing()
 set(CM_SHARED_MESHES "${CMAKE_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "shared mesh set")
 set(CM_SHARED_REFERENCE "${CMAKE_SOURCE_DIR}/../shared/data/reference" CACHE PATH "reference values")
 
-# One ctest entry per unit test file: tests/unit/test_<module>.c tests core/<module>.c.
-# A test that needs ../shared exits 77 when it is absent, which ctest reports as skipped.
-file(GLOB CM_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/unit/test_*.c)
+# One ctest entry per unit test file: tests/unit/FOLDER/test_<name>.c tests
+# core/FOLDER/<name>.c (or api/, server/, progs/). Unit tests see the core's
+# internal headers too. A test that needs ../shared exits 77 when it is
+# absent, which ctest reports as skipped.
+file(GLOB CM_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/unit/*/test_*.c)
 foreach(src ${CM_UNIT_TESTS})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src} ${CMAKE_SOURCE_DIR}/tests/unit/testlib.c)
-  target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/core ${CMAKE_SOURCE_DIR}/tests/unit ${CHOLMOD_INCLUDE_DIR})
-  target_link_libraries(${name} PRIVATE circlemap_api circlemap_core)
+  target_include_directories(${name} PRIVATE ${CM_CORE_INTERNAL_DIRS} ${CMAKE_SOURCE_DIR}/tests/unit ${CHOLMOD_INCLUDE_DIR})
+  target_link_libraries(${name} PRIVATE circlemap_api circlemap_core circlemap_progs)
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77
     ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_SHARED_REFERENCE=${CM_SHARED_REFERENCE};CM_CLI=$<TARGET_FILE:circlemap>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
@@ -97,13 +133,18 @@ endforeach()
 
 if(CM_FUZZ)
   # Instrument the library too, so that the fuzzers see coverage inside it.
-  target_compile_options(circlemap_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+  foreach(m ${CM_CORE_MODULES})
+    if(TARGET cm_${m})
+      target_compile_options(cm_${m} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+    endif()
+  endforeach()
   file(GLOB CM_FUZZERS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_*.c)
   foreach(src ${CM_FUZZERS})
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_include_directories(${name} PRIVATE ${CM_CORE_INTERNAL_DIRS})
     target_link_libraries(${name} PRIVATE circlemap_api circlemap_core)
     if(name STREQUAL "fuzz_http_request")
       # the daemon's handlers behind the HTTP library: every server/*.c but

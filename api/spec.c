@@ -25,7 +25,7 @@
  * rescanning the valid prefix, since jansson reports only a position).
  */
 #include "spec.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -33,12 +33,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* Same tolerance as core/boundary.c for the sums (radians). */
+/* Same tolerance as core/disk/boundary.c for the sums (radians). */
 #define SPEC_SUM_TOL 1e-9
 #define SPEC_MAX_INDEX 2147483647LL /* vertex and glTF indices are int32 */
 #define SPEC_PATH_MAX 256           /* longer paths stop at an ancestor */
 #define SPEC_KEY_MAX 64             /* longer member names stop the path too */
-/* The margins core/angles.c accepts (it refuses others with
+/* The margins core/solve/angles.c accepts (it refuses others with
  * CM_ERR_BAD_OPTION when the job runs; here the client hears at submit). */
 #define SPEC_ANGLE_MARGIN_MAX (M_PI / 6)
 #define SPEC_THETA_MARGIN_MAX (M_PI / 2)

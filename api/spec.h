@@ -39,9 +39,9 @@ typedef struct cm_spec {
  * ": " ("$.corners[2].turning: expected a number, got a string"); err->index
  * is the position in "corners"/"kappa" for errors inside one, else -1.
  * Checked here besides types: polygon turning angles sum to 360 degrees,
- * curvatures to 2 pi (1e-9 rad, as core/boundary.c), a rectangle has 0 or
+ * curvatures to 2 pi (1e-9 rad, as core/disk/boundary.c), a rectangle has 0 or
  * 4 corners, a vertex index is named once, the margins are in the ranges
- * core/angles.c accepts. Caller frees with cm_spec_free. */
+ * core/solve/angles.c accepts. Caller frees with cm_spec_free. */
 cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *err);
 void cm_spec_free(cm_spec *s); /* accepts NULL */
 

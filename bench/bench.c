@@ -392,7 +392,7 @@ static int is_dir(const char *p)
 
 int main(int argc, char **argv)
 {
-    cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
+    cm_runtime_reexec(argv); /* may re-exec; see progs/runtime_env.h */
     cm_openmp_serialize();
     bench_config cfg = {CM_BOUNDARY_NATURAL, "natural", NULL};
     const char *dir = NULL, *markdown = NULL;

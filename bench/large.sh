@@ -15,7 +15,7 @@
 #        INSPIRED=0 leaves out inspired_mesh x256, PATCH=0 the 1M patch)
 # Environment: BUILD (default build), SHARED (default ../shared),
 #   OPENBLAS_NUM_THREADS (default 1, the programs' own default: a second
-#   BLAS thread was slower on this 2-core machine, see core/blas_select.c).
+#   BLAS thread was slower on this 2-core machine, see progs/blas_select.c).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="${BUILD:-$ROOT/build}"

@@ -4,7 +4,7 @@
  * All the work is the library's; this file parses arguments, picks the
  * formats, reports progress and maps statuses to documented exit codes.
  *
- * glTF goes through core/gltf.h, the same wrapper the daemon uses
+ * glTF goes through core/include/circlemap_gltf.h, the same wrapper the daemon uses
  * (server/upload.c, server/worker.c), with the same defaults: glTF input
  * is welded by position unless --no-weld (its vertices are split along
  * normal and UV seams), OBJ only with --weld; a file with several triangle
@@ -20,9 +20,9 @@
 #include "blas_select.h"
 #include "runtime_env.h"
 #include "circlemap.h"
-#include "gltf.h"
-#include "error.h"
-#include "memory_model.h"
+#include "circlemap_gltf.h"
+#include "circlemap_error.h"
+#include "circlemap_memory.h"
 #include "stats_json.h"
 #include <errno.h>
 #include <signal.h>
@@ -111,7 +111,7 @@ static const char usage_text[] =
     "  --preview FILE     write an SVG of the UV layout coloured by distortion\n"
     "  --normalize        scale UVs into the unit square, keeping the aspect ratio\n"
     "  --dry-run          read the mesh and print the memory estimate on stdout\n"
-    "                     (core/memory_model.h; OUT may be left out), map nothing\n"
+    "                     (core/include/circlemap_memory.h; OUT may be left out), map nothing\n"
     "  -q, --quiet        no progress and no summary on stderr\n"
     "  -h, --help         this text;  --version  the version\n"
     "\n"
@@ -535,7 +535,7 @@ static void print_estimate(const cm_mesh *mesh, const cm_options *opts, size_t f
 
 int main(int argc, char **argv)
 {
-    cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
+    cm_runtime_reexec(argv); /* may re-exec; see progs/runtime_env.h */
     cm_openmp_serialize();
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;

@@ -14,7 +14,7 @@
 #   libopenblas0-pthread               a fast BLAS under CHOLMOD's supernodal factorisation
 #   libjansson-dev                     JSON (stats files, the API documents)
 #   libmicrohttpd-dev                  the HTTP daemon (server/)
-#   libtinygltf-dev nlohmann-json3-dev  glTF input (core/gltf.cc; tinygltf needs nlohmann json)
+#   libtinygltf-dev nlohmann-json3-dev  glTF input (core/io/gltf.cc; tinygltf needs nlohmann json)
 #   python3                            shared/tools scripts (mesh checks, subdivision)
 #   python3-yaml                       reading deploy/k8s/*.yaml in test_deploy_files
 #   curl                               the daemon's integration tests

@@ -1,7 +1,7 @@
 /* auth.c - bearer tokens from a file (see auth.h). Only fingerprints are
  * kept in memory after loading. */
 #include "auth.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "sha256.h"
 #include "util.h"
 #include <errno.h>

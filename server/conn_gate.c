@@ -10,7 +10,7 @@
  */
 #define _GNU_SOURCE /* accept4, O_TMPFILE, mkostemp */
 #include "conn_gate.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "problem.h"
 #include "util.h"
 #include <errno.h>

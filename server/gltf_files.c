@@ -3,7 +3,7 @@
  * their order (JSON_PRESERVE_ORDER) and its numbers their values (reals
  * are written back with 17 significant digits). */
 #include "gltf_files.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include <jansson.h>
 #include <stdlib.h>
 #include <string.h>

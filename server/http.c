@@ -39,7 +39,7 @@
 #include "server.h"
 #include "conn_gate.h"
 #include "conn_watch.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "problem.h"
 #include "router.h"
 #include "routes.h"

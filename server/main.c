@@ -30,7 +30,7 @@
 #include "runtime_env.h"
 #include "server.h"
 #include "memory_budget.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "problem.h"
 #include <errno.h>
 #include <signal.h>
@@ -190,7 +190,7 @@ static void release_queued(void *user, srv_job *job)
 
 int main(int argc, char **argv)
 {
-    cm_runtime_reexec(argv); /* may re-exec; see core/runtime_env.h */
+    cm_runtime_reexec(argv); /* may re-exec; see progs/runtime_env.h */
     cm_openmp_serialize();
     /* OpenBLAS and libgomp read their thread counts in constructors that
      * run when the libraries are loaded, before main: a setenv here would

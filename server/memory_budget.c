@@ -7,7 +7,7 @@
  * is reached first. Why not memory.high: it throttles, it does not kill;
  * only memory.max (v1 memory.limit_in_bytes) makes the kernel kill. */
 #include "memory_budget.h"
-#include "memory_model.h"
+#include "circlemap_memory.h"
 #include "server.h"
 #include "problem.h"
 #include "spec.h"

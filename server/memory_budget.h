@@ -5,7 +5,7 @@
  * (queue.c admits a job only while the running ones leave room for it, and
  * always when nothing runs); a job that alone needs more than the whole
  * budget is refused at submission with 422 too_large. The estimate is
- * core/memory_model.h's peak of the pipeline plus what the worker holds
+ * core/include/circlemap_memory.h's peak of the pipeline plus what the worker holds
  * beside it (srv_job_memory_estimate below); the daemon's own footprint
  * (code, libraries, connections, uploads being received and checked) is
  * not in any estimate: it is the reserve the default leaves out.
@@ -58,7 +58,7 @@ int64_t srv_memory_default_budget(const char *cgroup_root, const char *self_cgro
                                   const char *meminfo, char *how, size_t how_len);
 
 /* The bytes one job adds to the daemon while it runs: the pipeline's peak
- * for its triangles and spec (core/memory_model.h; the vertex count is
+ * for its triangles and spec (core/include/circlemap_memory.h; the vertex count is
  * not stored with a job, and the model does not need it) plus the upload
  * as the worker reads it (a glTF document stays in memory through the
  * run) and the result buffers written afterwards. Only the job's fields

@@ -1,7 +1,7 @@
 /* spool.c - upload bodies on disk and the in-flight cap (see spool.h). */
 #define _GNU_SOURCE /* accept4, O_TMPFILE, mkostemp */
 #include "spool.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "util.h"
 #include <errno.h>
 #include <fcntl.h>

@@ -25,7 +25,7 @@
  * Reads need no space, so finished results are served on a full disk.
  */
 #include "store.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "util.h"
 #include <dirent.h>
 #include <errno.h>

@@ -1,7 +1,7 @@
 /* upload.c - formats, parsing and the submission check of an uploaded mesh
  * (see upload.h). */
 #include "upload.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "util.h"
 #include <string.h>
 

@@ -14,7 +14,7 @@
 #ifndef SRV_UPLOAD_H
 #define SRV_UPLOAD_H
 #include "circlemap.h"
-#include "gltf.h"
+#include "circlemap_gltf.h"
 #include "spec.h"
 
 typedef enum srv_format { SRV_FMT_UNKNOWN = 0, SRV_FMT_OBJ, SRV_FMT_GLB, SRV_FMT_GLTF } srv_format;

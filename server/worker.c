@@ -50,7 +50,7 @@
  */
 #include "server.h"
 #include "memory_budget.h"
-#include "error.h"
+#include "circlemap_error.h"
 #include "problem.h"
 #include "stats_json.h"
 #include "upload.h"

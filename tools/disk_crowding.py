@@ -7,7 +7,7 @@ function of the surface with Dirichlet boundary; on the mesh: A phi = -2 pi e_c
 with the cotan Laplacian A (phi = 0 on the boundary), solved by conjugate
 gradients. A face's size in the disk is about |f| |grad phi| h (h = sqrt of
 its 3D area). Where that falls below ~2e-14 (the collapse bound of
-core/distortion.h for a face at the unit circle) no double-precision map
+core/disk/distortion.h for a face at the unit circle) no double-precision map
 can resolve the face, whatever the method. The estimate has its own floor:
 phi is accurate to ~1e-15 absolute, so sizes near it are noise, and faces
 with all three vertices on the boundary read 0.

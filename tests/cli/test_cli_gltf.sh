@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # test_cli_gltf.sh - the CLI reads and writes glTF 2.0 (.glb, .gltf).
 #
-# `circlemap IN OUT` takes glTF through core/gltf.h, the wrapper the daemon
+# `circlemap IN OUT` takes glTF through core/include/circlemap_gltf.h, the wrapper the daemon
 # uses, and must behave as the daemon does: weld by position unless
 # --no-weld, refuse a file with several triangle primitives unless
 # --mesh/--primitive picks one (the error lists them), and write the input

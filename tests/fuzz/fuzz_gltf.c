@@ -1,4 +1,4 @@
-/* fuzz_gltf.c - libFuzzer harness for core/gltf.cc (cm_gltf_read and
+/* fuzz_gltf.c - libFuzzer harness for core/io/gltf.cc (cm_gltf_read and
  * cm_gltf_write). Any input must give a status, never a crash, hang or
  * leak. When a mesh is read, it is written back (GLB and .gltf, once with an
  * ear split of its first triangle) with fake UVs, and each output must read
@@ -8,7 +8,7 @@
  * as a .gltf with its buffer apart (cm_gltf_write_ex, buffer_uri and an
  * image prefix), read back through a resolver that returns that buffer.
  * Seeds: tests/fuzz/corpus/gltf/. */
-#include "gltf.h"
+#include "circlemap_gltf.h"
 #include "mesh.h"
 #include "result.h"
 #include <stdint.h>

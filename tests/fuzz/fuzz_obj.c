@@ -4,7 +4,7 @@
  * paths are covered; a mesh that reads is then checked as a disk.
  * Build with -DCM_FUZZ=ON (clang), or by hand:
  *   clang -g -O1 -fsanitize=fuzzer,address,undefined -D_DEFAULT_SOURCE -Icore \
- *     tests/fuzz/fuzz_obj.c core/obj.c core/mesh.c core/topology.c core/error.c core/tri.c -lm
+ *     tests/fuzz/fuzz_obj.c core/io/obj.c core/mesh/mesh.c core/mesh/topology.c core/base/error.c core/mesh/tri.c -lm
  * and run it on a copy of tests/fuzz/corpus/obj. */
 #include <stddef.h>
 #include <stdint.h>

@@ -9,7 +9,7 @@
  *
  * Build (also via CMake with -DCM_FUZZ=ON and clang):
  *   clang -g -O1 -fsanitize=fuzzer,address,undefined -D_DEFAULT_SOURCE -Icore -Iapi \
- *     tests/fuzz/fuzz_spec.c api/spec.c api/problem.c core/error.c -ljansson -o fuzz_spec
+ *     tests/fuzz/fuzz_spec.c api/spec.c api/problem.c core/base/error.c -ljansson -o fuzz_spec
  * Replay the seeds: ./fuzz_spec -runs=1 tests/fuzz/corpus/spec
  */
 #include "spec.h"

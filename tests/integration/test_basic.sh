@@ -14,7 +14,7 @@ slow_sample "$CM_T/s36.obj" 3
 NV=$(vertex_count "$CM_T/s12.obj")
 start_daemon "$CM_T/data" --workers 2
 
-# ---- the re-exec with malloc's huge pages (core/runtime_env.h): where the
+# ---- the re-exec with malloc's huge pages (progs/runtime_env.h): where the
 # kernel has transparent huge pages and the caller did not choose, the
 # running daemon's environment asks glibc for them
 if grep -q '\[\(always\|madvise\)\]' /sys/kernel/mm/transparent_hugepage/enabled 2>/dev/null \

@@ -8,7 +8,7 @@
 # 10.4 MB, 171.6 MB after the 60 jobs (2026-12-25); with them 10.6 -> 18.7.
 # The peak (VmHWM) must have gone well past the limit, or the check would
 # prove nothing; the programs run with glibc.malloc.hugetlb=1 as usual
-# (core/runtime_env.c), which is part of what is measured.
+# (progs/runtime_env.c), which is part of what is measured.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 # Resident memory of a sanitizer build is mostly the sanitizer's (shadow
 # memory, the quarantine of freed blocks): its figures say nothing about the
