@@ -115,9 +115,8 @@ json_t *cm_stats_to_json(const cm_stats *s)
     return root;
 }
 
-char *cm_stats_to_json_text(const cm_stats *st)
+char *cm_json_document_text(json_t *j)
 {
-    json_t *j = cm_stats_to_json(st);
     if (!j) return NULL;
     char *txt = json_dumps(j, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(12));
     json_decref(j);
@@ -127,6 +126,11 @@ char *cm_stats_to_json_text(const cm_stats *st)
     if (out) { memcpy(out, txt, n); out[n] = '\n'; out[n + 1] = 0; }
     free(txt);
     return out;
+}
+
+char *cm_stats_to_json_text(const cm_stats *st)
+{
+    return cm_json_document_text(cm_stats_to_json(st));
 }
 
 json_t *cm_error_to_json(const cm_error *err)

@@ -13,6 +13,11 @@ json_t *cm_stats_to_json(const cm_stats *st);
  * newline); malloc'd, caller frees. NULL on allocation failure. */
 char *cm_stats_to_json_text(const cm_stats *st);
 
+/* j as text (two-space indent, keys in their order, reals with 12
+ * digits, a trailing newline); malloc'd, caller frees; NULL on allocation
+ * failure. Takes j's reference (it is released). */
+char *cm_json_document_text(json_t *j);
+
 /* A JSON error object {"status": name, "message": ..., "index": ..,
  * "line": ..} for err. Caller owns the reference. */
 json_t *cm_error_to_json(const cm_error *err);

@@ -24,7 +24,10 @@
 #include "circlemap_error.h"
 #include "circlemap_memory.h"
 #include "stats_json.h"
+#include "atlas_json.h"
+#include "circlemap_atlas.h"
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -65,7 +68,19 @@ static const char usage_text[] =
     "URIs are rewritten to reach the same files from OUT's folder.\n"
     "\n"
     "options:\n"
+    "  --charts MODE      auto (default): a disk whose natural map meets the bounds\n"
+    "                     is one chart as before; any other mesh (closed, holed,\n"
+    "                     several parts, non-manifold) is cut into disk charts\n"
+    "                     that each meet them, packed into [0,1]^2 | single: one\n"
+    "                     disk only, refused otherwise (exit 3)\n"
+    "  --max-qc Q         charts: bound on each chart's QC 99th percentile (1.3)\n"
+    "  --max-qc-mean Q    charts: bound on each chart's QC mean (1.05)\n"
+    "  --min-area A       charts: bound on the 1st percentile of log2 of a face's\n"
+    "                     UV area share over its 3D area share (-2)\n"
+    "  --resolution N     charts: texels per side of the atlas (1024)\n"
+    "  --padding P        charts: texels between charts and from the border (2)\n"
     "  --boundary KIND    natural (default) | curvature | polygon | rectangle | disk\n"
+    "                     (all but natural: one disk, one chart)\n"
     "  --corners LIST     ';'-separated corners VERTEX:VALUE, VERTEX a 0-based index\n"
     "                     or a 3D point x,y,z (nearest boundary vertex):\n"
     "                       polygon:   turning angles in degrees, summing to 360\n"
@@ -117,7 +132,8 @@ static const char usage_text[] =
     "\n"
     "exit codes: 0 ok, 1 usage (also: glTF output asked for an OBJ input),\n"
     "2 input unreadable (also a buffer file beside a .gltf), 3 invalid mesh\n"
-    "(malformed file, not a disk, a glTF extension that cannot be read, a buffer\n"
+    "(malformed file, not a disk with --charts single, a glTF extension that cannot\n"
+    "be read, a buffer\n"
     "URI refused), 4 invalid or infeasible options (boundary,\n"
     "corners, centre, glTF primitive), 5 solver failure, 6 output not written,\n"
     "7 interrupted.\n";
@@ -533,12 +549,58 @@ static void print_estimate(const cm_mesh *mesh, const cm_options *opts, size_t f
            (double)(job + CM_MEMORY_PROCESS_BASE) / (1024.0 * 1024.0), (long long)job);
 }
 
+/* A multi-chart atlas: OBJ with a vt per chart corner, the atlas
+ * statistics document, a summary line. glTF output and the SVG preview of
+ * several charts are not written yet (exit 6 with a message). */
+static int write_atlas(const cm_mesh *mesh, const cm_atlas *atlas, const char *in, const char *outp,
+                       mesh_format out_format, const char *preview_path, const char *stats_path, int quiet)
+{
+    const cm_atlas_stats *st = cm_atlas_statistics(atlas);
+    cm_error err;
+    if (out_format != FMT_OBJ || preview_path) {
+        fprintf(stderr, "circlemap: %s: %d charts: %s of a multi-chart atlas is not written by this "
+                "version (OBJ output is; --charts single keeps one disk)\n", in, st->charts,
+                out_format != FMT_OBJ ? "glTF output" : "the SVG preview");
+        return EXIT_OUTPUT;
+    }
+    char *buf = NULL;
+    size_t len = 0;
+    errno = 0;
+    cm_status s = cm_atlas_obj_write(mesh, atlas, &buf, &len, &err);
+    if (s != CM_OK || !write_file(outp, buf, len)) {
+        fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
+        free(buf);
+        return EXIT_OUTPUT;
+    }
+    free(buf);
+    if (stats_path) {
+        char *txt = cm_atlas_stats_to_json_text(atlas);
+        if (!txt || !write_file(stats_path, txt, strlen(txt))) {
+            fprintf(stderr, "circlemap: cannot write %s\n", stats_path);
+            free(txt);
+            return EXIT_OUTPUT;
+        }
+        free(txt);
+    }
+    if (!quiet)
+        fprintf(stderr,
+                "circlemap: %lld triangles in %d pieces, %d charts; QC mean %.4f p99 %.4f; "
+                "log2 area p1 %.3f; seam ratio %.3f; flipped %lld; overlapping pairs %lld; "
+                "packing %.3f; %.2f s\n",
+                (long long)st->triangles, st->pieces, st->charts, st->qc_mean, st->qc_p99, st->area_p1,
+                st->seam_ratio, (long long)st->flipped_faces, (long long)st->overlapping_pairs,
+                st->pack_efficiency, st->time_total);
+    return EXIT_OK;
+}
+
 int main(int argc, char **argv)
 {
     cm_runtime_reexec(argv); /* may re-exec; see progs/runtime_env.h */
     cm_openmp_serialize();
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;
+    cm_atlas_options ao;
+    memset(&ao, 0, sizeof ao);
     cm_options opts;
     memset(&opts, 0, sizeof opts);
     cm_gltf_options go;
@@ -579,6 +641,34 @@ int main(int argc, char **argv)
             if (!strcmp(k, "spread")) opts.crowding = CM_CROWDING_SPREAD;
             else if (!strcmp(k, "refuse")) opts.crowding = CM_CROWDING_REFUSE;
             else { fprintf(stderr, "circlemap: unknown crowding '%s' (spread or refuse)\n", k); return EXIT_USAGE; }
+        }
+        else if (!strcmp(a, "--charts") && has_next) {
+            const char *k = argv[++i];
+            if (!strcmp(k, "auto")) ao.charts = CM_CHARTS_AUTO;
+            else if (!strcmp(k, "single")) ao.charts = CM_CHARTS_SINGLE;
+            else { fprintf(stderr, "circlemap: unknown charts mode '%s' (auto or single)\n", k); return EXIT_USAGE; }
+        } else if ((!strcmp(a, "--max-qc") || !strcmp(a, "--max-qc-mean") || !strcmp(a, "--min-area") ||
+                    !strcmp(a, "--padding")) && has_next) {
+            char *end = NULL;
+            const char *v = argv[++i];
+            double x = strtod(v, &end);
+            int bad = end == v || *end || !isfinite(x);
+            if (!strcmp(a, "--max-qc")) { bad |= x < 1; ao.max_qc_p99 = x; }
+            else if (!strcmp(a, "--max-qc-mean")) { bad |= x < 1; ao.max_qc_mean = x; }
+            else if (!strcmp(a, "--min-area")) { bad |= x >= 0; ao.min_area_log2 = x; }
+            else { bad |= x <= 0 || x > 1e6; ao.padding = x; }
+            if (bad) {
+                fprintf(stderr, "circlemap: %s: '%s' is not a valid value (QC bounds >= 1, --min-area < 0, "
+                        "--padding > 0)\n", a, v);
+                return EXIT_USAGE;
+            }
+        } else if (!strcmp(a, "--resolution") && has_next) {
+            int r = 0;
+            if (!parse_index(argv[++i], &r) || r < 16 || r > 65536) {
+                fprintf(stderr, "circlemap: --resolution: '%s' is not an integer in [16, 65536]\n", argv[i]);
+                return EXIT_USAGE;
+            }
+            ao.resolution = (int)r;
         }
         else if (!strcmp(a, "--angle-margin") && has_next) opts.angle_margin = atof(argv[++i]);
         else if (!strcmp(a, "--theta-margin") && has_next) opts.theta_margin = atof(argv[++i]);
@@ -647,6 +737,7 @@ int main(int argc, char **argv)
     cm_mesh *mesh = NULL;
     cm_gltf *doc = NULL;
     cm_result *res = NULL;
+    cm_atlas *atlas = NULL;
     int code = EXIT_OK;
     cm_status s;
     char *bytes = NULL;
@@ -697,7 +788,8 @@ int main(int argc, char **argv)
         print_estimate(mesh, &opts, nbytes, in_format != FMT_OBJ);
         goto done;
     }
-    s = cm_parameterize(mesh, &opts, &res, &err);
+    ao.map = opts;
+    s = cm_atlas_build(mesh, &ao, &atlas, &err);
     if (ps.bar) fputs("\r\033[K", stderr);
     if (s != CM_OK) {
         fprintf(stderr, "circlemap: %s: %s: %s\n", in, cm_status_name(s), err.message);
@@ -707,6 +799,11 @@ int main(int argc, char **argv)
     char *buf = NULL;
     size_t len = 0;
     errno = 0;
+    if (!cm_atlas_single(atlas)) {
+        code = write_atlas(mesh, atlas, in, outp, out_format, preview_path, stats_path, quiet);
+        goto done;
+    }
+    res = (cm_result *)cm_atlas_single(atlas);
     s = out_format == FMT_OBJ ? cm_obj_write(mesh, res, &buf, &len, &err)
                               : write_gltf(doc, mesh, res, in, outp, out_format == FMT_GLB, embed, &buf, &len, &err);
     if (s != CM_OK || !write_file(outp, buf, len)) {
@@ -769,7 +866,7 @@ int main(int argc, char **argv)
                 "output keeps the doubles\n",
                 outp, (long long)st->float32_invalid_faces, (long long)st->tiny_faces);
 done:
-    cm_result_free(res);
+    cm_atlas_free(atlas); /* owns res */
     cm_gltf_free(doc);
     cm_mesh_free(mesh);
     free(corners);

@@ -14,70 +14,26 @@
 #include "mesh.h"
 #include "result.h"
 #include "circlemap_error.h"
-#include "fmt_double.h"
+#include "text_buf.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-/* A growing output buffer; capacity doubles so appending is amortised O(1). */
-typedef struct outbuf {
-    char *p;
-    size_t len, cap;
-} outbuf;
-
-/* Make room for at least `need` more bytes (plus the NUL). 0 or -1. */
-static int ob_reserve(outbuf *b, size_t need)
-{
-    if (b->len + need + 1 <= b->cap) return 0;
-    size_t cap = b->cap ? b->cap : 4096;
-    while (cap < b->len + need + 1) cap *= 2;
-    char *p = realloc(b->p, cap);
-    if (!p) return -1;
-    b->p = p;
-    b->cap = cap;
-    return 0;
-}
 
 /* The longest line written: "f " and three corners "a/a/n " of up to
  * 11 characters each, or "v " and three %.17g numbers (at most 24
  * characters each, e.g. -1.2345678901234567e-308). */
 #define LINE_MAX_BYTES 160
 
-/* Append the decimal form of a non-negative int (faces are most of the
- * lines; this is several times faster than snprintf). Room is reserved. */
-static void ob_uint(outbuf *b, int64_t v)
-{
-    char tmp[24];
-    int n = 0;
-    do { tmp[n++] = (char)('0' + v % 10); v /= 10; } while (v > 0);
-    while (n > 0) b->p[b->len++] = tmp[--n];
-}
-
 /* One face corner: " a/a" or " a/a/n" (1-based). */
-/* "key x y ...\n" with every number as "%.17g" (fmt_double.h: the same
- * bytes, several times faster); the caller reserved LINE_MAX_BYTES. */
-static void ob_line(outbuf *b, const char *key, const double *x, int n)
-{
-    size_t k = strlen(key);
-    memcpy(b->p + b->len, key, k);
-    b->len += k;
-    for (int i = 0; i < n; i++) {
-        b->p[b->len++] = ' ';
-        b->len += (size_t)cm_format_g17(b->p + b->len, x[i]);
-    }
-    b->p[b->len++] = '\n';
-    b->p[b->len] = 0;
-}
-
-static void ob_corner(outbuf *b, int32_t v, int32_t n)
+static void ob_corner(cm_text_buf *b, int32_t v, int32_t n)
 {
     b->p[b->len++] = ' ';
-    ob_uint(b, (int64_t)v + 1);
+    cm_text_uint(b, (int64_t)v + 1);
     b->p[b->len++] = '/';
-    ob_uint(b, (int64_t)v + 1);
+    cm_text_uint(b, (int64_t)v + 1);
     if (n >= 0) {
         b->p[b->len++] = '/';
-        ob_uint(b, (int64_t)n + 1);
+        cm_text_uint(b, (int64_t)n + 1);
     }
 }
 
@@ -134,10 +90,10 @@ cm_status cm_obj_write(const cm_mesh *mesh, const cm_result *result,
                                "cm_obj_write: output triangle %d has source %d out of range",
                                o, r->tri_src[o]);
 
-    outbuf b = {NULL, 0, 0};
+    cm_text_buf b = {NULL, 0, 0};
     /* A size estimate saves most of the doubling copies. */
     size_t est = 64 + (size_t)r->nv * 110 + (size_t)m->nvn * 60 + (size_t)r->nf * 50;
-    if (ob_reserve(&b, est) != 0) goto nomem;
+    if (cm_text_reserve(&b, est) != 0) goto nomem;
     b.len += (size_t)snprintf(b.p + b.len, b.cap - b.len, "# circlemap %s\n", CM_VERSION);
 
     for (int32_t v = 0; v < r->nv; v++) {
@@ -151,19 +107,19 @@ cm_status cm_obj_write(const cm_mesh *mesh, const cm_result *result,
             const double *c = m->pos + 3 * (size_t)r->split_parents[2 * k + 1];
             x = 0.5 * (a[0] + c[0]), y = 0.5 * (a[1] + c[1]), z = 0.5 * (a[2] + c[2]);
         }
-        if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
+        if (cm_text_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
         double xyz[3] = {x, y, z};
-        ob_line(&b, "v", xyz, 3);
+        cm_text_line(&b, "v", xyz, 3);
     }
     for (int32_t v = 0; v < r->nv; v++) {
-        if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
-        ob_line(&b, "vt", r->uv + 2 * (size_t)v, 2);
+        if (cm_text_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
+        cm_text_line(&b, "vt", r->uv + 2 * (size_t)v, 2);
     }
     if (m->normals) {
         for (int32_t i = 0; i < m->nvn; i++) {
             const double *n = m->normals + 3 * (size_t)i;
-            if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
-            ob_line(&b, "vn", n, 3);
+            if (cm_text_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
+            cm_text_line(&b, "vn", n, 3);
         }
     }
     for (int32_t o = 0; o < r->nf; o++) {
@@ -171,7 +127,7 @@ cm_status cm_obj_write(const cm_mesh *mesh, const cm_result *result,
         int32_t n[3] = {-1, -1, -1};
         if (normals)
             for (int j = 0; j < 3; j++) n[j] = corner_normal(m, r, r->tri_src[o], t[j]);
-        if (ob_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
+        if (cm_text_reserve(&b, LINE_MAX_BYTES) != 0) goto nomem;
         /* A face either has a normal on every corner or on none: mixed
          * corner forms in one face are refused by many readers. */
         int with_n = n[0] >= 0 && n[1] >= 0 && n[2] >= 0;

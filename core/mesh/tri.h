@@ -35,6 +35,15 @@ static inline double cm_dist3(const double *a, const double *b)
     return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
+/* Area of the 3D triangle a b c. */
+static inline double cm_triangle_area3(const double *a, const double *b, const double *c)
+{
+    double u[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
+    double w[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
+    double x = u[1] * w[2] - u[2] * w[1], y = u[2] * w[0] - u[0] * w[2], z = u[0] * w[1] - u[1] * w[0];
+    return 0.5 * sqrt(x * x + y * y + z * z);
+}
+
 static inline int32_t cm_next(int32_t h) { return (h % 3 == 2) ? h - 2 : h + 1; }
 static inline int32_t cm_prev(int32_t h) { return (h % 3 == 0) ? h + 2 : h - 1; }
 

@@ -13,6 +13,9 @@
 # A valid mesh written the same way must map (exit 0), so that the failures
 # are known to come from the defect and not from the harness.
 # With $CM_SHARED_MESHES, real meshes that are not disks are checked too.
+# The runs use --charts single, the one-disk pipeline whose refusals these
+# are; the default (--charts auto) maps the valid non-disk meshes among
+# them as atlases, which test_cli_charts.sh checks.
 #
 # Run by ctest (which sets CM_CLI); by hand:
 #   CM_CLI=build/circlemap bash tests/cli/test_bad_inputs.sh
@@ -54,7 +57,7 @@ expect_invalid() {
     local -a problems=()
     local out="$TMP/out-$name.obj"
     rm -f "$out"
-    run_cli "$file" "$out"
+    run_cli "$file" "$out" --charts single
     if [[ $rc -ge 128 ]]; then
         problems+=("killed by signal $((rc - 128)) (exit $rc)")
     elif [[ $rc -ne 3 ]]; then

@@ -70,7 +70,9 @@ bad() {
 # run [ARGS...]: run the CLI; sets rc, err_text (stdout goes to $TMP/stdout).
 run() {
     rc=0
-    "$CLI" "$@" >"$TMP/stdout" 2>"$TMP/stderr" </dev/null || rc=$?
+    # --charts single: these are the one-disk glTF writer's checks (a disk
+    # whose natural map misses the atlas bounds would otherwise be charts)
+    "$CLI" "$@" --charts single >"$TMP/stdout" 2>"$TMP/stderr" </dev/null || rc=$?
     err_text="$(cat "$TMP/stderr")"
 }
 what() { printf 'exit %s; stderr: %s' "$rc" "$(head -c 600 <<<"${err_text:-<empty>}")"; }

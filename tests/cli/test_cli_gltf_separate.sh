@@ -82,7 +82,7 @@ elif cmd == "same-file":  # an image uri of OUT reaches the same file as IN's
 PY
 gq() { python3 "$TMP/gq.py" "$@" 2>&1; }
 # run ARGS...: the CLI; rc, $TMP/err
-run() { "$CLI" "$@" >"$TMP/stdout" 2>"$TMP/err" </dev/null; rc=$?; }
+run() { "$CLI" "$@" --charts single >"$TMP/stdout" 2>"$TMP/err" </dev/null; rc=$?; }
 msg() { head -c 300 "$TMP/err" | tr '\n' ' '; }
 
 # ============================== part 1: the project's files =====================
@@ -131,7 +131,7 @@ check "--embed: exit $rc, no emb.bin" '[[ $rc -eq 0 && ! -e "$TMP/out dir/emb.bi
 check "--embed: the buffer is a data: URI ($(gq buffers "$TMP/out dir/emb.gltf"))" \
     '[[ "$(gq buffers "$TMP/out dir/emb.gltf")" == "1 data: True" ]]'
 check "--embed: the same UVs" '[[ "$(gq uv "$TMP/out dir/emb.gltf")" == "$ref_uv" ]]'
-(cd "$TMP/out dir" && "$CLI" "$IN/tex.gltf" - --format gltf -q >stdout.gltf 2>/dev/null)
+(cd "$TMP/out dir" && "$CLI" "$IN/tex.gltf" - --format gltf -q --charts single >stdout.gltf 2>/dev/null)
 check "OUT '-' embeds: a data: buffer on stdout, no '-.bin'" \
     '[[ "$(gq buffers "$TMP/out dir/stdout.gltf")" == "1 data: True" && ! -e "$TMP/out dir/-.bin" ]]'
 check "--help names --embed" '[[ "$("$CLI" --help)" == *"--embed "*"OUT.bin"* ]]'
@@ -175,7 +175,7 @@ PY
 run "$IN/alias.gltf" "$TMP/out dir/alias.glb" -q
 check "a symbolic link inside the folder is followed (exit $rc: $(msg))" \
     '[[ $rc -eq 0 && "$(gq uv "$TMP/out dir/alias.glb")" == "$ref_uv" ]]'
-"$CLI" - "$TMP/out dir/stdin.glb" -q <"$IN/tex.gltf" 2>"$TMP/err"
+"$CLI" - "$TMP/out dir/stdin.glb" -q --charts single <"$IN/tex.gltf" 2>"$TMP/err"
 rc=$?
 check "stdin input with an external buffer: exit 3, naming it, nothing read ($(msg))" \
     '[[ $rc -eq 3 ]] && grep -qF "my%20mesh.bin" "$TMP/err" && [[ ! -e "$TMP/out dir/stdin.glb" ]]'

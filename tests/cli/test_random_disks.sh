@@ -28,7 +28,7 @@ for c in "${cases[@]}"; do
     python3 "$TOOL" $c > "$TMP/disk.obj"
     for b in natural disk rectangle; do
         rm -f "$TMP/uv.obj" "$TMP/stats.json"
-        "$CLI" "$TMP/disk.obj" "$TMP/uv.obj" --boundary "$b" -q --stats "$TMP/stats.json" 2>"$TMP/err"
+        "$CLI" "$TMP/disk.obj" "$TMP/uv.obj" --boundary "$b" --charts single -q --stats "$TMP/stats.json" 2>"$TMP/err"
         rc=$?
         check "polyomino $c, $b: exit 0 with an output (got $rc: $(head -c 300 "$TMP/err"))" \
             '[[ $rc -eq 0 && -s "$TMP/uv.obj" ]]'
