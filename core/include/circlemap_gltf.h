@@ -9,6 +9,10 @@
  *   cm_gltf_write_ex(doc, mesh, result, &wopts, &buf, &len, &bin, &bin_len, &err)
  *        the same, optionally with the buffer returned apart (a .gltf with a
  *        .bin beside it) and image URIs re-based; free(buf), free(bin)
+ *   cm_gltf_write_atlas(doc, mesh, atlas, &wopts, &buf, &len, &bin, &bin_len,
+ *        &origin, &count, &err)  the document with a multi-chart atlas
+ *        (circlemap_atlas.h): the chosen primitive split along the seams;
+ *        free(buf), free(bin), free(origin)
  *
  * The cm_mesh's vertex i is element i of the primitive's POSITION accessor
  * (so corner and centre indices in a spec refer to it); its triangles come
@@ -156,6 +160,45 @@ typedef struct cm_gltf_write_options {
 cm_status cm_gltf_write_ex(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *result,
                            const cm_gltf_write_options *opts, char **buf, size_t *len, uint8_t **bin,
                            size_t *bin_len, cm_error *err);
+
+typedef struct cm_atlas cm_atlas; /* circlemap_atlas.h */
+
+/* The document with a multi-chart atlas of the mesh (cm_atlas_build on the
+ * mesh cm_gltf_read returned with doc) as TEXCOORD_0 of the chosen
+ * primitive. A seam vertex needs one UV per chart side, so the primitive's
+ * vertices are split: one vertex per distinct (glTF vertex, atlas UV
+ * vertex) pair that a corner uses, where the glTF vertex is the corner's
+ * POSITION element as the primitive indexes it (before welding: vertices
+ * the input kept apart, e.g. along normal seams, stay apart), numbered in
+ * order of first use as the triangles are written (cm_mesh triangle order,
+ * corners 0, 1, 2, or 0, 2, 1 for a triangle cm_atlas_face_reversed marks,
+ * so that every UV triangle is counter-clockwise). Vertices no triangle
+ * uses are dropped. Every attribute of the primitive and of each morph
+ * target (POSITION, NORMAL, TANGENT, COLOR_n, JOINTS_n, WEIGHTS_n,
+ * TEXCOORD_n, custom _NAME) is copied to the new vertices with its
+ * component type, type and normalized flag (sparse accessors applied,
+ * written plain, with exact min/max); the indices become TRIANGLES
+ * (a strip or fan is unrolled, its dropped degenerate triangles stay
+ * dropped), uint16 below 65535 vertices, else uint32. TEXCOORD_0 is the
+ * atlas's UV (float VEC2, as computed, in [0,1]^2) and an existing set moves
+ * up with the material remapped, exactly as cm_gltf_write does; other
+ * primitives, meshes and every other object are kept as cm_gltf_write keeps
+ * them (the primitive's old accessors stay in the document if another
+ * primitive uses them, and unreferenced otherwise).
+ *   opts, buf, len, bin, bin_len  as cm_gltf_write_ex
+ *   vertex_origin, vertex_count  OUT, optional (NULL: not returned): for
+ *        each vertex of the written primitive, the glTF vertex (POSITION
+ *        element of the input primitive) it copies; malloc'd, the caller
+ *        frees it; NULL / 0 on failure
+ * Errors: CM_ERR_BAD_OPTION (a NULL argument; mesh not from this document;
+ * an atlas that is not this mesh's: counts differ, or a corner's UV vertex
+ * belongs to another vertex; a one-chart atlas, cm_atlas_single(atlas) !=
+ * NULL, whose result goes to cm_gltf_write_ex; buffer_uri without bin),
+ * CM_ERR_NONFINITE (an atlas UV), CM_ERR_PARSE (an attribute whose count is
+ * not POSITION's), CM_ERR_NOMEM, and the others of cm_gltf_write. */
+cm_status cm_gltf_write_atlas(const cm_gltf *doc, const cm_mesh *mesh, const cm_atlas *atlas,
+                              const cm_gltf_write_options *opts, char **buf, size_t *len, uint8_t **bin,
+                              size_t *bin_len, int32_t **vertex_origin, size_t *vertex_count, cm_error *err);
 
 /* Whether the input was GLB. */
 int cm_gltf_is_binary(const cm_gltf *doc);

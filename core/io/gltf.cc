@@ -4,7 +4,10 @@
  * cm_mesh in world space (the paper's input, section 2: a triangle mesh with
  * the topology of a disk; whether it is one is decided later by topology.c).
  * Writing gives back the same document with the computed UVs added as
- * TEXCOORD_0 of that primitive. The C API is in circlemap_gltf.h.
+ * TEXCOORD_0 of that primitive; for a multi-chart atlas (circlemap_atlas.h)
+ * the primitive's vertices are first split along the seams, one per
+ * (glTF vertex, UV vertex) pair, every attribute and morph target copied
+ * (write_atlas_impl). The C API is in circlemap_gltf.h.
  *
  * Trust: tinygltf parses the JSON and decodes data: URIs, but it checks
  * almost nothing about the references between objects. So everything this
@@ -67,6 +70,7 @@
 
 extern "C" {
 #include "circlemap_gltf.h"
+#include "circlemap_atlas.h"
 #include "circlemap_error.h"
 #include "mesh.h"
 #include "result.h"
@@ -1461,11 +1465,23 @@ struct Appender {
     }
 
     /* Raw elements with the layout of accessor `like` (min/max kept: the
-     * appended elements are copies of existing ones). */
+     * appended elements are copies of existing ones). Vertex attribute
+     * elements must start at multiples of 4 bytes (glTF 2.0 3.6.2.4), so
+     * one of 2, 3 or 6 bytes (u16 SCALAR, u8 VEC3, ...) gets a padded
+     * byteStride. */
     int raw(const Packed &p, const tinygltf::Accessor &like)
     {
         tinygltf::Accessor a;
-        a.bufferView = view(p.bytes, TINYGLTF_TARGET_ARRAY_BUFFER);
+        if (p.elem % 4) {
+            const size_t stride = (p.elem + 3) / 4 * 4;
+            std::vector<uint8_t> padded(p.count * stride, 0);
+            for (size_t i = 0; i < p.count; i++)
+                std::memcpy(padded.data() + i * stride, p.bytes.data() + i * p.elem, p.elem);
+            a.bufferView = view(padded, TINYGLTF_TARGET_ARRAY_BUFFER);
+            m.bufferViews[(size_t)a.bufferView].byteStride = stride;
+        } else {
+            a.bufferView = view(p.bytes, TINYGLTF_TARGET_ARRAY_BUFFER);
+        }
         a.componentType = p.ctype;
         a.type = like.type;
         a.normalized = p.normalized;
@@ -1616,123 +1632,40 @@ cm_status repair_output(std::string *s, bool binary, const char *ext_uri, size_t
     return CM_OK;
 }
 
-cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, const cm_gltf_write_options *wo,
-                     char **buf, size_t *len, uint8_t **bin, size_t *bin_len, cm_error *err)
+/* Per-component bounds of packed elements as glTF's accessor min/max want
+ * them: the stored values (normalization not applied; floats exactly as
+ * stored, which a double holds). */
+void packed_bounds(const Packed &pk, std::vector<double> *mn, std::vector<double> *mx)
 {
-    if (!doc || !mesh || !res || !buf || !len)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_write: a NULL argument");
+    const size_t cs = (size_t)component_size(pk.ctype), nc = (size_t)pk.ncomp;
+    mn->assign(nc, 0.0);
+    mx->assign(nc, 0.0);
+    for (size_t i = 0; i < pk.count; i++)
+        for (size_t c = 0; c < nc; c++) {
+            double x = component_value(pk.bytes.data() + (nc * i + c) * cs, pk.ctype, false);
+            if (i == 0 || x < (*mn)[c]) (*mn)[c] = x;
+            if (i == 0 || x > (*mx)[c]) (*mx)[c] = x;
+        }
+}
+
+/* What both writers do once the chosen primitive's geometry is final: POSITION
+ * bounds when missing, the old TEXCOORD_0 moved up and the material remapped,
+ * the new TEXCOORD_0 (uv: 2 floats per vertex of the primitive), Draco
+ * dropped, image URIs, buffers merged, serialized and repaired. m is the
+ * caller's copy of doc->model. */
+cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector<float> &uv,
+                       const cm_gltf_write_options *wo, char **buf, size_t *len, uint8_t **bin, size_t *bin_len,
+                       cm_error *err)
+{
     const int binary = wo && wo->binary;
     const char *ext_uri = !binary && wo && wo->buffer_uri ? wo->buffer_uri : nullptr;
     const char *image_prefix = wo && wo->image_uri_prefix && wo->image_uri_prefix[0] ? wo->image_uri_prefix : nullptr;
-
-    if (mesh->nv != doc->nv || mesh->nf != doc->nf)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "cm_gltf_write: the mesh (%d vertices, %d triangles) is not the one read from this document "
-                       "(%d, %d)", (int)mesh->nv, (int)mesh->nf, (int)doc->nv, (int)doc->nf);
-    const int32_t nv = doc->nv, extra = res->nv - nv;
-    /* Extra vertices come from edge splits (cm_result_split_parents): each
-     * adds one vertex and one or two triangles; a result with extra
-     * vertices and no extra triangles (or the reverse) is not one of ours. */
-    if (extra < 0 || res->nf - doc->nf < extra || res->nf - doc->nf > 2 * extra || !res->uv || !res->tri ||
-        (extra > 0 && !res->split_parents))
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "cm_gltf_write: result of %d vertices, %d triangles does not extend the mesh's %d, %d",
-                       (int)res->nv, (int)res->nf, (int)nv, (int)doc->nf);
-    for (int32_t v = 0; v < res->nv; v++)
-        if (!std::isfinite(res->uv[2 * v]) || !std::isfinite(res->uv[2 * v + 1]))
-            return cm_fail(err, CM_ERR_NONFINITE, 0, v, "uv of vertex %d is not finite", (int)v);
-
-    tinygltf::Model m = doc->model;
     Appender app{m};
     cm_status st = CM_OK;
     tinygltf::Primitive &p = m.meshes[(size_t)doc->mesh_index].primitives[(size_t)doc->prim_index];
 
-    /* Edge splits (bridges on straight sides: disk, rectangle, polygon):
-     * every attribute gets the new vertices appended and the indices are
-     * rewritten. */
-    if (extra > 0) {
-        std::vector<int32_t> origin((size_t)extra, -1); /* glTF vertex each new one copies */
-        std::vector<uint8_t> ibytes(4 * 3 * (size_t)res->nf);
-        for (int32_t t = 0; t < res->nf; t++)
-            for (int k = 0; k < 3; k++) {
-                int32_t v = res->tri[3 * (size_t)t + (size_t)k];
-                if (v < 0 || v >= res->nv)
-                    return cm_fail(err, CM_ERR_INTERNAL, 0, t, "result triangle %d has vertex %d", (int)t, (int)v);
-                uint32_t o = (uint32_t)(v < nv ? original_vertex(doc, res, t, v) : v);
-                store_u32(ibytes.data() + 4 * (3 * (size_t)t + (size_t)k), o);
-            }
-        for (int32_t k = 0; k < extra; k++) {
-            int32_t a = res->split_parents[2 * k], b = res->split_parents[2 * k + 1];
-            if (a < 0 || a >= nv || b < 0 || b >= nv)
-                return cm_fail(err, CM_ERR_INTERNAL, 0, k, "split vertex %d has parents %d, %d", (int)k, (int)a, (int)b);
-            origin[(size_t)k] = a;
-            for (int32_t t = 0; t < res->nf && origin[(size_t)k] == a; t++)
-                for (int c = 0; c < 3; c++)
-                    if (res->tri[3 * (size_t)t + (size_t)c] == nv + k) {
-                        origin[(size_t)k] = original_vertex(doc, res, t, a);
-                        break;
-                    }
-        }
-        /* Extend one attribute map (the primitive's or a morph target's).
-         * POSITION: float midpoints of the parents' local positions (or
-         * displacements, which interpolate linearly too); others: a copy
-         * of the first parent's element. */
-        auto extend = [&](std::map<std::string, int> &attrs, const char *where) -> cm_status {
-            for (auto &kv : attrs) {
-                std::string what = std::string(where) + kv.first;
-                if (kv.first == "POSITION") {
-                    std::vector<double> pos;
-                    cm_status st = read_vec3(m, kv.second, what.c_str(), &pos, err);
-                    if (st) return st;
-                    if (pos.size() != 3 * (size_t)nv)
-                        return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s has %zu elements, POSITION %d",
-                                       what.c_str(), pos.size() / 3, (int)nv);
-                    std::vector<float> f(3 * (size_t)res->nv);
-                    for (size_t i = 0; i < pos.size(); i++) f[i] = (float)pos[i];
-                    for (int32_t k = 0; k < extra; k++) {
-                        size_t a = (size_t)res->split_parents[2 * k], b = (size_t)res->split_parents[2 * k + 1];
-                        for (int c = 0; c < 3; c++)
-                            f[3 * (size_t)(nv + k) + (size_t)c] = (float)(0.5 * (pos[3 * a + (size_t)c] + pos[3 * b + (size_t)c]));
-                    }
-                    kv.second = app.floats(f, 3, TINYGLTF_TYPE_VEC3);
-                } else {
-                    Packed pk;
-                    cm_status st = read_packed(m, kv.second, what.c_str(), &pk, err);
-                    if (st) return st;
-                    if (pk.count != (size_t)nv)
-                        return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s has %zu elements, POSITION %d",
-                                       what.c_str(), pk.count, (int)nv);
-                    pk.bytes.resize((size_t)res->nv * pk.elem);
-                    for (int32_t k = 0; k < extra; k++)
-                        std::memcpy(pk.bytes.data() + (size_t)(nv + k) * pk.elem,
-                                    pk.bytes.data() + (size_t)origin[(size_t)k] * pk.elem, pk.elem);
-                    pk.count = (size_t)res->nv;
-                    const tinygltf::Accessor like = m.accessors[(size_t)kv.second];
-                    kv.second = app.raw(pk, like);
-                }
-            }
-            return CM_OK;
-        };
-        st = extend(p.attributes, "");
-        if (st) return st;
-        for (size_t t = 0; t < p.targets.size(); t++) {
-            std::string where = "morph target " + std::to_string(t) + " ";
-            st = extend(p.targets[t], where.c_str());
-            if (st) return st;
-        }
-        tinygltf::Accessor ia;
-        ia.bufferView = app.view(ibytes, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-        ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-        ia.type = TINYGLTF_TYPE_SCALAR;
-        ia.count = 3 * (size_t)res->nf;
-        m.accessors.push_back(ia);
-        p.indices = (int)m.accessors.size() - 1;
-        p.mode = TINYGLTF_MODE_TRIANGLES;
-    }
-
     /* POSITION must have min/max (glTF 2.0 3.7.2.1); fill them in when the
-     * input left them out, from the raw component values (the bounds are in
-     * the accessor's own component type, normalization not applied). */
+     * input left them out. */
     {
         const int pa = p.attributes["POSITION"];
         tinygltf::Accessor &a = m.accessors[(size_t)pa];
@@ -1740,15 +1673,7 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
             Packed pk;
             st = read_packed(m, pa, "POSITION", &pk, err);
             if (st) return st;
-            const size_t cs = (size_t)component_size(pk.ctype);
-            a.minValues.assign(3, 0.0);
-            a.maxValues.assign(3, 0.0);
-            for (size_t i = 0; i < pk.count; i++)
-                for (size_t c = 0; c < 3; c++) {
-                    double x = component_value(pk.bytes.data() + (3 * i + c) * cs, pk.ctype, false);
-                    if (i == 0 || x < a.minValues[c]) a.minValues[c] = x;
-                    if (i == 0 || x > a.maxValues[c]) a.maxValues[c] = x;
-                }
+            packed_bounds(pk, &a.minValues, &a.maxValues);
         }
     }
 
@@ -1781,15 +1706,6 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
         }
     }
 
-    /* UVs, one per glTF vertex: a welded duplicate takes its
-     * representative's (the result is the same, this only makes sure). */
-    const int32_t nout = extra > 0 ? res->nv : nv;
-    std::vector<float> uv(2 * (size_t)nout);
-    for (int32_t v = 0; v < nout; v++) {
-        int32_t s = v < nv && !doc->rep.empty() ? doc->rep[(size_t)v] : v;
-        uv[2 * (size_t)v] = (float)res->uv[2 * (size_t)s];
-        uv[2 * (size_t)v + 1] = (float)res->uv[2 * (size_t)s + 1];
-    }
     p.attributes["TEXCOORD_0"] = app.floats(uv, 2, TINYGLTF_TYPE_VEC2);
 
     /* A Draco-capable loader would decode the compressed copy, which has no
@@ -1900,6 +1816,293 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
     return CM_OK;
 }
 
+cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, const cm_gltf_write_options *wo,
+                     char **buf, size_t *len, uint8_t **bin, size_t *bin_len, cm_error *err)
+{
+    if (!doc || !mesh || !res || !buf || !len)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_write: a NULL argument");
+
+    if (mesh->nv != doc->nv || mesh->nf != doc->nf)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write: the mesh (%d vertices, %d triangles) is not the one read from this document "
+                       "(%d, %d)", (int)mesh->nv, (int)mesh->nf, (int)doc->nv, (int)doc->nf);
+    const int32_t nv = doc->nv, extra = res->nv - nv;
+    /* Extra vertices come from edge splits (cm_result_split_parents): each
+     * adds one vertex and one or two triangles; a result with extra
+     * vertices and no extra triangles (or the reverse) is not one of ours. */
+    if (extra < 0 || res->nf - doc->nf < extra || res->nf - doc->nf > 2 * extra || !res->uv || !res->tri ||
+        (extra > 0 && !res->split_parents))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write: result of %d vertices, %d triangles does not extend the mesh's %d, %d",
+                       (int)res->nv, (int)res->nf, (int)nv, (int)doc->nf);
+    for (int32_t v = 0; v < res->nv; v++)
+        if (!std::isfinite(res->uv[2 * v]) || !std::isfinite(res->uv[2 * v + 1]))
+            return cm_fail(err, CM_ERR_NONFINITE, 0, v, "uv of vertex %d is not finite", (int)v);
+
+    tinygltf::Model m = doc->model;
+    Appender app{m};
+    cm_status st = CM_OK;
+    tinygltf::Primitive &p = m.meshes[(size_t)doc->mesh_index].primitives[(size_t)doc->prim_index];
+
+    /* Edge splits (bridges on straight sides: disk, rectangle, polygon):
+     * every attribute gets the new vertices appended and the indices are
+     * rewritten. */
+    if (extra > 0) {
+        std::vector<int32_t> origin((size_t)extra, -1); /* glTF vertex each new one copies */
+        std::vector<uint8_t> ibytes(4 * 3 * (size_t)res->nf);
+        for (int32_t t = 0; t < res->nf; t++)
+            for (int k = 0; k < 3; k++) {
+                int32_t v = res->tri[3 * (size_t)t + (size_t)k];
+                if (v < 0 || v >= res->nv)
+                    return cm_fail(err, CM_ERR_INTERNAL, 0, t, "result triangle %d has vertex %d", (int)t, (int)v);
+                uint32_t o = (uint32_t)(v < nv ? original_vertex(doc, res, t, v) : v);
+                store_u32(ibytes.data() + 4 * (3 * (size_t)t + (size_t)k), o);
+            }
+        for (int32_t k = 0; k < extra; k++) {
+            int32_t a = res->split_parents[2 * k], b = res->split_parents[2 * k + 1];
+            if (a < 0 || a >= nv || b < 0 || b >= nv)
+                return cm_fail(err, CM_ERR_INTERNAL, 0, k, "split vertex %d has parents %d, %d", (int)k, (int)a, (int)b);
+            origin[(size_t)k] = a;
+            for (int32_t t = 0; t < res->nf && origin[(size_t)k] == a; t++)
+                for (int c = 0; c < 3; c++)
+                    if (res->tri[3 * (size_t)t + (size_t)c] == nv + k) {
+                        origin[(size_t)k] = original_vertex(doc, res, t, a);
+                        break;
+                    }
+        }
+        /* Extend one attribute map (the primitive's or a morph target's).
+         * POSITION: float midpoints of the parents' local positions (or
+         * displacements, which interpolate linearly too); others: a copy
+         * of the first parent's element. */
+        auto extend = [&](std::map<std::string, int> &attrs, const char *where) -> cm_status {
+            for (auto &kv : attrs) {
+                std::string what = std::string(where) + kv.first;
+                if (kv.first == "POSITION") {
+                    std::vector<double> pos;
+                    cm_status st = read_vec3(m, kv.second, what.c_str(), &pos, err);
+                    if (st) return st;
+                    if (pos.size() != 3 * (size_t)nv)
+                        return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s has %zu elements, POSITION %d",
+                                       what.c_str(), pos.size() / 3, (int)nv);
+                    std::vector<float> f(3 * (size_t)res->nv);
+                    for (size_t i = 0; i < pos.size(); i++) f[i] = (float)pos[i];
+                    for (int32_t k = 0; k < extra; k++) {
+                        size_t a = (size_t)res->split_parents[2 * k], b = (size_t)res->split_parents[2 * k + 1];
+                        for (int c = 0; c < 3; c++)
+                            f[3 * (size_t)(nv + k) + (size_t)c] = (float)(0.5 * (pos[3 * a + (size_t)c] + pos[3 * b + (size_t)c]));
+                    }
+                    kv.second = app.floats(f, 3, TINYGLTF_TYPE_VEC3);
+                } else {
+                    Packed pk;
+                    cm_status st = read_packed(m, kv.second, what.c_str(), &pk, err);
+                    if (st) return st;
+                    if (pk.count != (size_t)nv)
+                        return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s has %zu elements, POSITION %d",
+                                       what.c_str(), pk.count, (int)nv);
+                    pk.bytes.resize((size_t)res->nv * pk.elem);
+                    for (int32_t k = 0; k < extra; k++)
+                        std::memcpy(pk.bytes.data() + (size_t)(nv + k) * pk.elem,
+                                    pk.bytes.data() + (size_t)origin[(size_t)k] * pk.elem, pk.elem);
+                    pk.count = (size_t)res->nv;
+                    const tinygltf::Accessor like = m.accessors[(size_t)kv.second];
+                    kv.second = app.raw(pk, like);
+                }
+            }
+            return CM_OK;
+        };
+        st = extend(p.attributes, "");
+        if (st) return st;
+        for (size_t t = 0; t < p.targets.size(); t++) {
+            std::string where = "morph target " + std::to_string(t) + " ";
+            st = extend(p.targets[t], where.c_str());
+            if (st) return st;
+        }
+        tinygltf::Accessor ia;
+        ia.bufferView = app.view(ibytes, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+        ia.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+        ia.type = TINYGLTF_TYPE_SCALAR;
+        ia.count = 3 * (size_t)res->nf;
+        m.accessors.push_back(ia);
+        p.indices = (int)m.accessors.size() - 1;
+        p.mode = TINYGLTF_MODE_TRIANGLES;
+    }
+
+    /* UVs, one per glTF vertex: a welded duplicate takes its
+     * representative's (the result is the same, this only makes sure). */
+    const int32_t nout = extra > 0 ? res->nv : nv;
+    std::vector<float> uv(2 * (size_t)nout);
+    for (int32_t v = 0; v < nout; v++) {
+        int32_t s = v < nv && !doc->rep.empty() ? doc->rep[(size_t)v] : v;
+        uv[2 * (size_t)v] = (float)res->uv[2 * (size_t)s];
+        uv[2 * (size_t)v + 1] = (float)res->uv[2 * (size_t)s + 1];
+    }
+    return finish_write(doc, m, uv, wo, buf, len, bin, bin_len, err);
+}
+
+/* ---- writing an atlas: the primitive split along its seams ------------- */
+
+/* A multi-chart atlas gives a vertex one UV per chart side, which one glTF
+ * vertex cannot hold: every (glTF vertex, UV vertex) pair the corners use
+ * becomes a vertex of its own, numbered by first use as the triangles are
+ * written. The glTF vertex is the corner's unwelded index (doc->orig_tri),
+ * so vertices the input kept apart (normal or UV seams, welded for the
+ * map) stay apart even where the atlas has one UV vertex. Every attribute
+ * of the primitive and of its morph targets is gathered onto the new
+ * vertices as stored (any component type, normalized or not, sparse
+ * values applied) and written as a plain accessor with exact min/max. */
+cm_status write_atlas_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_atlas *atlas,
+                           const cm_gltf_write_options *wo, char **buf, size_t *len, uint8_t **bin,
+                           size_t *bin_len, std::vector<int32_t> *origin, cm_error *err)
+{
+    if (!doc || !mesh || !atlas || !buf || !len)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_write_atlas: a NULL argument");
+    if (mesh->nv != doc->nv || mesh->nf != doc->nf || !mesh->tri)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write_atlas: the mesh (%d vertices, %d triangles) is not the one read from this "
+                       "document (%d, %d)", (int)mesh->nv, (int)mesh->nf, (int)doc->nv, (int)doc->nf);
+    if (cm_atlas_single(atlas))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write_atlas: the atlas is the mesh's one-chart map (cm_atlas_single); write that "
+                       "result with cm_gltf_write_ex");
+    const cm_atlas_stats *as = cm_atlas_statistics(atlas);
+    const int32_t nv = doc->nv, nf = doc->nf;
+    if (as->vertices != nv || as->triangles != nf)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write_atlas: the atlas (of %lld vertices, %lld triangles) is not this mesh's (%d, %d)",
+                       (long long)as->vertices, (long long)as->triangles, (int)nv, (int)nf);
+    const size_t nuv = cm_atlas_uv_count(atlas);
+    const double *auv = cm_atlas_uv(atlas);
+    const int32_t *uv_vertex = cm_atlas_uv_vertex(atlas), *corner_uv = cm_atlas_corner_uv(atlas);
+    const uint8_t *reversed = cm_atlas_face_reversed(atlas); /* NULL: none */
+    if (nuv == 0 || nuv > (size_t)INT32_MAX || !auv || !uv_vertex || !corner_uv)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_write_atlas: the atlas has no UV vertices (%zu)", nuv);
+    for (size_t u = 0; u < nuv; u++) {
+        if (uv_vertex[u] < 0 || uv_vertex[u] >= nv)
+            return cm_fail(err, CM_ERR_BAD_OPTION, 0, (int64_t)u,
+                           "cm_gltf_write_atlas: UV vertex %zu belongs to vertex %d, not one of the mesh's %d", u,
+                           (int)uv_vertex[u], (int)nv);
+        if (!std::isfinite(auv[2 * u]) || !std::isfinite(auv[2 * u + 1]))
+            return cm_fail(err, CM_ERR_NONFINITE, 0, (int64_t)u, "uv of UV vertex %zu is not finite", u);
+    }
+    /* Equal counts can still be another mesh's atlas: each corner's UV
+     * vertex must belong to the vertex the mesh has there. */
+    for (int32_t t = 0; t < nf; t++)
+        for (int k = 0; k < 3; k++) {
+            const size_t c = 3 * (size_t)t + (size_t)k;
+            const int32_t u = corner_uv[c];
+            if (u < 0 || (size_t)u >= nuv)
+                return cm_fail(err, CM_ERR_BAD_OPTION, 0, t,
+                               "cm_gltf_write_atlas: corner %d of triangle %d has UV vertex %d, not one of the "
+                               "atlas's %zu", k, (int)t, (int)u, nuv);
+            if (uv_vertex[u] != mesh->tri[c])
+                return cm_fail(err, CM_ERR_BAD_OPTION, 0, t,
+                               "cm_gltf_write_atlas: corner %d of triangle %d has UV vertex %d of vertex %d, but the "
+                               "mesh's corner is vertex %d: the atlas is not this mesh's", k, (int)t, (int)u,
+                               (int)uv_vertex[u], (int)mesh->tri[c]);
+        }
+
+    /* The new vertices: (glTF vertex, UV vertex) pairs by first use in the
+     * written corner order (0, 2, 1 for a re-oriented triangle). */
+    static const int order[2][3] = {{0, 1, 2}, {0, 2, 1}};
+    std::unordered_map<uint64_t, int32_t> slot;
+    slot.reserve(3 * (size_t)nf);
+    std::vector<int32_t> uv_of;     /* per new vertex: its UV vertex */
+    std::vector<uint32_t> corners(3 * (size_t)nf); /* per written corner: its new vertex */
+    origin->clear();
+    for (int32_t t = 0; t < nf; t++) {
+        const int *o = order[reversed && reversed[t] ? 1 : 0];
+        for (int k = 0; k < 3; k++) {
+            const size_t c = 3 * (size_t)t + (size_t)o[k];
+            const int32_t g = doc->orig_tri[c], u = corner_uv[c];
+            const uint64_t key = (uint64_t)(uint32_t)g << 32 | (uint32_t)u;
+            auto ins = slot.emplace(key, (int32_t)origin->size());
+            if (ins.second) {
+                origin->push_back(g);
+                uv_of.push_back(u);
+            }
+            corners[3 * (size_t)t + (size_t)k] = (uint32_t)ins.first->second;
+        }
+    }
+    const size_t nout = origin->size();
+
+    tinygltf::Model m = doc->model;
+    Appender app{m};
+    tinygltf::Primitive &p = m.meshes[(size_t)doc->mesh_index].primitives[(size_t)doc->prim_index];
+
+    /* Each accessor the primitive or its targets use is gathered once (an
+     * accessor shared by two attributes stays shared). */
+    std::map<int, int> gathered;
+    auto gather = [&](std::map<std::string, int> &attrs, const std::string &where) -> cm_status {
+        for (auto &kv : attrs) {
+            auto done = gathered.find(kv.second);
+            if (done != gathered.end()) {
+                kv.second = done->second;
+                continue;
+            }
+            const std::string what = where + kv.first;
+            Packed src;
+            cm_status st = read_packed(m, kv.second, what.c_str(), &src, err);
+            if (st) return st;
+            if (src.count != (size_t)nv)
+                return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s (accessor %d) has %zu elements, POSITION %d",
+                               what.c_str(), kv.second, src.count, (int)nv);
+            Packed out;
+            out.count = nout;
+            out.elem = src.elem;
+            out.ctype = src.ctype;
+            out.ncomp = src.ncomp;
+            out.normalized = src.normalized;
+            out.bytes.resize(nout * src.elem);
+            for (size_t i = 0; i < nout; i++)
+                std::memcpy(out.bytes.data() + i * src.elem, src.bytes.data() + (size_t)(*origin)[i] * src.elem,
+                            src.elem);
+            const tinygltf::Accessor like = m.accessors[(size_t)kv.second];
+            const int na = app.raw(out, like);
+            /* The bounds of the vertices kept (an unreferenced vertex is
+             * dropped, so the input's may no longer be exact); POSITION's,
+             * also a morph target's, are required. */
+            packed_bounds(out, &m.accessors[(size_t)na].minValues, &m.accessors[(size_t)na].maxValues);
+            gathered[kv.second] = na;
+            kv.second = na;
+        }
+        return CM_OK;
+    };
+    cm_status st = gather(p.attributes, "");
+    if (st) return st;
+    for (size_t t = 0; t < p.targets.size(); t++) {
+        st = gather(p.targets[t], "morph target " + std::to_string(t) + " ");
+        if (st) return st;
+    }
+
+    /* Indices: uint16 while the largest index stays below 65535 (glTF
+     * reserves the type's maximum for primitive restart). */
+    const bool wide = nout > 65535;
+    const size_t isz = wide ? 4 : 2;
+    std::vector<uint8_t> ibytes(isz * corners.size());
+    for (size_t c = 0; c < corners.size(); c++) {
+        if (wide) store_u32(ibytes.data() + 4 * c, corners[c]);
+        else {
+            ibytes[2 * c] = (uint8_t)corners[c];
+            ibytes[2 * c + 1] = (uint8_t)(corners[c] >> 8);
+        }
+    }
+    tinygltf::Accessor ia;
+    ia.bufferView = app.view(ibytes, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    ia.componentType = wide ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+    ia.type = TINYGLTF_TYPE_SCALAR;
+    ia.count = corners.size();
+    m.accessors.push_back(ia);
+    p.indices = (int)m.accessors.size() - 1;
+    p.mode = TINYGLTF_MODE_TRIANGLES;
+
+    std::vector<float> uv(2 * nout);
+    for (size_t i = 0; i < nout; i++) {
+        uv[2 * i] = (float)auv[2 * (size_t)uv_of[i]];
+        uv[2 * i + 1] = (float)auv[2 * (size_t)uv_of[i] + 1];
+    }
+    return finish_write(doc, m, uv, wo, buf, len, bin, bin_len, err);
+}
+
 }  // namespace
 
 extern "C" {
@@ -1964,6 +2167,56 @@ cm_status cm_gltf_write(const cm_gltf *doc, const cm_mesh *mesh, const cm_result
     cm_gltf_write_options o = {};
     o.binary = binary;
     return cm_gltf_write_ex(doc, mesh, result, &o, buf, len, nullptr, nullptr, err);
+}
+
+cm_status cm_gltf_write_atlas(const cm_gltf *doc, const cm_mesh *mesh, const cm_atlas *atlas,
+                              const cm_gltf_write_options *opts, char **buf, size_t *len, uint8_t **bin,
+                              size_t *bin_len, int32_t **vertex_origin, size_t *vertex_count, cm_error *err)
+{
+    cm_error_clear(err);
+    if (buf) *buf = nullptr;
+    if (len) *len = 0;
+    if (bin) *bin = nullptr;
+    if (bin_len) *bin_len = 0;
+    if (vertex_origin) *vertex_origin = nullptr;
+    if (vertex_count) *vertex_count = 0;
+    if (opts && !opts->binary && opts->buffer_uri && (!bin || !bin_len || !opts->buffer_uri[0]))
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write_atlas: buffer_uri needs bin and bin_len, and must not be empty");
+    uint8_t *b = nullptr;
+    size_t bl = 0;
+    int32_t *vo = nullptr;
+    size_t vn = 0;
+    cm_status st;
+    try {
+        std::vector<int32_t> origin;
+        st = write_atlas_impl(doc, mesh, atlas, opts, buf, len, &b, &bl, &origin, err);
+        if (st == CM_OK && vertex_origin) {
+            vo = static_cast<int32_t *>(std::malloc(origin.size() * sizeof(int32_t)));
+            if (!vo) throw std::bad_alloc();
+            std::memcpy(vo, origin.data(), origin.size() * sizeof(int32_t));
+        }
+        vn = origin.size();
+    } catch (const std::bad_alloc &) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing the atlas glTF");
+    } catch (const std::exception &e) {
+        st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "glTF atlas writer: unexpected exception: %s", e.what());
+    } catch (...) {
+        st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "glTF atlas writer: unexpected exception");
+    }
+    if (st != CM_OK) {
+        std::free(b);
+        std::free(vo);
+        if (buf && *buf) { std::free(*buf); *buf = nullptr; }
+        if (len) *len = 0;
+        return st;
+    }
+    if (bin) *bin = b;
+    else std::free(b);
+    if (bin_len) *bin_len = bl;
+    if (vertex_origin) *vertex_origin = vo;
+    if (vertex_count) *vertex_count = vn;
+    return CM_OK;
 }
 
 int cm_gltf_is_binary(const cm_gltf *doc) { return doc && doc->binary ? 1 : 0; }
