@@ -30,7 +30,7 @@ find_package(Threads REQUIRED)
 # one object library per folder. core/include/ is the library's only public
 # include path; each folder sees its own headers and those of the folders it
 # names in USES (the include graph is acyclic: base <- mesh <- io, solve <-
-# disk <- atlas), so that a layer cannot reach into one above it.
+# disk <- atlas, which also uses io), so that a layer cannot reach into one above it.
 set(CM_CORE_MODULES base mesh io solve disk atlas)
 set(CM_CORE_INTERNAL_DIRS)
 foreach(m ${CM_CORE_MODULES})
@@ -56,7 +56,7 @@ cm_core_module(mesh USES base)
 cm_core_module(io USES base mesh)
 cm_core_module(solve USES base mesh)
 cm_core_module(disk USES base mesh solve)
-cm_core_module(atlas USES base mesh solve disk)
+cm_core_module(atlas USES base mesh io solve disk)
 add_library(circlemap_core STATIC ${CM_CORE_OBJECTS})
 target_include_directories(circlemap_core PUBLIC ${CMAKE_SOURCE_DIR}/core/include)
 target_link_libraries(circlemap_core PUBLIC ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} m Threads::Threads)

@@ -63,6 +63,10 @@ static const char usage_text[] =
     "else IN's format. An OBJ output has one vt per vertex and faces v/vt; a\n"
     "glTF output is the input document with TEXCOORD_0 added to the mapped\n"
     "primitive and everything else kept. glTF output needs glTF input.\n"
+    "A mesh mapped as several charts (see --charts) is packed into [0,1]^2: its\n"
+    "OBJ keeps the v lines and has one vt per chart corner (f v/vt); its glTF\n"
+    "primitive gets its vertices split along the seams, every attribute and\n"
+    "morph target copied (the statistics list each new vertex's old one).\n"
     "A .gltf OUT writes its buffer to OUT.bin beside it (OUT's name with .gltf\n"
     "replaced by .bin; embedded with --embed, and for OUT '-'); relative image\n"
     "URIs are rewritten to reach the same files from OUT's folder.\n"
@@ -471,7 +475,11 @@ static char *bin_path_for(const char *outp)
  * written to OUT.bin first (unless embed or OUT is stdout) and named by
  * its basename, and relative image URIs re-based from IN's folder onto
  * OUT's. *buf is the document for the caller to write. */
-static cm_status write_gltf(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, const char *in,
+/* The glTF output of a one-chart result (res) or of a multi-chart atlas
+ * (atlas, res NULL: then *origin gets the written vertices' input vertices,
+ * free it). */
+static cm_status write_gltf(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res,
+                            const cm_atlas *atlas, int32_t **origin, size_t *n_origin, const char *in,
                             const char *outp, int binary, int embed, char **buf, size_t *len, cm_error *err)
 {
     cm_gltf_write_options wo = {0};
@@ -490,7 +498,8 @@ static cm_status write_gltf(const cm_gltf *doc, const cm_mesh *mesh, const cm_re
     }
     if (!s && to_file && strcmp(in, "-") != 0 && (din = dir_realpath(in)) && (dout = dir_realpath(outp)))
         wo.image_uri_prefix = prefix = relative_folder(dout, din);
-    if (!s) s = cm_gltf_write_ex(doc, mesh, res, &wo, buf, len, &bin, &bin_len, err);
+    if (!s && atlas) s = cm_gltf_write_atlas(doc, mesh, atlas, &wo, buf, len, &bin, &bin_len, origin, n_origin, err);
+    else if (!s) s = cm_gltf_write_ex(doc, mesh, res, &wo, buf, len, &bin, &bin_len, err);
     if (!s && bin_path) {
         errno = 0;
         if (!write_file(bin_path, (const char *)bin, bin_len)) {
@@ -549,39 +558,57 @@ static void print_estimate(const cm_mesh *mesh, const cm_options *opts, size_t f
            (double)(job + CM_MEMORY_PROCESS_BASE) / (1024.0 * 1024.0), (long long)job);
 }
 
-/* A multi-chart atlas: OBJ with a vt per chart corner, the atlas
- * statistics document, a summary line. glTF output and the SVG preview of
- * several charts are not written yet (exit 6 with a message). */
-static int write_atlas(const cm_mesh *mesh, const cm_atlas *atlas, const char *in, const char *outp,
-                       mesh_format out_format, const char *preview_path, const char *stats_path, int quiet)
+/* A multi-chart atlas: OBJ with a vt per chart corner, or the input glTF
+ * with the mapped primitive split along the seams (the statistics then
+ * list each written vertex's input vertex, "gltf_vertex_origin"); the
+ * atlas statistics document; the SVG preview of the square; a summary line. */
+static int write_atlas(const cm_mesh *mesh, const cm_gltf *doc, const cm_atlas *atlas, const char *in,
+                       const char *outp, mesh_format out_format, int embed, const char *preview_path,
+                       const char *stats_path, int quiet)
 {
     const cm_atlas_stats *st = cm_atlas_statistics(atlas);
     cm_error err;
-    if (out_format != FMT_OBJ || preview_path) {
-        fprintf(stderr, "circlemap: %s: %d charts: %s of a multi-chart atlas is not written by this "
-                "version (OBJ output is; --charts single keeps one disk)\n", in, st->charts,
-                out_format != FMT_OBJ ? "glTF output" : "the SVG preview");
-        return EXIT_OUTPUT;
-    }
     char *buf = NULL;
     size_t len = 0;
+    int32_t *origin = NULL;
+    size_t n_origin = 0;
     errno = 0;
-    cm_status s = cm_atlas_obj_write(mesh, atlas, &buf, &len, &err);
+    cm_status s = out_format == FMT_OBJ ? cm_atlas_obj_write(mesh, atlas, &buf, &len, &err)
+                                        : write_gltf(doc, mesh, NULL, atlas, &origin, &n_origin, in, outp,
+                                                     out_format == FMT_GLB, embed, &buf, &len, &err);
     if (s != CM_OK || !write_file(outp, buf, len)) {
         fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
         free(buf);
+        free(origin);
+        return EXIT_OUTPUT;
+    }
+    free(buf);
+    buf = NULL;
+    if (preview_path && ((s = cm_atlas_svg_write(mesh, atlas, &buf, &len, &err)) != CM_OK ||
+                         !write_file(preview_path, buf, len))) {
+        fprintf(stderr, "circlemap: cannot write %s: %s\n", preview_path, s != CM_OK ? err.message : strerror(errno));
+        free(buf);
+        free(origin);
         return EXIT_OUTPUT;
     }
     free(buf);
     if (stats_path) {
-        char *txt = cm_atlas_stats_to_json_text(atlas);
+        json_t *j = cm_atlas_stats_to_json(atlas);
+        if (j && origin) {
+            json_t *arr = json_array();
+            for (size_t i = 0; arr && i < n_origin; i++) json_array_append_new(arr, json_integer(origin[i]));
+            json_object_set_new(j, "gltf_vertex_origin", arr);
+        }
+        char *txt = cm_json_document_text(j);
         if (!txt || !write_file(stats_path, txt, strlen(txt))) {
             fprintf(stderr, "circlemap: cannot write %s\n", stats_path);
             free(txt);
+            free(origin);
             return EXIT_OUTPUT;
         }
         free(txt);
     }
+    free(origin);
     if (!quiet)
         fprintf(stderr,
                 "circlemap: %lld triangles in %d pieces, %d charts; QC mean %.4f p99 %.4f; "
@@ -800,12 +827,13 @@ int main(int argc, char **argv)
     size_t len = 0;
     errno = 0;
     if (!cm_atlas_single(atlas)) {
-        code = write_atlas(mesh, atlas, in, outp, out_format, preview_path, stats_path, quiet);
+        code = write_atlas(mesh, doc, atlas, in, outp, out_format, embed, preview_path, stats_path, quiet);
         goto done;
     }
     res = (cm_result *)cm_atlas_single(atlas);
     s = out_format == FMT_OBJ ? cm_obj_write(mesh, res, &buf, &len, &err)
-                              : write_gltf(doc, mesh, res, in, outp, out_format == FMT_GLB, embed, &buf, &len, &err);
+                              : write_gltf(doc, mesh, res, NULL, NULL, NULL, in, outp, out_format == FMT_GLB, embed,
+                                           &buf, &len, &err);
     if (s != CM_OK || !write_file(outp, buf, len)) {
         fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
         free(buf);

@@ -258,7 +258,8 @@ static cm_status process(build *B, cm_region *r, cm_error *err)
         fprintf(stderr, "atlas: region of %d faces (piece %d, %d splits, loops %d, euler %d, %d slits): %s\n",
                 r->nf, r->piece, r->splits, loops, euler, nt, m->reason);
 #endif
-        int32_t next = -1;
+        int32_t next[4];
+        int32_t n_next = 0;
         if (nt < MAX_SLITS && m->mapped &&
             (m->failure == CM_CHART_QC_MEAN || m->failure == CM_CHART_QC_P99 || m->failure == CM_CHART_AREA)) {
             int32_t *loc = rloc;
@@ -274,8 +275,9 @@ static cm_status process(build *B, cm_region *r, cm_error *err)
             double excess = m->failure == CM_CHART_AREA ? bounds->min_area_log2 - m->area_p1
                           : m->failure == CM_CHART_QC_MEAN ? m->qc_mean - bounds->max_qc_mean
                           : m->qc_p99 - bounds->max_qc_p99;
+            int32_t room = MAX_SLITS - nt < 4 ? MAX_SLITS - nt : 4;
             if (nt == 0 || m->failure != last_failure || excess < 0.9 * last_excess)
-                next = cm_cones_next(r, target, loc, m, terminals, nt, &s, err);
+                n_next = cm_cones_next(r, target, loc, m, terminals, nt, next, room, &s, err);
             last_failure = m->failure;
             last_excess = excess;
             free(ident);
@@ -284,8 +286,8 @@ static cm_status process(build *B, cm_region *r, cm_error *err)
         free(rloc);
         cm_region_free(disk);
         if (s != CM_OK) { cm_region_free(r); return s; }
-        if (next < 0) break;
-        terminals[nt++] = next;
+        if (n_next == 0) break;
+        for (int32_t i = 0; i < n_next; i++) terminals[nt++] = next[i];
     }
     return split(B, r, err);
 }

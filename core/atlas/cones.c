@@ -105,17 +105,47 @@ cm_status cm_cones_initial(const cm_region *r, int32_t t[2], cm_error *err)
     return CM_OK;
 }
 
+typedef struct edge_half { int64_t key; int32_t h; } edge_half;
+
+static int edge_half_cmp(const void *x, const void *y)
+{
+    const edge_half *a = x, *b = y;
+    if (a->key != b->key) return a->key < b->key ? -1 : 1;
+    return a->h < b->h ? -1 : a->h > b->h;
+}
+
+static int32_t uf_find(int32_t *parent, int32_t x)
+{
+    while (parent[x] != x) {
+        parent[x] = parent[parent[x]];
+        x = parent[x];
+    }
+    return x;
+}
+
+typedef struct blob { double score; int32_t root, best; } blob;
+
+static int blob_cmp(const void *x, const void *y)
+{
+    const blob *a = x, *b = y;
+    if (a->score != b->score) return a->score > b->score ? -1 : 1;
+    return a->root < b->root ? -1 : a->root > b->root;
+}
+
 int32_t cm_cones_next(const cm_region *r, const cm_region *target, const int32_t *rloc,
                       const cm_chart_map *map, const int32_t *terminals, int32_t nt,
-                      cm_status *status, cm_error *err)
+                      int32_t *out, int32_t max_out, cm_status *status, cm_error *err)
 {
     *status = CM_OK;
-    size_t nv = (size_t)r->nv;
+    size_t nv = (size_t)r->nv, nf = (size_t)target->nf;
     uint8_t *blocked = boundary_flags(r);
     int32_t *copies = calloc(nv + 1, sizeof *copies);
-    double *score = calloc(nv + 1, sizeof *score);
-    int32_t best = -1;
-    if (!blocked || !copies || !score) {
+    double *score = calloc(nv + 1, sizeof *score), *fscore = calloc(nf + 1, sizeof *fscore);
+    int32_t *parent = malloc((nf + 1) * sizeof *parent);
+    edge_half *eh = malloc((3 * nf + 1) * sizeof *eh);
+    blob *blobs = calloc(nf + 1, sizeof *blobs);
+    int32_t n_out = 0;
+    if (!blocked || !copies || !score || !fscore || !parent || !eh || !blobs) {
         *status = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
         goto done;
     }
@@ -125,34 +155,83 @@ int32_t cm_cones_next(const cm_region *r, const cm_region *target, const int32_t
     for (int32_t i = 0; i < nt; i++) blocked[terminals[i]] = 1;
     /* Face f of target is face f of r. */
     double t3 = 0, t2 = 0;
-    for (int32_t f = 0; f < target->nf; f++) {
-        const int32_t *t = target->tri + 3 * (size_t)f;
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = target->tri + 3 * f;
         const double *a = map->uv + 2 * (size_t)t[0], *b = map->uv + 2 * (size_t)t[1], *c = map->uv + 2 * (size_t)t[2];
         double a2 = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
         t2 += a2 > 0 ? a2 : 0;
         t3 += cm_triangle_area3(target->pos + 3 * (size_t)t[0], target->pos + 3 * (size_t)t[1], target->pos + 3 * (size_t)t[2]);
     }
     int area = map->failure == CM_CHART_AREA;
-    for (int32_t f = 0; f < target->nf; f++) {
-        const int32_t *t = target->tri + 3 * (size_t)f;
+    for (size_t f = 0; f < nf; f++) {
+        const int32_t *t = target->tri + 3 * f;
         double a3 = cm_triangle_area3(target->pos + 3 * (size_t)t[0], target->pos + 3 * (size_t)t[1], target->pos + 3 * (size_t)t[2]);
-        double s;
+        double sc;
         if (area) {
             const double *a = map->uv + 2 * (size_t)t[0], *b = map->uv + 2 * (size_t)t[1], *c = map->uv + 2 * (size_t)t[2];
             double a2 = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
             double ratio = (a2 > 0 && a3 > 0 && t2 > 0 && t3 > 0) ? (a2 / t2) / (a3 / t3) : 0;
             double lg = ratio > 0 ? log2(ratio) : -60;
-            s = lg < -1 ? a3 * (-1 - lg) : 0;
+            sc = lg < -1 ? a3 * (-1 - lg) : 0;
         } else {
-            s = a3 * (map->face_qc[f] - 1);
+            sc = a3 * (map->face_qc[f] - 1);
         }
-        for (int k = 0; k < 3; k++) score[rloc[t[k]]] += s;
+        fscore[f] = sc;
+        for (int k = 0; k < 3; k++) score[rloc[t[k]]] += sc;
     }
-    for (size_t v = 0; v < nv; v++)
-        if (!blocked[v] && score[v] > 0 && (best < 0 || score[v] > score[best])) best = (int32_t)v;
+    /* Blobs: the faces that score, joined across the edges they share (for
+     * QC, where every face scores a little, the whole chart is one blob).
+     * Each blob's best vertex is a candidate, best blobs first: a chart
+     * with several shrunk protrusions gets one slit into each in one go. */
+    for (size_t f = 0; f < nf; f++) {
+        parent[f] = (int32_t)f;
+        blobs[f].best = -1;
+    }
+    for (size_t h = 0; h < 3 * nf; h++) {
+        int32_t x = target->tri[h], y = target->tri[h % 3 == 2 ? h - 2 : h + 1];
+        int32_t lo = x < y ? x : y, hi = x < y ? y : x;
+        eh[h].key = (int64_t)lo * target->nv + hi;
+        eh[h].h = (int32_t)h;
+    }
+    qsort(eh, 3 * nf, sizeof *eh, edge_half_cmp);
+    for (size_t i = 0; i + 1 < 3 * nf; i++) {
+        if (eh[i].key != eh[i + 1].key) continue;
+        int32_t f = eh[i].h / 3, g = eh[i + 1].h / 3;
+        if (fscore[f] > 0 && fscore[g] > 0) {
+            int32_t a = uf_find(parent, f), b = uf_find(parent, g);
+            if (a != b) parent[a < b ? b : a] = a < b ? a : b;
+        }
+    }
+    int32_t nb = 0;
+    for (size_t f = 0; f < nf; f++) {
+        if (!(fscore[f] > 0)) continue;
+        int32_t root = uf_find(parent, (int32_t)f);
+        blob *bl = &blobs[root];
+        bl->root = root;
+        bl->score += fscore[f];
+        const int32_t *t = target->tri + 3 * f;
+        for (int k = 0; k < 3; k++) {
+            int32_t v = rloc[t[k]];
+            if (blocked[v] || !(score[v] > 0)) continue;
+            if (bl->best < 0 || score[v] > score[bl->best] || (score[v] == score[bl->best] && v < bl->best))
+                bl->best = v;
+        }
+    }
+    /* compact: blobs[f] for f >= nb has not been read yet when nb is written */
+    for (size_t f = 0; f < nf; f++)
+        if (blobs[f].score > 0 && blobs[f].root == (int32_t)f && blobs[f].best >= 0) blobs[nb++] = blobs[f];
+    qsort(blobs, (size_t)nb, sizeof *blobs, blob_cmp);
+    for (int32_t i = 0; i < nb && n_out < max_out; i++) {
+        if (blobs[i].score < 0.05 * blobs[0].score) break;
+        out[n_out++] = blobs[i].best;
+    }
 done:
     free(blocked);
     free(copies);
     free(score);
-    return best;
+    free(fscore);
+    free(parent);
+    free(eh);
+    free(blobs);
+    return n_out;
 }

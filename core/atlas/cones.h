@@ -26,5 +26,5 @@ cm_status cm_cones_initial(const cm_region *r, int32_t t[2], cm_error *err);
  * err is set and *status CM_ERR_NOMEM). */
 int32_t cm_cones_next(const cm_region *r, const cm_region *target, const int32_t *rloc,
                       const cm_chart_map *map, const int32_t *terminals, int32_t nt,
-                      cm_status *status, cm_error *err);
+                      int32_t *out, int32_t max_out, cm_status *status, cm_error *err);
 #endif

@@ -12,6 +12,7 @@
  *   cm_atlas_uv / _uv_vertex / _corner_uv / _face_chart / _charts / _statistics
  *                                               views owned by the atlas
  *   cm_atlas_obj_write(mesh, atlas, &buf, &len, &err)   OBJ text; free(buf)
+ *   cm_atlas_svg_write(mesh, atlas, &buf, &len, &err)   SVG preview; free(buf)
  *
  * How a mesh becomes charts (core/atlas/atlas.c):
  *  1. A mesh that is one topological disk is mapped as it is
@@ -136,6 +137,12 @@ const cm_atlas_stats *cm_atlas_statistics(const cm_atlas *a);
  * ones with corners 0, 2, 1). For stats.single use cm_obj_write.
  * *buf is malloc'd and NUL-terminated; caller frees it. */
 cm_status cm_atlas_obj_write(const cm_mesh *mesh, const cm_atlas *a,
+                             char **buf, size_t *len, cm_error *err);
+
+/* SVG preview: the unit square, every chart's faces coloured by QC (as
+ * cm_svg_write does for one chart), the square's border. A single-chart
+ * atlas gets cm_svg_write's picture. *buf is malloc'd; caller frees it. */
+cm_status cm_atlas_svg_write(const cm_mesh *mesh, const cm_atlas *a,
                              char **buf, size_t *len, cm_error *err);
 
 #ifdef __cplusplus

@@ -21,6 +21,7 @@
  * C locale, and the same input gives the same bytes.
  */
 #include "result.h"
+#include "preview.h"
 #include "circlemap_error.h"
 #include <math.h>
 #include <stdlib.h>
@@ -309,6 +310,12 @@ cm_status cm_svg_write(const cm_mesh *mesh, const cm_result *result,
                        char **buf, size_t *len, cm_error *err)
 {
     (void)mesh; /* everything drawn is in the result */
+    return cm_svg_write_layout(result, 0, buf, len, err);
+}
+
+cm_status cm_svg_write_layout(const cm_result *result, int unit_square,
+                              char **buf, size_t *len, cm_error *err)
+{
     if (buf) *buf = NULL;
     if (len) *len = 0;
     if (!result || !buf || !len)
@@ -324,6 +331,10 @@ cm_status cm_svg_write(const cm_mesh *mesh, const cm_result *result,
         vmin = fmin(vmin, result->uv[2 * (size_t)v + 1]); vmax = fmax(vmax, result->uv[2 * (size_t)v + 1]);
     }
     view w = {0, 0, 1, MARGIN, MARGIN};
+    if (unit_square) {
+        /* an atlas: the whole square, so that the padding shows */
+        umin = 0, umax = 1, vmin = 0, vmax = 1;
+    }
     if (umin <= umax) {
         double ext = fmax(umax - umin, vmax - vmin);
         w.umin = umin;
@@ -343,6 +354,9 @@ cm_status cm_svg_write(const cm_mesh *mesh, const cm_result *result,
     if (result->nf < EDGE_LIMIT) faces_polygons(&b, result, &w);
     else st = faces_buckets(&b, result, &w);
     outline(&b, result, &w);
+    if (unit_square)
+        sb_str(&b, "<rect x=\"200\" y=\"200\" width=\"10000\" height=\"10000\" fill=\"none\" "
+                   "stroke=\"#000000\" stroke-width=\"4\"/>\n");
     sb_str(&b, "</g>\n");
     legend(&b);
     caption(&b, result);

@@ -15,7 +15,11 @@
 # bound needs more charts than 8 allows (10-22 today); they are checked
 # against the weaker bound given with them, which must come down to 8. A disk whose natural map meets
 # the bounds keeps the one-chart output byte for byte (--charts single gives
-# the same file). Without ../shared only the generated meshes run.
+# the same file). glTF models (BoxTextured, AnimatedMorphSphere) are written
+# as GLB with the primitive split along the seams: TEXCOORD_0 on every
+# vertex, in [0,1]^2, POSITION equal to the input's vertex the statistics'
+# gltf_vertex_origin names, every UV triangle counter-clockwise; the SVG
+# preview is written. Without ../shared only the generated meshes run.
 #
 # Run by ctest (which sets CM_CLI); by hand:
 #   CM_CLI=build/circlemap bash tests/cli/test_cli_charts.sh
@@ -91,6 +95,41 @@ if [[ -d "$M" ]]; then
     [[ -f "$M/bunny-lowres.obj" ]] && atlas bunny-lowres "$M/bunny-lowres.obj" 10
     [[ -f "$M/horse_quad.obj" ]] && atlas horse_quad "$M/horse_quad.obj" 16
     [[ -f "$M/cow-nonmanifold.obj" ]] && atlas cow-nonmanifold "$M/cow-nonmanifold.obj" 25
+    for g in BoxTextured.glb AnimatedMorphSphere-embedded.gltf; do
+        [[ -f "$M/$g" ]] || continue
+        rc=0
+        "$CLI" "$M/$g" "$TMP/$g.out.glb" -q --stats "$TMP/$g.json" --preview "$TMP/$g.svg" 2>"$TMP/$g.err" || rc=$?
+        check "$g: exit 0 (got $rc: $(head -c 300 "$TMP/$g.err"))" '[[ $rc -eq 0 ]]'
+        [[ $rc -eq 0 ]] || continue
+        problems=$(cd "$ROOT/tests/cli" && python3 - "$TMP/$g.out.glb" "$M/$g" "$TMP/$g.json" <<'PY'
+import json, sys
+import gltfcheck
+out, inp, stats = sys.argv[1:4]
+doc, bufs, probs = gltfcheck.load(out)
+idoc, ibufs, iprobs = gltfcheck.load(inp)
+st = json.load(open(stats))
+prim = doc["meshes"][0]["primitives"][0]
+ipos = gltfcheck.read_accessor(idoc, ibufs, idoc["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
+pos = gltfcheck.read_accessor(doc, bufs, prim["attributes"]["POSITION"])
+uv = gltfcheck.read_accessor(doc, bufs, prim["attributes"]["TEXCOORD_0"])
+idx = gltfcheck.read_accessor(doc, bufs, prim["indices"])
+origin = st.get("gltf_vertex_origin", [])
+if len(uv) != len(pos): probs.append("TEXCOORD_0 count %d != POSITION count %d" % (len(uv), len(pos)))
+if len(origin) != len(pos): probs.append("gltf_vertex_origin has %d entries for %d vertices" % (len(origin), len(pos)))
+if any(not (0 <= c <= 1) for t in uv for c in t): probs.append("a UV outside [0,1]^2")
+for k, o in enumerate(origin[:len(pos)]):
+    if tuple(pos[k]) != tuple(ipos[o]): probs.append("vertex %d: POSITION differs from input vertex %d" % (k, o)); break
+flat = [i[0] if isinstance(i, (list, tuple)) else i for i in idx]
+for t in range(0, len(flat) - 2, 3):
+    a, b, c = (uv[flat[t + j]] for j in range(3))
+    if (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) <= 0:
+        probs.append("UV triangle %d not counter-clockwise" % (t // 3)); break
+print("; ".join(probs))
+PY
+)
+        check "$g: split primitive, UVs, origins, orientation (${problems:-ok})" '[[ -z "$problems" ]]'
+        check "$g: SVG preview written" "head -c 200 '$TMP/$g.svg' | grep -q '<svg'"
+    done
 else
     echo "note: $M not found: the shared models were not checked (skipped)"
 fi
