@@ -29,6 +29,7 @@
 #include "topology.h"
 #include "tri.h"
 #include <math.h>
+#include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -119,7 +120,7 @@ static cm_status push(build *B, cm_region *r, cm_error *err)
     return CM_OK;
 }
 
-static cm_status accept(build *B, cm_region *r, cm_chart_map *m, cm_error *err)
+static cm_status add_chart(build *B, cm_region *r, cm_chart_map *m, cm_error *err)
 {
     if (B->n_charts >= B->max_charts) {
         cm_region_free(r);
@@ -140,8 +141,29 @@ static cm_status accept(build *B, cm_region *r, cm_chart_map *m, cm_error *err)
     return CM_OK;
 }
 
-/* Halve r and queue the halves' pieces; r is consumed. */
-static cm_status split(build *B, cm_region *r, cm_error *err)
+/* What processing one region produced, merged into the build in queue
+ * order (so that two regions can be processed at once and the result is
+ * the same as one after the other). */
+typedef struct task {
+    cm_region *r;              /* in: the region (consumed) */
+    cm_region *chart;          /* out: an accepted chart and its map, or NULL */
+    cm_chart_map *map;
+    cm_region **children;      /* out: halves to queue, n_children */
+    int32_t n_children;
+    int32_t maps_tried, splits, cut_generators, holes_joined, slits;
+    cm_status status;
+    cm_error err;
+} task;
+
+static cm_status accept(task *T, cm_region *r, cm_chart_map *m)
+{
+    T->chart = r;
+    T->map = m;
+    return CM_OK;
+}
+
+/* Halve r into the task's children; r is consumed. */
+static cm_status split(task *T, cm_region *r, cm_error *err)
 {
     uint8_t *side = malloc((size_t)r->nf + 1);
     if (!side) { cm_region_free(r); return NOMEM(); }
@@ -152,13 +174,10 @@ static cm_status split(build *B, cm_region *r, cm_error *err)
     free(side);
     cm_region_free(r);
     if (s != CM_OK) return s;
-    B->st->splits++;
-    for (int32_t i = 0; i < n; i++) {
-        if (s == CM_OK) s = push(B, subs[i], err);
-        else cm_region_free(subs[i]);
-    }
-    free(subs);
-    return s;
+    T->splits++;
+    T->children = subs;
+    T->n_children = n;
+    return CM_OK;
 }
 
 /* The disk that r's cut graph through the terminals makes (a new region,
@@ -215,8 +234,10 @@ static cm_status cut_region(const cm_region *r, const int32_t *terminals, int32_
 
 /* One region off the queue: a chart (as it is, or cut open along its cut
  * graph and slits to the vertices that spoil its map), or halves. */
-static cm_status process(build *B, cm_region *r, cm_error *err)
+static cm_status process(const build *B, task *T, cm_error *err)
 {
+    cm_region *r = T->r;
+    T->r = NULL;
     int32_t loops, euler;
     cm_region_topology(r, &loops, &euler);
     int32_t terminals[MAX_SLITS + 2];
@@ -239,20 +260,20 @@ static cm_status process(build *B, cm_region *r, cm_error *err)
         }
         const cm_region *target = disk ? disk : r;
         cm_chart_map *m = NULL;
-        B->st->maps_tried++;
+        T->maps_tried++;
         const cm_chart_bounds *bounds = r->strict ? &B->bounds : &B->loose;
         s = cm_chart_map_region(target, &B->opts->map, bounds, &m, err);
         if (s != CM_OK) { free(rloc); cm_region_free(disk); cm_region_free(r); return s; }
         if (m->ok || r->nf == 1) {
             free(rloc);
             if (disk) {
-                B->st->cut_generators += disk->generators;
-                B->st->holes_joined += disk->holes_joined;
-                B->st->slits += disk->slits;
+                T->cut_generators += disk->generators;
+                T->holes_joined += disk->holes_joined;
+                T->slits += disk->slits;
                 cm_region_free(r);
-                return accept(B, disk, m, err);
+                return accept(T, disk, m);
             }
-            return accept(B, r, m, err);
+            return accept(T, r, m);
         }
 #ifdef CM_ATLAS_TRACE /* -DCM_ATLAS_TRACE: why each try failed, on stderr */
         fprintf(stderr, "atlas: region of %d faces (piece %d, %d splits, loops %d, euler %d, %d slits): %s\n",
@@ -289,7 +310,77 @@ static cm_status process(build *B, cm_region *r, cm_error *err)
         if (n_next == 0) break;
         for (int32_t i = 0; i < n_next; i++) terminals[nt++] = next[i];
     }
-    return split(B, r, err);
+    return split(T, r, err);
+}
+
+/* A task on a thread: the status and error go into the task. */
+typedef struct task_run { const build *B; task *T; } task_run;
+
+static void *task_main(void *arg)
+{
+    task_run *tr = arg;
+    cm_error_clear(&tr->T->err);
+    tr->T->status = process(tr->B, tr->T, &tr->T->err);
+    return NULL;
+}
+
+/* Merge a finished task into the build (queue order); frees what it
+ * does not keep. */
+static cm_status merge(build *B, task *T, cm_error *err)
+{
+    cm_status s = T->status;
+    if (s != CM_OK && err) *err = T->err;
+    B->st->maps_tried += T->maps_tried;
+    B->st->splits += T->splits;
+    B->st->cut_generators += T->cut_generators;
+    B->st->holes_joined += T->holes_joined;
+    B->st->slits += T->slits;
+    if (T->chart) {
+        if (s == CM_OK) s = add_chart(B, T->chart, T->map, err);
+        else { cm_region_free(T->chart); cm_chart_map_free(T->map); }
+    }
+    for (int32_t i = 0; i < T->n_children; i++) {
+        if (s == CM_OK) s = push(B, T->children[i], err);
+        else cm_region_free(T->children[i]);
+    }
+    free(T->children);
+    cm_region_free(T->r);
+    memset(T, 0, sizeof *T);
+    return s;
+}
+
+/* Regions below this many faces are processed one at a time: a thread
+ * costs more than their map. */
+#define PARALLEL_MIN_FACES 2000
+
+/* Process the queue until it is empty, two regions at a time when both
+ * are big enough (the pipeline is single-threaded below 50K faces, and the
+ * machine has two cores at least); merged in queue order, so the charts
+ * are the same as with one thread. */
+static cm_status drain_queue(build *B, cm_error *err)
+{
+    cm_status s = CM_OK;
+    while (s == CM_OK && B->head < B->tail) {
+        task T[2];
+        memset(T, 0, sizeof T);
+        int n = 1;
+        T[0].r = B->queue[B->head++];
+        if (B->head < B->tail && T[0].r->nf >= PARALLEL_MIN_FACES && B->queue[B->head]->nf >= PARALLEL_MIN_FACES) {
+            T[1].r = B->queue[B->head++];
+            n = 2;
+        }
+        pthread_t th;
+        task_run tr[2] = {{B, &T[0]}, {B, &T[1]}};
+        int threaded = n == 2 && pthread_create(&th, NULL, task_main, &tr[1]) == 0;
+        task_main(&tr[0]);
+        if (n == 2 && threaded) pthread_join(th, NULL);
+        else if (n == 2) task_main(&tr[1]);
+        for (int i = 0; i < n; i++) {
+            cm_status m = merge(B, &T[i], s == CM_OK ? err : NULL);
+            if (s == CM_OK) s = m;
+        }
+    }
+    return s;
 }
 
 /* Pack the charts and lay the UVs, corners and per-face arrays out. */
@@ -620,10 +711,7 @@ cm_status cm_atlas_build(const cm_mesh *mesh, const cm_atlas_options *opts,
      * bound; then, while the atlas's mean is above the bound, the chart
      * that adds most to the excess is made again under the bound itself. */
     for (;;) {
-        while (s == CM_OK && B.head < B.tail) {
-            cm_region *r = B.queue[B.head++];
-            s = process(&B, r, err);
-        }
+        s = drain_queue(&B, err);
         if (s != CM_OK) break;
         double area = 0, excess = 0, worst = 0;
         int32_t w = -1;
