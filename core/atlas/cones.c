@@ -12,16 +12,11 @@
  */
 #include "cones.h"
 #include "circlemap_error.h"
+#include "half_edges.h"
 #include "tri.h"
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-static int key_cmp(const void *x, const void *y)
-{
-    int64_t a = *(const int64_t *)x, b = *(const int64_t *)y;
-    return a < b ? -1 : a > b;
-}
 
 /* 1 for the vertices of r on its boundary (an edge used by one face);
  * NULL on allocation failure. */
@@ -29,24 +24,18 @@ static uint8_t *boundary_flags(const cm_region *r)
 {
     size_t nh = 3 * (size_t)r->nf;
     uint8_t *on = calloc((size_t)r->nv + 1, 1);
-    int64_t *key = malloc((nh + 1) * sizeof *key);
-    if (!on || !key) { free(on); free(key); return NULL; }
-    for (size_t h = 0; h < nh; h++) {
-        int32_t a = r->tri[h], b = r->tri[h % 3 == 2 ? h - 2 : h + 1];
-        int32_t lo = a < b ? a : b, hi = a < b ? b : a;
-        key[h] = (int64_t)lo * r->nv + hi;
+    int32_t *twin = malloc((nh + 1) * sizeof *twin);
+    if (!on || !twin || cm_half_edge_twins(r->tri, r->nf, r->nv, twin) < 0) {
+        free(on);
+        free(twin);
+        return NULL;
     }
-    qsort(key, nh, sizeof *key, key_cmp);
-    for (size_t i = 0; i < nh;) {
-        size_t j = i + 1;
-        while (j < nh && key[j] == key[i]) j++;
-        if (j - i == 1) {
-            on[key[i] / r->nv] = 1;
-            on[key[i] % r->nv] = 1;
+    for (size_t h = 0; h < nh; h++)
+        if (twin[h] < 0) {
+            on[r->tri[h]] = 1;
+            on[r->tri[h % 3 == 2 ? h - 2 : h + 1]] = 1;
         }
-        i = j;
-    }
-    free(key);
+    free(twin);
     return on;
 }
 
@@ -105,15 +94,6 @@ cm_status cm_cones_initial(const cm_region *r, int32_t t[2], cm_error *err)
     return CM_OK;
 }
 
-typedef struct edge_half { int64_t key; int32_t h; } edge_half;
-
-static int edge_half_cmp(const void *x, const void *y)
-{
-    const edge_half *a = x, *b = y;
-    if (a->key != b->key) return a->key < b->key ? -1 : 1;
-    return a->h < b->h ? -1 : a->h > b->h;
-}
-
 static int32_t uf_find(int32_t *parent, int32_t x)
 {
     while (parent[x] != x) {
@@ -142,10 +122,11 @@ int32_t cm_cones_next(const cm_region *r, const cm_region *target, const int32_t
     int32_t *copies = calloc(nv + 1, sizeof *copies);
     double *score = calloc(nv + 1, sizeof *score), *fscore = calloc(nf + 1, sizeof *fscore);
     int32_t *parent = malloc((nf + 1) * sizeof *parent);
-    edge_half *eh = malloc((3 * nf + 1) * sizeof *eh);
+    int32_t *twin = malloc((3 * nf + 1) * sizeof *twin);
     blob *blobs = calloc(nf + 1, sizeof *blobs);
     int32_t n_out = 0;
-    if (!blocked || !copies || !score || !fscore || !parent || !eh || !blobs) {
+    if (!blocked || !copies || !score || !fscore || !parent || !twin || !blobs ||
+        cm_half_edge_twins(target->tri, target->nf, target->nv, twin) < 0) {
         *status = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
         goto done;
     }
@@ -188,15 +169,8 @@ int32_t cm_cones_next(const cm_region *r, const cm_region *target, const int32_t
         blobs[f].best = -1;
     }
     for (size_t h = 0; h < 3 * nf; h++) {
-        int32_t x = target->tri[h], y = target->tri[h % 3 == 2 ? h - 2 : h + 1];
-        int32_t lo = x < y ? x : y, hi = x < y ? y : x;
-        eh[h].key = (int64_t)lo * target->nv + hi;
-        eh[h].h = (int32_t)h;
-    }
-    qsort(eh, 3 * nf, sizeof *eh, edge_half_cmp);
-    for (size_t i = 0; i + 1 < 3 * nf; i++) {
-        if (eh[i].key != eh[i + 1].key) continue;
-        int32_t f = eh[i].h / 3, g = eh[i + 1].h / 3;
+        if (twin[h] < 0) continue;
+        int32_t f = (int32_t)(h / 3), g = twin[h] / 3;
         if (fscore[f] > 0 && fscore[g] > 0) {
             int32_t a = uf_find(parent, f), b = uf_find(parent, g);
             if (a != b) parent[a < b ? b : a] = a < b ? a : b;
@@ -231,7 +205,7 @@ done:
     free(score);
     free(fscore);
     free(parent);
-    free(eh);
+    free(twin);
     free(blobs);
     return n_out;
 }

@@ -13,6 +13,7 @@
  */
 #include "region.h"
 #include "circlemap_error.h"
+#include "half_edges.h"
 #include "tri.h"
 #include <math.h>
 #include <stdlib.h>
@@ -151,47 +152,11 @@ done:
 
 /* ---- topology ------------------------------------------------------------ */
 
-typedef struct edge_key {
-    int64_t key;   /* min * nv + max */
-    int32_t he;    /* 3f + i */
-} edge_key;
-
-static int edge_key_cmp(const void *a, const void *b)
-{
-    const edge_key *x = a, *y = b;
-    if (x->key != y->key) return x->key < y->key ? -1 : 1;
-    return x->he < y->he ? -1 : x->he > y->he;
-}
-
-/* twin[h] of every half-edge (-1 on the boundary), from the undirected
- * edges sorted; a manifold region has at most two half-edges per edge.
- * Returns the number of undirected edges, or -1 on allocation failure. */
+/* twin[h] of every half-edge of r (-1 on the boundary); the number of
+ * undirected edges, -1 on allocation failure. */
 static int64_t build_twins(const cm_region *r, int32_t *twin)
 {
-    size_t nh = 3 * (size_t)r->nf;
-    edge_key *k = malloc((nh + 1) * sizeof *k);
-    if (!k) return -1;
-    for (size_t h = 0; h < nh; h++) {
-        int32_t a = r->tri[h], b = r->tri[h % 3 == 2 ? h - 2 : h + 1];
-        int32_t lo = a < b ? a : b, hi = a < b ? b : a;
-        k[h].key = (int64_t)lo * r->nv + hi;
-        k[h].he = (int32_t)h;
-        twin[h] = -1;
-    }
-    qsort(k, nh, sizeof *k, edge_key_cmp);
-    int64_t edges = 0;
-    for (size_t i = 0; i < nh;) {
-        size_t j = i + 1;
-        while (j < nh && k[j].key == k[i].key) j++;
-        if (j - i == 2) {
-            twin[k[i].he] = k[i + 1].he;
-            twin[k[i + 1].he] = k[i].he;
-        }
-        edges++;
-        i = j;
-    }
-    free(k);
-    return edges;
+    return cm_half_edge_twins(r->tri, r->nf, r->nv, twin);
 }
 
 void cm_region_topology(const cm_region *r, int32_t *loops, int32_t *euler)
