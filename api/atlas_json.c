@@ -17,9 +17,10 @@ json_t *cm_atlas_stats_to_json(const cm_atlas *a)
     const cm_atlas_stats *s = cm_atlas_statistics(a);
     json_t *root = json_object();
     if (!root) return NULL;
-    json_t *at = json_pack("{s:i,s:b,s:i,s:i,s:i,s:i,s:i,s:I}",
+    json_t *at = json_pack("{s:i,s:b,s:i,s:i,s:i,s:i,s:i,s:i,s:I}",
         "charts", s->charts, "single", s->single != 0,
         "cut_generators", s->cut_generators, "holes_joined", s->holes_joined, "slits", s->slits,
+        "kappa_projected", s->kappa_projected,
         "splits", s->splits, "maps_tried", s->maps_tried,
         "uv_vertices", (json_int_t)s->uv_vertices);
     json_t *in = json_pack("{s:I,s:I,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i,s:i}",
@@ -46,12 +47,12 @@ json_t *cm_atlas_stats_to_json(const cm_atlas *a)
     size_t n = 0;
     const cm_chart_info *ci = cm_atlas_charts(a, &n);
     for (size_t i = 0; ch && i < n; i++)
-        json_array_append_new(ch, json_pack("{s:i,s:i,s:o,s:o,s:o,s:o,s:i,s:i,s:i,s:i,s:i}",
+        json_array_append_new(ch, json_pack("{s:i,s:i,s:o,s:o,s:o,s:o,s:i,s:i,s:i,s:i,s:i,s:b}",
             "faces", ci[i].faces, "uv_vertices", ci[i].uv_vertices, "area3d", num(ci[i].area3d),
             "qc_mean", num(ci[i].qc_mean), "qc_p99", num(ci[i].qc_p99),
             "area_log2_p1", num(ci[i].area_p1), "piece", ci[i].piece,
             "generators", ci[i].generators, "holes_joined", ci[i].holes_joined,
-            "slits", ci[i].slits, "splits", ci[i].splits));
+            "slits", ci[i].slits, "splits", ci[i].splits, "kappa_projected", ci[i].kappa_projected != 0));
     json_t *t = json_pack("{s:o,s:o,s:o,s:o,s:o}",
         "pieces", num(s->time_pieces), "charts", num(s->time_charts), "pack", num(s->time_pack),
         "check", num(s->time_check), "total", num(s->time_total));

@@ -150,13 +150,15 @@ typedef struct task {
     cm_chart_map *map;
     cm_region **children;      /* out: halves to queue, n_children */
     int32_t n_children;
-    int32_t maps_tried, splits, cut_generators, holes_joined, slits;
+    int32_t maps_tried, splits, cut_generators, holes_joined, slits, kappa;
     cm_status status;
     cm_error err;
 } task;
 
 static cm_status accept(task *T, cm_region *r, cm_chart_map *m)
 {
+    T->kappa += m->kappa_projected;
+    r->kappa_projected = m->kappa_projected;
     T->chart = r;
     T->map = m;
     return CM_OK;
@@ -335,6 +337,7 @@ static cm_status merge(build *B, task *T, cm_error *err)
     B->st->cut_generators += T->cut_generators;
     B->st->holes_joined += T->holes_joined;
     B->st->slits += T->slits;
+    B->st->kappa_projected += T->kappa;
     if (T->chart) {
         if (s == CM_OK) s = add_chart(B, T->chart, T->map, err);
         else { cm_region_free(T->chart); cm_chart_map_free(T->map); }
@@ -483,6 +486,7 @@ static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
         ci->holes_joined = r->holes_joined;
         ci->splits = r->splits;
         ci->slits = r->slits;
+        ci->kappa_projected = r->kappa_projected;
         base += r->nv;
     }
     for (int32_t f = 0; f < nf; f++) {

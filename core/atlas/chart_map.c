@@ -9,10 +9,13 @@
  * area, so that the packer's common texel density (UV area = 3D area per
  * chart) leaves it unchanged in the atlas; flips and overlapping pairs by
  * the exact test of overlap.c (a natural-boundary map can overlap itself
- * even with every face positive).
+ * even with every face positive). Such a map is re-solved once with its
+ * boundary curvatures projected onto the paper's section 1 condition for an
+ * embedding (kappa.c) before the caller splits anything.
  */
 #include "chart_map.h"
 #include "circlemap_error.h"
+#include "kappa.h"
 #include "overlap.h"
 #include "tri.h"
 #include <math.h>
@@ -174,6 +177,52 @@ cm_status cm_chart_map_judge(const cm_region *r, const cm_chart_bounds *bounds,
     return CM_OK;
 }
 
+/* Copy a result's UVs and QC into m (same vertex and face counts). */
+static void take_result(const cm_region *r, const cm_result *res, cm_chart_map *m)
+{
+    memcpy(m->uv, cm_result_uv(res), 2 * (size_t)r->nv * sizeof *m->uv);
+    memcpy(m->face_qc, cm_result_face_qc(res), (size_t)r->nf * sizeof *m->face_qc);
+    m->newton_iterations = cm_result_stats(res)->newton_iterations;
+    m->mapped = 1;
+}
+
+/* A natural map that overlaps itself, re-solved with its boundary
+ * curvatures projected onto the paper's embedding condition (every run of
+ * boundary vertices turns by >= -pi: kappa.h), and judged again; kept when
+ * it is valid. Leaves m as it was otherwise. */
+static cm_status try_kappa(const cm_region *r, const cm_mesh *mesh, const cm_options *o, const cm_result *natural,
+                           const cm_chart_bounds *bounds, cm_chart_map *m, cm_error *err)
+{
+    cm_result *fixed = NULL;
+    cm_kappa_report rep;
+    cm_error e;
+    cm_status s = cm_kappa_embed(mesh, o, natural, &fixed, &rep, &e);
+    if (s == CM_ERR_NOMEM || s == CM_ERR_CANCELED) {
+        if (err) *err = e;
+        return s;
+    }
+    if (s != CM_OK || !fixed) return CM_OK; /* nothing better: the caller halves the chart */
+    cm_chart_map *k = chart_map_alloc(r);
+    if (!k) {
+        cm_result_free(fixed);
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
+    }
+    take_result(r, fixed, k);
+    cm_result_free(fixed);
+    s = judge(r, bounds, k, err);
+    if (s == CM_OK && k->failure != CM_CHART_FLIPPED && k->failure != CM_CHART_OVERLAP) {
+        /* valid: it replaces the natural map, even if a QC or area bound
+         * still fails (then slits or halving go on from the valid map) */
+        double *uv = m->uv, *qc = m->face_qc;
+        *m = *k;
+        m->kappa_projected = 1;
+        k->uv = uv;
+        k->face_qc = qc;
+    }
+    cm_chart_map_free(k);
+    return s;
+}
+
 cm_status cm_chart_map_region(const cm_region *r, const cm_options *opts,
                               const cm_chart_bounds *bounds, cm_chart_map **out,
                               cm_error *err)
@@ -182,6 +231,7 @@ cm_status cm_chart_map_region(const cm_region *r, const cm_options *opts,
     cm_chart_map *m = chart_map_alloc(r);
     if (!m) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
     cm_status s = CM_OK;
+    int judged = 0;
     if (r->nf == 1) {
         map_single(r, m);
         m->mapped = 1;
@@ -205,10 +255,10 @@ cm_status cm_chart_map_region(const cm_region *r, const cm_options *opts,
                      cm_result_vertex_count(res), cm_result_triangle_count(res));
         }
         if (s == CM_OK) {
-            memcpy(m->uv, cm_result_uv(res), 2 * (size_t)r->nv * sizeof *m->uv);
-            memcpy(m->face_qc, cm_result_face_qc(res), (size_t)r->nf * sizeof *m->face_qc);
-            m->newton_iterations = cm_result_stats(res)->newton_iterations;
-            m->mapped = 1;
+            take_result(r, res, m);
+            s = judge(r, bounds, m, &e);
+            if (s == CM_OK && m->failure == CM_CHART_OVERLAP) s = try_kappa(r, mesh, &o, res, bounds, m, &e);
+            if (s == CM_OK) judged = 1;
         }
         cm_result_free(res);
         cm_mesh_free(mesh);
@@ -225,8 +275,7 @@ cm_status cm_chart_map_region(const cm_region *r, const cm_options *opts,
             return CM_OK;
         }
     }
-    s = judge(r, bounds, m, err);
-    if (s != CM_OK) {
+    if (!judged && (s = judge(r, bounds, m, err)) != CM_OK) {
         cm_chart_map_free(m);
         return s;
     }

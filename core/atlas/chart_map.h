@@ -38,6 +38,8 @@ typedef struct cm_chart_map {
     double qc_mean, qc_p99, area_p1;
     int64_t flipped, overlapping_pairs;
     int newton_iterations; /* for the statistics */
+    int kappa_projected;   /* 1: the natural map overlapped itself and this is the
+                              re-solve with projected boundary curvatures */
 } cm_chart_map;
 
 cm_status cm_chart_map_region(const cm_region *r, const cm_options *opts,

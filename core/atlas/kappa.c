@@ -68,7 +68,8 @@ static double min_run_scan(const double *x, int32_t n, run *arg, double *total)
     return best;
 }
 
-double cm_kappa_violation(const double *kappa, int32_t n, double *min_run)
+/* cm_kappa_violation against runs >= run_min instead of -pi. */
+static double violation_at(const double *kappa, int32_t n, double run_min, double *min_run)
 {
     if (!kappa || n < 1) return NAN;
     for (int32_t i = 0; i < n; i++)
@@ -77,8 +78,13 @@ double cm_kappa_violation(const double *kappa, int32_t n, double *min_run)
     double m = min_run_scan(kappa, n, NULL, &T);
     if (min_run) *min_run = m;
     double v = fabs(T - 2 * M_PI);
-    if (-M_PI - m > v) v = -M_PI - m;
+    if (run_min - m > v) v = run_min - m;
     return v;
+}
+
+double cm_kappa_violation(const double *kappa, int32_t n, double *min_run)
+{
+    return violation_at(kappa, n, -M_PI, min_run);
 }
 
 /* Overlap length of two runs on Z_n. */
@@ -149,10 +155,16 @@ static int gram_solve(const run *act, int32_t m, int32_t n, double *Lw, const do
     return 1;
 }
 
-static double bound_of(run r, int32_t n) { return r.len >= n ? 2 * M_PI : -M_PI; }
+static double bound_of(run r, int32_t n, double run_min) { return r.len >= n ? 2 * M_PI : run_min; }
 
 cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
                            cm_kappa_report *rep, cm_error *err)
+{
+    return cm_kappa_project_min(kappa0, n, -M_PI, kappa, rep, err);
+}
+
+cm_status cm_kappa_project_min(const double *kappa0, int32_t n, double run_min, double *kappa,
+                               cm_kappa_report *rep, cm_error *err)
 {
     cm_kappa_report r0;
     memset(&r0, 0, sizeof r0);
@@ -167,7 +179,7 @@ cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
         if (fabs(kappa0[i]) > scale) scale = fabs(kappa0[i]);
     }
     double tol = CM_KAPPA_TOL * scale;
-    r0.violation_before = cm_kappa_violation(kappa0, n, &r0.min_run_before);
+    r0.violation_before = violation_at(kappa0, n, run_min, &r0.min_run_before);
     if (r0.violation_before <= tol) {
         if (kappa != kappa0) memcpy(kappa, kappa0, (size_t)n * sizeof *kappa);
         r0.violation_after = r0.violation_before;
@@ -198,7 +210,7 @@ cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
         double T;
         run p;
         double mr = min_run_scan(k, n, &p, &T);
-        if (!(-M_PI - mr > 0.1 * tol)) break;
+        if (!(run_min - mr > 0.1 * tol)) break;
         int known = 0;
         for (int32_t q = 1; q < m; q++)
             if (act[q].start == p.start && act[q].len == p.len) known = 1;
@@ -226,7 +238,7 @@ cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
                 add_runs(z, n, act, v, m, d);
             }
             double zz = run_sum(z, n, p);
-            double slack = run_sum(k, n, p) + M_PI; /* < 0: violated */
+            double slack = run_sum(k, n, p) - run_min; /* < 0: violated */
             double t2 = zz > 1e-9 * p.len ? -slack / zz : INFINITY;
             double t1 = INFINITY;
             int32_t jq = -1;
@@ -265,7 +277,7 @@ cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
                 m++;
                 /* Recompute the point from the active set so that rounding does
                  * not accumulate over the steps: k = k0 + N u, N^T k = b. */
-                for (int32_t q = 0; q < m; q++) v[q] = bound_of(act[q], n) - run_sum(kappa0, n, act[q]);
+                for (int32_t q = 0; q < m; q++) v[q] = bound_of(act[q], n, run_min) - run_sum(kappa0, n, act[q]);
                 if (!gram_solve(act, m, n, L, v, rr)) {
                     st = cm_fail(err, CM_ERR_INTERNAL, 0, -1, "kappa projection: active runs became dependent (%d active)", (int)(m - 1));
                     goto done;
@@ -284,7 +296,7 @@ cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
     memcpy(kappa, k, (size_t)n * sizeof *kappa);
     r0.iterations = steps;
     r0.active = m - 1;
-    r0.violation_after = cm_kappa_violation(kappa, n, &r0.min_run_after);
+    r0.violation_after = violation_at(kappa, n, run_min, &r0.min_run_after);
     {
         double s = 0;
         for (int32_t i = 0; i < n; i++) s += (kappa[i] - kappa0[i]) * (kappa[i] - kappa0[i]);
@@ -394,7 +406,7 @@ cm_status cm_kappa_embed(const cm_mesh *mesh, const cm_options *base, const cm_r
     if ((st = cm_kappa_of_map(cm_result_uv(natural), (int32_t)nv, cm_result_triangles(natural), (int32_t)nf,
                               loop, (int32_t)nb, k0, err)) != CM_OK) goto done;
     cm_kappa_report r;
-    if ((st = cm_kappa_project(k0, (int32_t)nb, k, &r, err)) != CM_OK) goto done;
+    if ((st = cm_kappa_project_min(k0, (int32_t)nb, -M_PI + CM_KAPPA_CLEARANCE, k, &r, err)) != CM_OK) goto done;
     if (rep) *rep = r;
     if (r.changed) st = cm_kappa_resolve(mesh, base, loop, k, (int32_t)nb, 0, out, err);
 done:

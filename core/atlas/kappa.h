@@ -66,6 +66,17 @@ double cm_kappa_violation(const double *kappa, int32_t n, double *min_run);
 cm_status cm_kappa_project(const double *kappa0, int32_t n, double *kappa,
                            cm_kappa_report *rep, cm_error *err);
 
+/* The same with every run's sum >= run_min (<= -pi + something small: a
+ * margin above -pi keeps the boundary's parts apart instead of touching,
+ * so that rounding, e.g. in the packer's rotation, cannot make them
+ * overlap). */
+cm_status cm_kappa_project_min(const double *kappa0, int32_t n, double run_min, double *kappa,
+                               cm_kappa_report *rep, cm_error *err);
+
+/* The margin cm_kappa_embed keeps above -pi (radians): runs turn by at
+ * least -pi + 0.1, about 5.7 degrees of clearance. */
+#define CM_KAPPA_CLEARANCE 0.1
+
 /* Natural boundary curvature of a disk map:
  *   kappa[i] = pi - (sum of the UV angles of the faces at loop[i])
  * with signed angles (a flipped face's angle counts negatively), so that
@@ -94,7 +105,8 @@ cm_status cm_kappa_resolve(const cm_mesh *mesh, const cm_options *base, const in
                            cm_result **out, cm_error *err);
 
 /* The whole fix for a natural map that overlaps: kappa of natural (its
- * UVs, triangles and boundary loop), projected (rep), and, when the
+ * UVs, triangles and boundary loop), projected with runs >= -pi +
+ * CM_KAPPA_CLEARANCE (rep), and, when the
  * projection changed it, cm_kappa_resolve with allow_splits 0. When kappa
  * was already feasible *out is NULL and CM_OK is returned (rep->changed 0:
  * the natural map already satisfies the condition; nothing to redo).

@@ -27,6 +27,7 @@ typedef struct cm_region {
     int32_t splits;   /* halvings between the piece and it */
     int32_t generators, holes_joined; /* cut graph applied to it (0, 0: none) */
     int32_t slits;    /* cuts from its boundary to a vertex (cones.h) */
+    int kappa_projected; /* its chart's map was re-solved with projected curvatures */
     int strict;       /* judged by the atlas's QC mean bound itself, not the
                          looser per-chart one (atlas.c) */
 } cm_region;

@@ -71,6 +71,7 @@ typedef struct cm_chart_info {
     int32_t piece;               /* the manifold piece it comes from */
     int32_t generators, holes_joined; /* the cut graph that opened it (0, 0: none) */
     int32_t slits;               /* cuts from its boundary to a vertex that spoiled its map */
+    int32_t kappa_projected;     /* 1: curvature boundary projected (no self-overlap) */
     int32_t splits;              /* halvings between its piece and it */
 } cm_chart_info;
 
@@ -85,6 +86,8 @@ typedef struct cm_atlas_stats {
     int32_t charts;
     int32_t single;              /* 1: the mesh's own one-chart map (cm_atlas_single) */
     int32_t cut_generators, holes_joined, slits, splits, maps_tried;
+    int32_t kappa_projected;     /* charts whose natural map overlapped itself, made
+                                    valid with projected boundary curvatures */
     int64_t uv_vertices;
     /* quality over the whole atlas (faces with a 3D area) */
     double qc_mean, qc_p99, qc_max;
