@@ -9,8 +9,10 @@
  * without the body) and the X-Request-Id header on every response
  * (add_request_ids). The boundary spec's schema is cm_spec_schema() itself,
  * so the published schema cannot drift from the parser; the statistics
- * schema follows api/stats_json.c member by member (its table below is what
- * to edit when that file changes). When a route in server/ changes what it
+ * schemas follow api/stats_json.c (Stats, one chart) and api/atlas_json.c
+ * (AtlasStats, several charts) member by member (their tables below are
+ * what to edit when those files change). A job's statistics are one of the
+ * two: oneOf, told apart by their required groups. When a route in server/ changes what it
  * sends, change this file too: tests/integration/test_openapi_conformance.sh
  * checks real responses against the document and fails on anything it does
  * not describe.
@@ -263,6 +265,102 @@ static json_t *stats_schema(doc *d)
         "quality", "choices", "times");
 }
 
+/* api/atlas_json.c, group by group. */
+static const member AT_ATLAS[] = {
+    {"charts", 'c', "charts in the atlas"},
+    {"single", 'b', "the mesh's own one-chart map (always false here: a single-chart run has the Stats "
+                    "document)"},
+    {"cut_generators", 'c', "cut-graph generators (handles and holes) cut open, all pieces together"},
+    {"holes_joined", 'c', "boundary loops joined to others by a cut"},
+    {"slits", 'c', "cuts from a chart's boundary to a vertex that spoiled its map"},
+    {"kappa_projected", 'c', "charts whose natural map overlapped itself, made valid by re-solving with "
+                             "their boundary curvatures projected onto the embedding condition"},
+    {"splits", 'c', "halvings of regions whose map missed a bound"},
+    {"maps_tried", 'c', "one-chart maps computed, accepted or not"},
+    {"uv_vertices", 'c', "UV vertices: a vertex on a seam has one per chart side"},
+};
+static const member AT_INPUT[] = {
+    {"vertices", 'c', "vertices as read (after welding)"},
+    {"triangles", 'c', "triangles as read"},
+    {"components", 'c', "vertex-connected components"},
+    {"pieces", 'c', "manifold, consistently oriented, edge-connected pieces the mesh was split into"},
+    {"nonmanifold_edges", 'c', "edges with more than two triangles (split apart)"},
+    {"nonmanifold_vertices", 'c', "vertices whose triangles form several fans (split apart)"},
+    {"vertices_split", 'c', "vertex copies made by those splits"},
+    {"faces_reversed", 'c', "triangles re-oriented to agree with their piece"},
+    {"orientation_cuts", 'c', "edges cut because no orientation agrees across them (Moebius-like)"},
+    {"unreferenced_vertices", 'c', "vertices used by no triangle"},
+    {"repeated_index_faces", 'c', "triangles with a vertex index twice (in no chart)"},
+    {"duplicate_faces", 'c', "triangles repeating another's vertices (put in another piece)"},
+};
+static const member AT_QUALITY[] = {
+    {"qc_mean", 'n', "area-weighted mean quasi-conformal distortion over the atlas"},
+    {"qc_p99", 'n', "area-weighted 99th percentile of it"},
+    {"qc_max", 'n', "its maximum (null when infinite)"},
+    {"area_log2_p1", 'n', "1st percentile of log2(UV area share / 3D area share) over the faces"},
+    {"area_log2_p5", 'n', "5th percentile of it"},
+    {"area_log2_p50", 'n', "its median"},
+    {"seam_length", 'n', "3D length of the cuts between charts"},
+    {"seam_ratio", 'n', "seam_length / sqrt(3D area)"},
+    {"flipped_faces", 'c', "UV faces with negative orientation (exact test)"},
+    {"degenerate_uv_faces", 'c', "UV faces of zero area (exact test)"},
+    {"overlapping_pairs", 'c', "pairs of UV triangles that overlap (exact test)"},
+};
+static const member AT_PACKING[] = {
+    {"resolution", 'c', "texels per side of the square (spec atlas.resolution)"},
+    {"padding", 'n', "texels between charts and from the border asked for (spec atlas.padding)"},
+    {"efficiency", 'n', "UV area of the charts / area of the unit square"},
+    {"min_gap_texels", 'n', "smallest gap between two charts, texels"},
+    {"min_border_texels", 'n', "smallest gap between a chart and the square's border, texels"},
+    {"texels_per_unit", 'n', "texels per unit of 3D length (one density for every chart)"},
+};
+static const member AT_CHART[] = {
+    {"faces", 'c', "triangles"},
+    {"uv_vertices", 'c', "UV vertices"},
+    {"area3d", 'n', "3D area"},
+    {"qc_mean", 'n', "area-weighted mean quasi-conformal distortion"},
+    {"qc_p99", 'n', "its area-weighted 99th percentile"},
+    {"area_log2_p1", 'n', "1st percentile of the log2 area ratio within the chart"},
+    {"piece", 'c', "the input piece it comes from"},
+    {"generators", 'c', "cut-graph generators that opened it (0: none)"},
+    {"holes_joined", 'c', "boundary loops its cut joined"},
+    {"slits", 'c', "cuts from its boundary to a vertex that spoiled its map"},
+    {"splits", 'c', "halvings between its piece and it"},
+    {"kappa_projected", 'b', "its natural map overlapped itself and was re-solved with its boundary "
+                             "curvatures projected onto the embedding condition"},
+};
+static const member AT_TIMES[] = {
+    {"pieces", 'n', "seconds, splitting into pieces"},
+    {"charts", 'n', "seconds, cutting and mapping the charts"},
+    {"pack", 'n', "seconds, packing"},
+    {"check", 'n', "seconds, the exact flip and overlap check"},
+    {"total", 'n', "seconds, the whole run"},
+};
+
+static json_t *atlas_stats_schema(doc *d)
+{
+    json_t *chart = GROUP(d, "one chart", AT_CHART);
+    return json_pack("{s:s,s:s,s:s,s:{s:o,s:o,s:o,s:o,s:{s:s,s:s,s:o},s:o,s:{s:s,s:{s:s,s:i},s:s}},"
+                     "s:[s,s,s,s,s,s]}",
+        "title", "AtlasStats", "type", "object",
+        "description", "The statistics document of a run that made several charts (spec charts auto, "
+                       "on a mesh that is not one disk or whose one-chart map missed chart_bounds): the "
+                       "same as the CLI's --stats then. Numbers that are not finite are null.",
+        "properties",
+        "atlas", GROUP(d, "the charts and how they were made", AT_ATLAS),
+        "input", GROUP(d, "what splitting the mesh into pieces found and repaired", AT_INPUT),
+        "quality", GROUP(d, "over the whole atlas, on faces with a 3D area", AT_QUALITY),
+        "packing", GROUP(d, "the charts in [0,1]^2 at one texel density", AT_PACKING),
+        "charts", "type", "array", "description", "one object per chart", "items", chart,
+        "times", GROUP(d, "wall-clock time per step, seconds", AT_TIMES),
+        "gltf_vertex_origin", "type", "array", "items", "type", "integer", "minimum", 0,
+            "description", "glTF uploads, in GET /v1/jobs/{id}/stats only (not in the status document): "
+                           "for each vertex of the written primitive, in order, the element of the input "
+                           "primitive's POSITION accessor it copies (a seam vertex is written once per chart "
+                           "side), so that per-vertex data of the client's own can follow",
+        "required", "atlas", "input", "quality", "packing", "charts", "times");
+}
+
 static json_t *problem_schema(void)
 {
     return json_pack(
@@ -364,8 +462,9 @@ static json_t *status_schema(doc *d)
             "not_before", time_member("when the next run starts at the earliest; RFC 3339, UTC", 0),
             "attempts", "type", "integer", "minimum", 1, "description", "runs so far",
         "required", "reason", "not_before", "attempts"));
-    put(d, p, "stats", json_pack("{s:[o],s:s}", "allOf", ref("schemas", "Stats"),
-        "description", "when succeeded (not in the job list: follow links.stats)"));
+    put(d, p, "stats", json_pack("{s:[o,o],s:s}", "oneOf", ref("schemas", "Stats"), ref("schemas", "AtlasStats"),
+        "description", "when succeeded (not in the job list: follow links.stats): Stats for one chart, "
+                       "AtlasStats for several (without gltf_vertex_origin)"));
     json_t *links = json_object();
     put(d, links, "self", link_member("this document"));
     put(d, links, "result", link_member("the mesh with UVs, once succeeded"));
@@ -542,11 +641,13 @@ static json_t *responses_section(doc *d)
         "The body's media type is none of multipart/form-data, model/gltf-binary, model/gltf+json, "
         "model/obj, or there is no Content-Type (unsupported_media_type).", NULL));
     put(d, r, "Unprocessable", problem_response(d,
-        "The request is well-formed but cannot be processed. At submission the mesh is read and "
-        "its topology checked, so these come now rather than as a failed job: a mesh that cannot "
-        "be read (parse, index_out_of_range, nonfinite_coordinate, ...), is not a disk "
+        "The request is well-formed but cannot be processed. At submission the mesh is read and, "
+        "with spec charts single or a boundary other than natural, its topology checked, so these "
+        "come now rather than as a failed job: a mesh that cannot be read (parse, "
+        "index_out_of_range, nonfinite_coordinate, ...), is not a disk where one is needed "
         "(closed_surface, several_boundary_loops, several_components, nonmanifold_edge, "
-        "nonmanifold_vertex, not_a_disk, ...), has more triangles than limits.max_faces or a "
+        "nonmanifold_vertex, not_a_disk, ...; with charts auto and the natural boundary any mesh is "
+        "taken), has more triangles than limits.max_faces or a "
         "required glTF extension that cannot be read (unsupported), a glTF with several triangle "
         "primitives and none chosen (bad_option; the detail lists them as \"mesh M primitive P "
         "(N triangles)\"), corners or curvatures that do not sum to 360 degrees / 2 pi, or a "
@@ -725,12 +826,14 @@ static json_t *post_jobs(doc *d)
     put(d, responses, "503", ref("responses", "ServiceUnavailable"));
     put(d, responses, "507", ref("responses", "InsufficientStorage"));
     return operation(d, "createJob", "jobs", "Submit a mesh to parameterize",
-        "Queues a job that computes a conformal UV map of the uploaded disk-topology mesh with the "
-        "boundary given by the spec. Before anything is read, a shutting-down server answers 503, "
-        "a full queue 429 and an unknown media type 415 (from the headers alone). Then the spec is "
-        "checked (400 with the JSON path of the first problem), and the mesh is read and its "
-        "topology checked (422: not a disk, non-manifold, several primitives and none chosen, too "
-        "many triangles, ...), so an accepted job has a readable disk. What only the solver can "
+        "Queues a job that computes a conformal UV map of the uploaded mesh with the boundary given "
+        "by the spec: one chart for a disk, an atlas of disk charts for any other mesh (spec charts "
+        "auto, the default, with the natural boundary). Before anything is read, a shutting-down "
+        "server answers 503, a full queue 429 and an unknown media type 415 (from the headers alone). "
+        "Then the spec is checked (400 with the JSON path of the first problem), and the mesh is read "
+        "(422: unreadable, several primitives and none chosen, too many triangles, ...) and, with "
+        "charts single or a boundary other than natural, its topology checked (422: not a disk, "
+        "non-manifold, ...), so an accepted job has a readable mesh that its run can take. What only the solver can "
         "find (infeasible boundary data, no convergence) and the time limit show later as state "
         "failed with the error in the status document. The upload and the job record are stored "
         "durably before the 202. Poll the Location (Retry-After says when), or use Prefer: wait=N.",
@@ -800,7 +903,11 @@ static json_t *get_result(doc *d)
                               "with the texture references that used it; nodes, transforms, "
                               "materials, other attributes and primitives, animations and extras "
                               "kept; a GLB carries its buffer and data: images in the BIN chunk), "
-                              "or OBJ with one vt per vertex and v/vt faces.",
+                              "or OBJ with one vt per vertex and v/vt faces. An atlas of several "
+                              "charts: the glTF primitive's vertices split along the seams (every "
+                              "attribute and morph target copied; the statistics' gltf_vertex_origin "
+                              "names each one's input vertex), the OBJ with the input's v lines and "
+                              "one vt per chart corner.",
             "headers", "Content-Disposition", ref("headers", "Content-Disposition"),
             "content",
                 "model/gltf-binary", "schema", "type", "string", "contentMediaType", "model/gltf-binary",
@@ -817,20 +924,25 @@ static json_t *get_result(doc *d)
 
 static json_t *get_stats(doc *d)
 {
-    json_t *responses = json_pack("{s:o}", "200", json_body("The statistics document.", "Stats"));
+    json_t *responses = json_pack("{s:{s:s,s:{s:{s:{s:[o,o]}}}}}", "200",
+        "description", "The statistics document: Stats for one chart, AtlasStats for several.",
+        "content", "application/json", "schema", "oneOf", ref("schemas", "Stats"), ref("schemas", "AtlasStats"));
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
     put(d, responses, "500", ref("responses", "InternalError"));
     return operation(d, "getJobStats", "jobs", "Get a job's statistics",
         "Distortion, solver residuals, iteration counts and the time of each pipeline stage of a "
-        "succeeded job (the status document's stats, as a file).", NULL, NULL, responses, 1);
+        "succeeded job (the status document's stats, as a file); for an atlas of several charts, "
+        "the charts, their quality and packing, with gltf_vertex_origin for a glTF upload.",
+        NULL, NULL, responses, 1);
 }
 
 static json_t *get_preview(doc *d)
 {
     json_t *responses = json_pack("{s:{s:s,s:{s:{s:{s:s}}}}}",
         "200", "description", "An SVG drawing of the UV layout, faces coloured by quasi-conformal "
-                              "distortion, with a legend.",
+                              "distortion, with a legend (for an atlas: the unit square with every "
+                              "chart).",
             "content", "image/svg+xml", "schema", "type", "string");
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
@@ -966,9 +1078,11 @@ json_t *cm_openapi_document(void)
         "title", "circlemapd",
         "version", CM_VERSION,
         "description",
-        "HTTP API of circlemapd: upload a disk-topology triangle mesh (glTF or OBJ) with a boundary "
-        "spec, and get back the mesh with conformal UVs computed with circle patterns (Kharevych, "
-        "Springborn, Schroeder 2006), its statistics and a preview. Jobs run in the background: "
+        "HTTP API of circlemapd: upload a triangle mesh (glTF or OBJ) with a boundary spec, and get "
+        "back the mesh with conformal UVs computed with circle patterns (Kharevych, Springborn, "
+        "Schroeder 2006), its statistics and a preview. A disk is one chart; any other mesh (closed, "
+        "with holes or handles, several parts, non-manifold) is cut into disk charts packed into "
+        "[0,1]^2, unless the spec asks for charts single. Jobs run in the background: "
         "POST /v1/jobs answers 202 with the job's status document and its Location, which the "
         "client polls (Retry-After says how often; ETag and If-None-Match make a poll cheap) until "
         "the state is final, or the client asks to wait with Prefer: wait=N. Jobs and results are "
@@ -993,6 +1107,7 @@ json_t *cm_openapi_document(void)
     put(&d, schemas, "StatusDocument", status_schema(&d));
     put(&d, schemas, "JobList", job_list_schema());
     put(&d, schemas, "Stats", stats_schema(&d));
+    put(&d, schemas, "AtlasStats", atlas_stats_schema(&d));
     put(&d, schemas, "Problem", problem_schema());
     put(&d, schemas, "Info", info_schema());
     json_t *components = json_object();

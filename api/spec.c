@@ -3,8 +3,11 @@
  *
  * The spec carries the same choices as the CLI (boundary kind, corners with
  * turning angles, curvatures, disk centre, triangulation, normalisation,
- * welding, glTF primitive, output format, keeping a folded map, and the
- * angle solver's weights and margins under "solver"). Boundary kinds follow the paper:
+ * welding, glTF primitive, output format, keeping a folded map, the
+ * angle solver's weights and margins under "solver", and the atlas of charts
+ * a mesh that is not one disk becomes: "charts", "chart_bounds", "atlas",
+ * the CLI's --charts, --max-qc-mean, --max-qc, --min-area, --resolution and
+ * --padding, into the cm_atlas_options of circlemap_atlas.h). Boundary kinds follow the paper:
  * natural and prescribed curvature are section 2.3, the polygon is the
  * curvature case with the turning angle kappa_i = pi - (angle sum) at a few
  * corners and 0 elsewhere, the disk is section 2.3.1. Turning angles are in
@@ -42,6 +45,11 @@
  * CM_ERR_BAD_OPTION when the job runs; here the client hears at submit). */
 #define SPEC_ANGLE_MARGIN_MAX (M_PI / 6)
 #define SPEC_THETA_MARGIN_MAX (M_PI / 2)
+/* The atlas's ranges, the CLI's (cli/main.c): texels per side of the
+ * square, and the padding in texels (beyond 1e6 texels no atlas fits). */
+#define SPEC_RESOLUTION_MIN 16
+#define SPEC_RESOLUTION_MAX 65536
+#define SPEC_PADDING_MAX 1e6
 
 /* ---- JSON paths ---------------------------------------------------------- */
 
@@ -322,6 +330,7 @@ static const char *const TRIANGULATION_NAMES[] = {"intrinsic", "input"};
 static const char *const INTERIOR_NAMES[] = {"auto", "harmonic", "circle"};
 static const char *const CROWDING_NAMES[] = {"spread", "refuse"};
 static const char *const OUTPUT_NAMES[] = {"glb", "gltf", "obj"};
+static const char *const CHARTS_NAMES[] = {"auto", "single"};
 
 /* What the value member of a vertex reference means for each list. */
 typedef enum ref_value {
@@ -541,6 +550,94 @@ static cm_status parse_solver(const json_t *v, spec_path *p, cm_spec *s, cm_erro
     return CM_OK;
 }
 
+/* An integer in lo..hi; a real with no fractional part counts (as in
+ * get_index). */
+static cm_status get_int_range(const json_t *v, const spec_path *p, int64_t lo, int64_t hi, int64_t *out,
+                               cm_error *err)
+{
+    double x;
+    if (json_is_integer(v)) x = (double)json_integer_value(v);
+    else if (json_is_real(v)) x = json_real_value(v);
+    else return bad(err, p, -1, "expected an integer, got %s", type_name(v));
+    if (x != floor(x)) return bad(err, p, -1, "expected an integer, got %.17g", x);
+    if (x < (double)lo || x > (double)hi)
+        return bad(err, p, -1, "expected an integer in %lld..%lld, got %.17g", (long long)lo, (long long)hi, x);
+    *out = (int64_t)x;
+    return CM_OK;
+}
+
+/* "chart_bounds": {"qc_mean": q, "qc_p99": q, "area_log2_p1": a}, the
+ * CLI's --max-qc-mean, --max-qc and --min-area: what every chart's map
+ * must meet (circlemap_atlas.h). A QC is at least 1, so a bound below 1
+ * could never be met; the area bound is a log2 ratio below 0 (0 is the
+ * library's "default", so it could not be asked for anyway). */
+static cm_status parse_chart_bounds(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
+{
+    if (!json_is_object(v))
+        return bad(err, p, -1, "expected an object {\"qc_mean\": Q, \"qc_p99\": Q, \"area_log2_p1\": A}, "
+                   "got %s", type_name(v));
+    const char *key;
+    size_t klen;
+    json_t *x;
+    json_object_keylen_foreach((json_t *)v, key, klen, x) {
+        path_mark m = path_save(p);
+        path_push_key(p, key, klen);
+        double d = 0;
+        cm_status st;
+        int qc_mean = klen == 7 && !memcmp(key, "qc_mean", 7), qc_p99 = klen == 6 && !memcmp(key, "qc_p99", 6);
+        if (qc_mean || qc_p99) {
+            st = get_number(x, p, -1, &d, err);
+            if (st == CM_OK && !(d >= 1))
+                st = bad(err, p, -1, "bound %.17g is below 1 (a QC is at least 1; omit it for the default)", d);
+            if (st == CM_OK) *(qc_mean ? &s->atlas.max_qc_mean : &s->atlas.max_qc_p99) = d;
+        } else if (klen == 12 && !memcmp(key, "area_log2_p1", 12)) {
+            st = get_number(x, p, -1, &d, err);
+            if (st == CM_OK && !(d < 0))
+                st = bad(err, p, -1, "bound %.17g is not below 0 (a log2 area ratio: -2 is the default, "
+                         "-1e9 no bound)", d);
+            if (st == CM_OK) s->atlas.min_area_log2 = d;
+        } else {
+            st = bad(err, p, -1, "unknown field (expected qc_mean, qc_p99, area_log2_p1)");
+        }
+        if (st != CM_OK) return st;
+        path_restore(p, m);
+    }
+    return CM_OK;
+}
+
+/* "atlas": {"resolution": n, "padding": t}, the CLI's --resolution and
+ * --padding: the square's texels per side and the texels between charts
+ * and from its border. */
+static cm_status parse_atlas(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
+{
+    if (!json_is_object(v))
+        return bad(err, p, -1, "expected an object {\"resolution\": N, \"padding\": T}, got %s", type_name(v));
+    const char *key;
+    size_t klen;
+    json_t *x;
+    json_object_keylen_foreach((json_t *)v, key, klen, x) {
+        path_mark m = path_save(p);
+        path_push_key(p, key, klen);
+        cm_status st;
+        if (klen == 10 && !memcmp(key, "resolution", 10)) {
+            int64_t r = 0;
+            st = get_int_range(x, p, SPEC_RESOLUTION_MIN, SPEC_RESOLUTION_MAX, &r, err);
+            if (st == CM_OK) s->atlas.resolution = (int)r;
+        } else if (klen == 7 && !memcmp(key, "padding", 7)) {
+            double d = 0;
+            st = get_number(x, p, -1, &d, err);
+            if (st == CM_OK && !(d > 0 && d <= SPEC_PADDING_MAX))
+                st = bad(err, p, -1, "padding %.17g is not in (0, 1e6] texels (omit it for the default)", d);
+            if (st == CM_OK) s->atlas.padding = d;
+        } else {
+            st = bad(err, p, -1, "unknown field (expected resolution, padding)");
+        }
+        if (st != CM_OK) return st;
+        path_restore(p, m);
+    }
+    return CM_OK;
+}
+
 /* Which boundary kinds use a member. */
 static cm_status check_allowed(const char *member, cm_boundary_kind kind, spec_path *p, cm_error *err)
 {
@@ -567,12 +664,27 @@ static int all_space(const char *t, size_t n)
     return 1;
 }
 
-/* The checks across members, once all are read. */
-static cm_status check_whole(const cm_spec *s, int has_list, spec_path *p, cm_error *err)
+/* The checks across members, once all are read. has_atlas_member: bit 0
+ * "chart_bounds" given, bit 1 "atlas" given: they shape charts, which only
+ * charts auto with the natural boundary makes (a prescribed boundary maps
+ * one disk as one chart, cm_atlas_build). */
+static cm_status check_whole(const cm_spec *s, int has_list, int has_atlas_member, spec_path *p, cm_error *err)
 {
     const cm_options *o = &s->options;
     path_mark m = path_save(p);
     cm_status st = CM_OK;
+    if (has_atlas_member && (s->atlas.charts == CM_CHARTS_SINGLE || o->boundary != CM_BOUNDARY_NATURAL)) {
+        const char *member = (has_atlas_member & 1) ? "chart_bounds" : "atlas";
+        path_push_key(p, member, strlen(member));
+        if (s->atlas.charts == CM_CHARTS_SINGLE)
+            st = bad(err, p, -1, "not allowed with \"charts\": \"single\" (only with charts auto and the "
+                     "natural boundary)");
+        else
+            st = bad(err, p, -1, "not allowed with boundary \"%s\" (only with the natural boundary: "
+                     "a prescribed boundary maps one disk as one chart)", BOUNDARY_NAMES[o->boundary]);
+        path_restore(p, m);
+        return st;
+    }
     if (o->boundary == CM_BOUNDARY_POLYGON || o->boundary == CM_BOUNDARY_CURVATURE) {
         int poly = o->boundary == CM_BOUNDARY_POLYGON;
         path_push_key(p, poly ? "corners" : "kappa", poly ? 7 : 5);
@@ -649,7 +761,7 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
         s->options.boundary = (cm_boundary_kind)k;
         path_init(&path);
     }
-    int has_list = 0;
+    int has_list = 0, has_atlas_member = 0;
     const char *key;
     size_t klen;
     json_t *v;
@@ -695,14 +807,24 @@ cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *e
         } else if (!strcmp(key, "output")) {
             if ((st = get_enum(v, &path, OUTPUT_NAMES, 3, &k, err)) == CM_OK)
                 snprintf(s->output, sizeof s->output, "%s", OUTPUT_NAMES[k]);
+        } else if (!strcmp(key, "charts")) {
+            st = get_enum(v, &path, CHARTS_NAMES, 2, &k, err);
+            s->atlas.charts = k ? CM_CHARTS_SINGLE : CM_CHARTS_AUTO;
+        } else if (!strcmp(key, "chart_bounds")) {
+            st = parse_chart_bounds(v, &path, s, err);
+            has_atlas_member |= 1;
+        } else if (!strcmp(key, "atlas")) {
+            st = parse_atlas(v, &path, s, err);
+            has_atlas_member |= 2;
         } else {
             st = bad(err, &path, -1, "unknown field (expected boundary, corners, kappa, center, "
-                     "triangulation, interior, normalize, weld, gltf, output, keep_folded, crowding, solver)");
+                     "triangulation, interior, normalize, weld, gltf, output, keep_folded, crowding, solver, "
+                     "charts, chart_bounds, atlas)");
         }
         if (st != CM_OK) goto done;
     }
     path_init(&path);
-    st = check_whole(s, has_list, &path, err);
+    st = check_whole(s, has_list, has_atlas_member, &path, err);
 done:
     json_decref(root);
     if (st != CM_OK) { cm_spec_free(s); return st; }
@@ -740,11 +862,34 @@ json_t *cm_spec_to_json(const cm_spec *s)
 {
     if (!s) return NULL;
     const cm_options *o = &s->options;
+    const cm_atlas_options *a = &s->atlas;
     json_t *j = json_object();
     if (!j) return NULL;
-    int fail = json_object_set_new(j, "boundary", json_string(BOUNDARY_NAMES[o->boundary]));
+    int fail = 0;
+    /* the atlas members as keep_folded below: only when not the default */
+    if (a->resolution > 0 || a->padding > 0) {
+        json_t *at = json_object();
+        if (!at) fail = 1;
+        else {
+            if (a->padding > 0) fail |= json_object_set_new(at, "padding", json_real(a->padding));
+            if (a->resolution > 0) fail |= json_object_set_new(at, "resolution", json_integer(a->resolution));
+            fail |= json_object_set_new(j, "atlas", at);
+        }
+    }
+    fail |= json_object_set_new(j, "boundary", json_string(BOUNDARY_NAMES[o->boundary]));
     if (o->boundary == CM_BOUNDARY_DISK && o->has_center)
         fail |= json_object_set_new(j, "center", ref_json(&o->center, NULL, 0));
+    if (a->max_qc_mean > 0 || a->max_qc_p99 > 0 || a->min_area_log2 != 0) {
+        json_t *cb = json_object();
+        if (!cb) fail = 1;
+        else {
+            if (a->min_area_log2 != 0) fail |= json_object_set_new(cb, "area_log2_p1", json_real(a->min_area_log2));
+            if (a->max_qc_mean > 0) fail |= json_object_set_new(cb, "qc_mean", json_real(a->max_qc_mean));
+            if (a->max_qc_p99 > 0) fail |= json_object_set_new(cb, "qc_p99", json_real(a->max_qc_p99));
+            fail |= json_object_set_new(j, "chart_bounds", cb);
+        }
+    }
+    if (a->charts == CM_CHARTS_SINGLE) fail |= json_object_set_new(j, "charts", json_string("single"));
     int poly = o->boundary == CM_BOUNDARY_POLYGON, rect = o->boundary == CM_BOUNDARY_RECTANGLE;
     int curv = o->boundary == CM_BOUNDARY_CURVATURE;
     json_t *list = NULL;
@@ -909,7 +1054,51 @@ json_t *cm_spec_schema(void)
                            "harmonically, the try with the least QC mean that leaves no face bad "
                            "(statistics repair.spread says which); refuse: the job fails with code "
                            "\"folded\" (unless keep_folded)"));
-    json_t *rules = json_pack("[o,o,o,o,o]",
+    if (props) {
+        json_object_set_new(props, "charts", json_pack("{s:s,s:[s,s],s:s,s:s}",
+            "type", "string", "enum", "auto", "single", "default", "auto",
+            "description", "auto: a mesh that is one disk whose natural map meets chart_bounds is one chart "
+                           "(the one-chart map, as with single); any other mesh (closed, with holes or "
+                           "handles, several parts, non-manifold) is cut into disk charts that each meet "
+                           "them, packed into [0,1]^2 at one texel density (the statistics document is then "
+                           "the atlas's); a boundary other than natural needs a mesh that is one disk "
+                           "(bad_option otherwise). single: the one-chart pipeline and its refusals "
+                           "(closed_surface, not_a_disk, several_boundary_loops, ...)"));
+        json_object_set_new(props, "chart_bounds", json_pack(
+            "{s:s,s:b,s:s,s:{s:{s:s,s:f,s:f,s:s},s:{s:s,s:f,s:f,s:s},s:{s:s,s:f,s:f,s:s}}}",
+            "type", "object", "additionalProperties", 0,
+            "description", "charts auto with the natural boundary only: what every chart's map must meet, "
+                           "else it is cut further (the CLI's --max-qc-mean, --max-qc, --min-area); each "
+                           "member omitted means the default",
+            "properties",
+            "qc_mean", "type", "number", "minimum", 1.0, "default", 1.05,
+                "description", "area-weighted mean quasi-conformal distortion of a chart at most this",
+            "qc_p99", "type", "number", "minimum", 1.0, "default", 1.3,
+                "description", "99th percentile (area-weighted) of a chart's quasi-conformal distortion "
+                               "at most this",
+            "area_log2_p1", "type", "number", "exclusiveMaximum", 0.0, "default", -2.0,
+                "description", "1st percentile of log2(UV area share / 3D area share) of a chart's faces "
+                               "at least this (-1e9: no bound)"));
+        json_object_set_new(props, "atlas", json_pack(
+            "{s:s,s:b,s:s,s:{s:{s:s,s:i,s:i,s:i,s:s},s:{s:s,s:f,s:f,s:f,s:s}}}",
+            "type", "object", "additionalProperties", 0,
+            "description", "charts auto with the natural boundary only: how the charts are packed into "
+                           "[0,1]^2 (the CLI's --resolution, --padding); each member omitted means the "
+                           "default",
+            "properties",
+            "resolution", "type", "integer", "minimum", SPEC_RESOLUTION_MIN, "maximum", SPEC_RESOLUTION_MAX,
+                "default", 1024, "description", "texels per side of the square the padding is counted in",
+            "padding", "type", "number", "exclusiveMinimum", 0.0, "maximum", SPEC_PADDING_MAX, "default", 2.0,
+                "description", "texels between charts and from the square's border"));
+    }
+    /* chart_bounds and atlas shape charts, which only auto with the
+     * natural boundary makes: refused otherwise, as the parser does */
+    json_t *one_chart = json_pack("{s:{s:[{s:{s:{s:s}},s:[s]},{s:{s:{s:{s:s}}},s:[s]}]},s:{s:{s:b,s:b}}}",
+        "if", "anyOf",
+            "properties", "charts", "const", "single", "required", "charts",
+            "properties", "boundary", "not", "const", "natural", "required", "boundary",
+        "then", "properties", "chart_bounds", 0, "atlas", 0);
+    json_t *rules = json_pack("[o,o,o,o,o,o]",
         when("natural", json_pack("{s:{s:b,s:b,s:b}}", "properties", "corners", 0, "kappa", 0, "center", 0)),
         when("curvature", json_pack("{s:[s],s:{s:b,s:b,s:{s:i}}}", "required", "kappa",
              "properties", "corners", 0, "center", 0, "kappa", "minItems", 1)),
@@ -920,11 +1109,12 @@ json_t *cm_spec_schema(void)
              "properties", "kappa", 0, "center", 0, "corners",
              "anyOf", "maxItems", 0, "minItems", 4, "maxItems", 4,
              "items", "properties", "turning", "const", 90.0)),
-        when("disk", json_pack("{s:{s:b,s:b}}", "properties", "corners", 0, "kappa", 0)));
+        when("disk", json_pack("{s:{s:b,s:b}}", "properties", "corners", 0, "kappa", 0)), one_chart);
     return json_pack("{s:s,s:s,s:s,s:b,s:o,s:o}",
         "title", "BoundarySpec", "description",
         "The boundary specification of a job. An empty body or {} means a natural boundary with "
-        "the defaults. Unknown members are refused. Sums (polygon 360 degrees, curvature 2 pi, "
+        "the defaults (a mesh that is not one disk becomes an atlas of charts: see charts). Unknown "
+        "members are refused. Sums (polygon 360 degrees, curvature 2 pi, "
         "within 1e-9 rad) and repeated vertex indices are checked by the server too; whether a "
         "vertex exists and lies on the boundary is checked when the job runs.",
         "type", "object", "additionalProperties", 0, "properties", props, "allOf", rules);

@@ -13,18 +13,38 @@
  *    "keep_folded": false,               (true: a folded map is returned, not CM_ERR_FOLDED)
  *    "solver": {"unweighted": false,     (CLI --unweighted)
  *               "angle_margin": 1e-3,    (radians, in (0, pi/6); omitted: the solver's default)
- *               "theta_margin": 1e-4}}   (radians, in (0, pi/2); omitted: the solver's default)
+ *               "theta_margin": 1e-4},   (radians, in (0, pi/2); omitted: the solver's default)
+ *    "charts": "auto" | "single",        (CLI --charts; default auto: any mesh, cut into
+ *                                         disk charts when it is not a disk whose map is good)
+ *    "chart_bounds": {"qc_mean": 1.05,   (>= 1, CLI --max-qc-mean)
+ *                     "qc_p99": 1.3,     (>= 1, CLI --max-qc)
+ *                     "area_log2_p1": -2},  (< 0, CLI --min-area)
+ *    "atlas": {"resolution": 1024,       (texels per side, 16..65536, CLI --resolution)
+ *              "padding": 2}}            (texels, in (0, 1e6], CLI --padding)
  *
  * No spec, or {}, means natural boundary with the defaults. Unknown fields
  * and wrong types are refused with the field's JSON path ("$.corners[2].turning").
+ * "chart_bounds" and "atlas" are refused with "charts": "single" or a
+ * boundary other than natural, which always make one chart.
  */
 #ifndef CM_SPEC_H
 #define CM_SPEC_H
 #include <jansson.h>
 #include "circlemap.h"
+#include "circlemap_atlas.h"
 
 typedef struct cm_spec {
-    cm_options options;      /* corners point into the spec's own array */
+    /* The run's options for cm_atlas_build: charts, bounds and packing in
+     * atlas, the one-chart choices in atlas.map. options is atlas.map under
+     * its older name (the same storage, an anonymous union: map is the first
+     * member of cm_atlas_options), for code that needs only the one-chart
+     * choices, e.g. the memory estimate. Zero means the default in both, as
+     * the library's option structs say. corners point into the spec's own
+     * array. */
+    union {
+        cm_atlas_options atlas;
+        cm_options options;
+    };
     cm_corner *corners;      /* owned */
     int weld;                /* -1 default for the format, 0 no, 1 yes */
     int has_primitive;
@@ -41,7 +61,9 @@ typedef struct cm_spec {
  * Checked here besides types: polygon turning angles sum to 360 degrees,
  * curvatures to 2 pi (1e-9 rad, as core/disk/boundary.c), a rectangle has 0 or
  * 4 corners, a vertex index is named once, the margins are in the ranges
- * core/solve/angles.c accepts. Caller frees with cm_spec_free. */
+ * core/solve/angles.c accepts, the chart bounds and the atlas's resolution
+ * and padding in the CLI's ranges, and "chart_bounds" / "atlas" only with
+ * charts auto and the natural boundary. Caller frees with cm_spec_free. */
 cm_status cm_spec_parse(const char *text, size_t len, cm_spec **out, cm_error *err);
 void cm_spec_free(cm_spec *s); /* accepts NULL */
 
@@ -49,10 +71,13 @@ void cm_spec_free(cm_spec *s); /* accepts NULL */
  * members in sorted order, defaults explicit ("boundary", "normalize",
  * "triangulation" always; a rectangle corner's "turning": 90), members the
  * boundary kind does not use left out, "weld", "gltf", "output" only
- * when given (their defaults depend on the upload's format), "keep_folded"
- * and the "solver" members only when not the default (so canonical texts
- * from before they existed stay the same; a margin given equal to the
- * solver's default still differs from none). Two specs that
+ * when given (their defaults depend on the upload's format), "keep_folded",
+ * the "solver" members, "charts" and the "chart_bounds" and "atlas" members
+ * only when not the default (so canonical texts from before they existed
+ * stay the same, and with them job records and Idempotency-Key hashes; a
+ * margin, bound, resolution or padding given equal to the library's
+ * default still differs from none, since the spec does not restate the
+ * library's defaults). Two specs that
  * mean the same give the same document, and the document parses back to
  * itself. Caller owns the reference; NULL on allocation failure. */
 json_t *cm_spec_to_json(const cm_spec *s);

@@ -86,6 +86,13 @@ static int stop_after_topology(void *user, cm_stage stage, double fraction)
 
 cm_status srv_mesh_check(const cm_mesh *mesh, const cm_spec *spec, cm_error *err)
 {
+    /* charts auto with the natural boundary maps any mesh the reader gave
+     * (cm_atlas_build cuts what is not a disk into charts): nothing the
+     * run would refuse is known before it runs */
+    if (!spec || (spec->atlas.charts == CM_CHARTS_AUTO && spec->options.boundary == CM_BOUNDARY_NATURAL)) {
+        cm_error_clear(err);
+        return CM_OK;
+    }
     cm_options o;
     if (spec) o = spec->options;
     else memset(&o, 0, sizeof o);

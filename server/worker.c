@@ -2,6 +2,18 @@
  * the pipeline with progress and cancellation, store the results, commit
  * the record.
  *
+ * The run is cm_atlas_build (circlemap_atlas.h) with the spec's options:
+ * a mesh that is one disk whose map meets the chart bounds, and every
+ * prescribed boundary or "charts": "single", give the one-chart result,
+ * whose outputs (write_outputs) are byte for byte what the one-chart
+ * pipeline gave before atlases; any other mesh becomes an atlas of charts
+ * (write_atlas_outputs: the OBJ with a vt per chart corner, the input glTF
+ * with the mapped primitive split along the seams, the SVG of the square,
+ * and the atlas's statistics document, as the CLI writes them). The
+ * progress callback reaches every chart's map, so DELETE, the time limit
+ * and a drain stop an atlas too; its stage and progress restart with each
+ * chart but are shown monotone (srv_jobs_progress keeps the maximum).
+ *
  * Order of writes for a succeeded job: every result blob first (each one
  * atomic), the record with state "succeeded" last. The record is the commit
  * point: after a crash before it, the job is still "running" on disk and
@@ -50,6 +62,8 @@
  */
 #include "server.h"
 #include "memory_budget.h"
+#include "atlas_json.h"
+#include "circlemap_atlas.h"
 #include "circlemap_error.h"
 #include "problem.h"
 #include "stats_json.h"
@@ -147,6 +161,59 @@ static cm_status write_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, 
     return s;
 }
 
+/* The outputs of a multi-chart atlas, the same blobs as write_outputs
+ * (a glTF upload gets result.glb and result.gltf, the mesh's primitive
+ * split along the seams). stats.json is cm_atlas_stats_to_json with, for
+ * glTF, "gltf_vertex_origin": the input POSITION element each written
+ * vertex copies (as the CLI's --stats), so a client can carry per-vertex
+ * data of its own over; the status document's copy (*stats_doc) leaves
+ * that array out, since it holds one number per vertex and the status
+ * document is polled and kept in the job's record. */
+static cm_status write_atlas_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, const cm_gltf *doc,
+                                     const cm_atlas *atlas, json_t **stats_doc, cm_error *err)
+{
+    char *buf = NULL;
+    size_t len = 0;
+    int32_t *origin = NULL;
+    size_t n_origin = 0;
+    cm_status s = cm_atlas_obj_write(mesh, atlas, &buf, &len, err);
+    if (!s) s = put_blob(ctx, job, SRV_BLOB_RESULT_PREFIX "obj", buf, len, err);
+    free(buf);
+    for (int binary = 1; !s && doc && binary >= 0; binary--) {
+        cm_gltf_write_options wo = {0};
+        wo.binary = binary;
+        buf = NULL;
+        /* both files have the same vertices: the origin of the first serves */
+        s = cm_gltf_write_atlas(doc, mesh, atlas, &wo, &buf, &len, NULL, NULL, binary ? &origin : NULL,
+                                binary ? &n_origin : NULL, err);
+        if (!s) s = put_blob(ctx, job, binary ? SRV_BLOB_RESULT_PREFIX "glb" : SRV_BLOB_RESULT_PREFIX "gltf",
+                             buf, len, err);
+        free(buf);
+    }
+    if (!s) {
+        buf = NULL;
+        s = cm_atlas_svg_write(mesh, atlas, &buf, &len, err);
+        if (!s) s = put_blob(ctx, job, SRV_BLOB_PREVIEW, buf, len, err);
+        free(buf);
+    }
+    if (!s) {
+        *stats_doc = cm_atlas_stats_to_json(atlas);
+        json_t *file = cm_atlas_stats_to_json(atlas);
+        if (file && origin) {
+            json_t *arr = json_array();
+            for (size_t i = 0; arr && i < n_origin; i++)
+                if (json_array_append_new(arr, json_integer(origin[i]))) { json_decref(arr); arr = NULL; }
+            if (!arr || json_object_set_new(file, "gltf_vertex_origin", arr)) { json_decref(file); file = NULL; }
+        }
+        char *text = cm_json_document_text(file); /* takes file */
+        if (!*stats_doc || !text) s = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing statistics");
+        else s = put_blob(ctx, job, SRV_BLOB_STATS, text, strlen(text), err);
+        free(text);
+    }
+    free(origin);
+    return s;
+}
+
 /* Remove whatever write_outputs stored before it failed (absent blobs are
  * no error), so that a run stopped by a full disk gives its space back. */
 static void remove_outputs(srv_ctx *ctx, srv_job *job)
@@ -183,9 +250,9 @@ static int wait_retry(srv_ctx *ctx, srv_job *job, int64_t until_mono)
     }
 }
 
-/* Read, parse and run; fills *res (or err). */
+/* Read, parse and run; fills *atlas (or err). */
 static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_gltf **doc,
-                              cm_result **res, cm_error *err)
+                              cm_atlas **atlas, cm_error *err)
 {
     char *bytes = NULL;
     size_t len = 0;
@@ -197,10 +264,10 @@ static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_glt
     free(bytes); /* the parsed mesh is all the run needs */
     if (!s) {
         run_state rs = {ctx, job};
-        cm_options o = spec->options;
-        o.progress = on_progress;
-        o.progress_user = &rs;
-        s = cm_parameterize(*mesh, &o, res, err);
+        cm_atlas_options o = spec->atlas;
+        o.map.progress = on_progress;
+        o.map.progress_user = &rs;
+        s = cm_atlas_build(*mesh, &o, atlas, err);
     }
     cm_spec_free(spec);
     return s;
@@ -238,25 +305,37 @@ void srv_worker_run(void *user, srv_job *job)
 
     cm_mesh *mesh = NULL;
     cm_gltf *doc = NULL;
-    cm_result *res = NULL;
+    cm_atlas *atlas = NULL;
     int64_t requeue_after = 0; /* nonzero: back into the queue at this time (monotonic us) */
     cm_error err;
     cm_error_clear(&err);
-    cm_status s = run_pipeline(ctx, job, &mesh, &doc, &res, &err);
+    cm_status s = run_pipeline(ctx, job, &mesh, &doc, &atlas, &err);
+    const cm_result *res = atlas ? cm_atlas_single(atlas) : NULL; /* owned by atlas */
     json_t *stats = NULL;
-    if (!s) s = write_outputs(ctx, job, mesh, doc, res, &stats, &err);
+    if (!s && res) s = write_outputs(ctx, job, mesh, doc, res, &stats, &err);
+    else if (!s) s = write_atlas_outputs(ctx, job, mesh, doc, atlas, &stats, &err);
     double run_s = (double)(srv_mono_us() - t0) / 1e6;
     srv_cancel why = srv_jobs_cancel_reason(jobs, job);
 
     if (s == CM_OK) {
-        const cm_stats *st = cm_result_stats(res);
+        /* a multi-chart atlas has no one-chart statistics: its stage
+         * times are its charts' together, so the metrics leave them out */
+        const cm_stats *st = res ? cm_result_stats(res) : NULL;
+        const cm_atlas_stats *as = cm_atlas_statistics(atlas);
         srv_jobs_finish(jobs, job, SRV_SUCCEEDED, stats, NULL, srv_now_us());
         stats = NULL;
         srv_job_persist(ctx, job, &perr);
         srv_metrics_job_finished(ctx->metrics, "succeeded", run_s, waited, st);
-        srv_job_event(ctx, "job.succeeded", job,
-                      json_pack("{s:f,s:I,s:I,s:f}", "run_s", run_s, "triangles", (json_int_t)st->triangles,
-                                "flipped_faces", (json_int_t)st->flipped_faces, "qc_max", st->qc_max));
+        if (st)
+            srv_job_event(ctx, "job.succeeded", job,
+                          json_pack("{s:f,s:I,s:I,s:f}", "run_s", run_s, "triangles", (json_int_t)st->triangles,
+                                    "flipped_faces", (json_int_t)st->flipped_faces, "qc_max", st->qc_max));
+        else
+            srv_job_event(ctx, "job.succeeded", job,
+                          json_pack("{s:f,s:I,s:i,s:I,s:I}", "run_s", run_s, "triangles",
+                                    (json_int_t)as->triangles, "charts", as->charts, "flipped_faces",
+                                    (json_int_t)as->flipped_faces, "overlapping_pairs",
+                                    (json_int_t)as->overlapping_pairs));
     } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_SHUTDOWN) {
         srv_jobs_requeue(jobs, job);
         srv_job_persist(ctx, job, &perr);
@@ -305,7 +384,7 @@ void srv_worker_run(void *user, srv_job *job)
                                 "message", err.message));
     }
     json_decref(stats);
-    cm_result_free(res);
+    cm_atlas_free(atlas); /* with its one-chart result */
     cm_gltf_free(doc);
     cm_mesh_free(mesh);
     malloc_trim(0); /* the free pages inside the heaps back to the system (see above) */

@@ -82,11 +82,17 @@ function lastHeaders(text) {
 
 // Members of a JSON value that its schema does not name: JSON Schema
 // allows them unless additionalProperties says otherwise, but here they
-// mean the document is missing something the server sends.
+// mean the document is missing something the server sends. Of a oneOf or
+// anyOf, the $ref branches the value does not validate against name
+// nothing: two alternatives may share a member name with different
+// contents (Stats and AtlasStats both have "input"), and the value is
+// described by the one it is.
 function undocumented(schema, v, where, out) {
     const s = deref(schema);
     if (!s || typeof s !== 'object') return;
-    const subs = [s, ...['allOf', 'oneOf', 'anyOf'].flatMap((k) => (s[k] ?? []).map(deref))];
+    const fits = (b) => !b.$ref || validator(b.$ref.replace(/^#/, ''))(v);
+    const subs = [s, ...['allOf', 'oneOf', 'anyOf'].flatMap((k) =>
+        (s[k] ?? []).filter((b) => k === 'allOf' || fits(b)).map(deref))];
     if (Array.isArray(v)) {
         for (const x of subs) if (x.items) v.forEach((e, i) => undocumented(x.items, e, `${where}/${i}`, out));
         return;

@@ -8,7 +8,8 @@
 # (jget), so jq is not needed.
 #
 # Environment (set by ctest): CM_DAEMON, CM_CLI, CM_MAKE_SAMPLE,
-# CM_SHARED_MESHES, CM_SOURCE_DIR.
+# CM_SHARED_MESHES, CM_SOURCE_DIR (whose tests/cli/uvcheck.py and
+# gltfcheck.py atlas_check and gltf_atlas_check use).
 
 set -uo pipefail
 
@@ -270,7 +271,8 @@ sample() {
 vertex_count() { grep -c '^v ' "$1"; }
 vt_count() { grep -c '^vt ' "$1"; }
 
-# tetrahedron OUT: a closed surface (no boundary), which must be refused.
+# tetrahedron OUT: a closed surface (no boundary): refused with "charts":
+# "single" (or a prescribed boundary), an atlas of charts by default.
 tetrahedron() {
     cat >"$1" <<'EOF'
 v 0 0 0
@@ -351,6 +353,82 @@ prim = doc["meshes"][0]["primitives"][0]
 count = doc["accessors"][prim["attributes"]["POSITION"]]["count"]
 print(count, int("TEXCOORD_0" in prim["attributes"]), int(binary))
 EOF
+}
+
+# atlas_check NAME INPUT.obj RESULT.obj STATS.json [MAX_SEAM]: RESULT is a
+# multi-chart atlas of INPUT: the input's v lines and triangles (its f
+# lines when they are triangles), tests/cli/uvcheck.py's exact check with
+# --require-bounds (0 flipped faces, 0 overlapping pairs of UV triangles,
+# the default chart bounds) and a seam ratio at most MAX_SEAM (default 30),
+# every vt in [0,1]^2, and STATS with atlas.charts >= 1.
+atlas_check() {
+    local name="$1" in="$2" out="$3" stats="$4" seam="${5:-30}"
+    local src="${CM_SOURCE_DIR:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)}" report rc=0 charts
+    expect_eq "$name: the input's v lines" "$(vertex_count "$out")" "$(vertex_count "$in")"
+    expect_eq "$name: the input's triangles" "$(grep -c '^f ' "$out")" "$(triangle_count "$in")"
+    report=$(python3 "$src/tests/cli/uvcheck.py" "$out" --require-bounds --max-seam "$seam") || rc=$?
+    note "$name: $report"
+    expect_eq "$name: uvcheck.py --require-bounds --max-seam $seam ($report)" "$rc" 0
+    check "$name: every vt in [0,1]^2" \
+        awk '/^vt /{ if ($2 < 0 || $2 > 1 || $3 < 0 || $3 > 1) bad++ } END { exit bad > 0 }' "$out"
+    charts=$(jget "$stats" atlas.charts)
+    CM_CHECKS=$((CM_CHECKS + 1))
+    [[ "$charts" =~ ^[0-9]+$ ]] && (( charts >= 1 )) || fail "$name: atlas.charts is '$charts' in the statistics"
+}
+
+# triangle_count OBJ: the triangles of its faces (an n-gon counts n - 2).
+triangle_count() { awk '/^f /{ n += NF - 3 } END { print n + 0 }' "$1"; }
+
+# is_svg FILE: the file is an SVG document.
+is_svg() { head -c 400 "$1" | grep -q '<svg'; }
+
+# gltf_atlas_check RESULT INPUT STATS [MESH PRIMITIVE]: problems of a glTF
+# atlas result (.glb/.gltf) of INPUT's primitive (default mesh 0
+# primitive 0), read with tests/cli/
+# gltfcheck.py: TEXCOORD_0 on every vertex, in [0,1]^2; STATS'
+# gltf_vertex_origin naming for each written vertex an input POSITION
+# element equal to its own; every UV triangle counter-clockwise. Prints
+# the problems, "; "-separated, nothing when there are none.
+gltf_atlas_check() {
+    local src="${CM_SOURCE_DIR:-$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)}"
+    (cd "$src/tests/cli" && python3 - "$1" "$2" "$3" "${4:-0}" "${5:-0}" <<'EOF'
+import json, sys
+import gltfcheck
+out, inp, stats = sys.argv[1:4]
+mi, pi = int(sys.argv[4]), int(sys.argv[5])
+doc, bufs, probs = gltfcheck.load(out)
+idoc, ibufs, iprobs = gltfcheck.load(inp)
+st = json.load(open(stats))
+prim = doc["meshes"][mi]["primitives"][pi]
+if "TEXCOORD_0" not in prim["attributes"]:
+    print("no TEXCOORD_0")
+    sys.exit(0)
+ipos = gltfcheck.read_accessor(idoc, ibufs, idoc["meshes"][mi]["primitives"][pi]["attributes"]["POSITION"])
+pos = gltfcheck.read_accessor(doc, bufs, prim["attributes"]["POSITION"])
+uv = gltfcheck.read_accessor(doc, bufs, prim["attributes"]["TEXCOORD_0"])
+idx = gltfcheck.read_accessor(doc, bufs, prim["indices"])
+origin = st.get("gltf_vertex_origin", [])
+if len(uv) != len(pos):
+    probs.append("TEXCOORD_0 count %d != POSITION count %d" % (len(uv), len(pos)))
+if len(origin) != len(pos):
+    probs.append("gltf_vertex_origin has %d entries for %d vertices" % (len(origin), len(pos)))
+if any(not (0 <= c <= 1) for t in uv for c in t):
+    probs.append("a UV outside [0,1]^2")
+for k, o in enumerate(origin[:len(pos)]):
+    if not (0 <= o < len(ipos)) or tuple(pos[k]) != tuple(ipos[o]):
+        probs.append("vertex %d: POSITION differs from input vertex %d" % (k, o))
+        break
+flat = [i[0] if isinstance(i, (list, tuple)) else i for i in idx]
+if len(flat) < 3:
+    probs.append("no triangles")
+for t in range(0, len(flat) - 2, 3):
+    a, b, c = (uv[flat[t + j]] for j in range(3))
+    if (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) <= 0:
+        probs.append("UV triangle %d not counter-clockwise" % (t // 3))
+        break
+print("; ".join(probs))
+EOF
+    )
 }
 
 # metric NAME_WITH_LABELS: its value in the last /metrics response body.

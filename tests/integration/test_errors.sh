@@ -3,10 +3,12 @@
 # document (application/problem+json, "code", "path"/"index"/"line" where
 # they apply) and headers: 400 (bad spec with its JSON path, bad multipart,
 # bad Idempotency-Key), 404, 405 with Allow, 413 (from Content-Length at
-# once, and while a chunked upload arrives), 415, 422 (closed mesh, polygon
-# angles summing to 350 degrees, a corner off the boundary, a malformed
-# OBJ, more faces than --max-faces, an OBJ asked to become glTF, a glTF
-# buffer outside the upload).
+# once, and while a chunked upload arrives), 415, 422 (a closed mesh with
+# "charts": "single" or a prescribed boundary, polygon angles summing to
+# 350 degrees, a corner off the boundary, a malformed OBJ, more faces than
+# --max-faces, an OBJ asked to become glTF, a glTF buffer outside the
+# upload). The closed mesh that "charts": "single" refuses is taken by
+# default and becomes an atlas of charts.
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 need_tools
 
@@ -38,6 +40,18 @@ req POST /v1/jobs -F "mesh=@$CM_T/s12.obj;type=model/obj" -F 'spec={"normalize":
 problem bad_option 400
 expect_eq "multipart spec path" "$(body_get path)" '$.normalize'
 expect_eq "instance" "$(body_get instance)" "/v1/jobs"
+submit_obj "$CM_T/s12.obj" '{"charts": "many"}'
+problem bad_option 400
+expect_eq "charts path" "$(body_get path)" '$.charts'
+submit_obj "$CM_T/s12.obj" '{"atlas": {"resolution": 8}}'
+problem bad_option 400
+expect_eq "atlas resolution path" "$(body_get path)" '$.atlas.resolution'
+submit_obj "$CM_T/s12.obj" '{"chart_bounds": {"qc_p99": 0.5}}'
+problem bad_option 400
+expect_eq "chart bound path" "$(body_get path)" '$.chart_bounds.qc_p99'
+submit_obj "$CM_T/s12.obj" '{"charts": "single", "chart_bounds": {"qc_mean": 1.1}}'
+problem bad_option 400
+expect_eq "chart bounds with one chart: path" "$(body_get path)" '$.chart_bounds'
 
 # ---- 400: the request
 req POST /v1/jobs -F 'spec={};type=application/json'
@@ -97,7 +111,11 @@ req POST /v1/jobs -H 'Content-Type: application/octet-stream' --data-binary "@$C
 problem unsupported_media_type 415
 
 # ---- 422: meshes and boundaries that cannot be parameterized
-submit_obj "$CM_T/tet.obj"
+# a closed mesh, refused at submission where one disk is needed: with
+# "charts": "single" and with a prescribed boundary
+submit_obj "$CM_T/tet.obj" '{"charts": "single"}'
+problem closed_surface 422
+submit_obj "$CM_T/tet.obj" '{"boundary": "disk"}'
 problem closed_surface 422
 # the rim of the 12-ring sample is its last 72 vertices (6 per ring step):
 # 0-based 397..468; four of them with turning angles summing to 350
@@ -152,6 +170,20 @@ expect_eq "nothing stored" "$n" 0
 submit_obj "$CM_T/s12.obj"
 expect_eq "valid submission" "$CODE" 202
 expect_eq "and it succeeds" "$(wait_final "$JOB")" succeeded
+
+# the closed mesh by default: an atlas of charts
+submit_obj "$CM_T/tet.obj"
+expect_eq "the closed mesh with the default spec" "$CODE" 202
+expect_eq "and it succeeds" "$(wait_final "$JOB")" succeeded
+req GET "/v1/jobs/$JOB/result"
+expect_eq "its result" "$CODE" 200
+cp "$CM_T/body" "$CM_T/tet-atlas.obj"
+req GET "/v1/jobs/$JOB/stats"
+cp "$CM_T/body" "$CM_T/tet-atlas.json"
+atlas_check tetrahedron "$CM_T/tet.obj" "$CM_T/tet-atlas.obj" "$CM_T/tet-atlas.json"
+req GET "/v1/jobs/$JOB/preview.svg"
+expect_eq "its preview" "$CODE" 200
+check "the preview is an SVG" is_svg "$CM_T/body"
 
 req GET /metrics
 check "422s are counted" grep -q 'circlemap_http_requests_total{route="/v1/jobs",code="422"} ' "$CM_T/body"

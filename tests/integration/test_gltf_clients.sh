@@ -15,7 +15,8 @@
 # mapped on a primitive named by the spec, as .gltf and as a raw .glb
 # upload, and exported "separate" as .gltf + .bin multipart file parts), and
 # every .gltf/.glb of ../shared/data/meshes when it is there:
-# those MANIFEST.md classes as not disks must be refused with 422, every
+# those MANIFEST.md classes as not disks must be refused with 422 under
+# "charts": "single" (Box-Draco, unreadable, whatever the spec), every
 # other one must succeed. Each result is fetched as glb and as gltf
 # (?format=), then:
 #   - tests/clients/validate_gltf.mjs: zero errors (warnings are reported);
@@ -24,6 +25,16 @@
 #     triangles as the job's statistics say, and the rest of the input
 #     (nodes, transforms, attributes, materials, textures, extras,
 #     animations) is unchanged.
+# The closed models (a tetrahedron made here, always; BoxTextured and
+# AnimatedMorphSphere when ../shared is there) are also sent with the
+# default spec, which makes them atlases of charts: their results, as glb
+# and gltf, must pass the validator with no error too, and
+# gltf_atlas_check (lib.sh): TEXCOORD_0 on every vertex in [0,1]^2, each
+# vertex's POSITION that of the input vertex the statistics'
+# gltf_vertex_origin names, every UV triangle counter-clockwise; their OBJ
+# passes uvcheck.py --require-bounds, their preview is an SVG. (three.js's
+# check is not run on them: it asserts that the input's vertices are kept
+# in order, which an atlas splits along its seams by design.)
 # Negative controls show each client check can fail: a corrupted result
 # must have validator errors, an input without UVs must fail the loader
 # check, an OpenAPI document with a dangling $ref must fail the lint.
@@ -74,7 +85,11 @@ for p in "mesh 0 primitive 0" "mesh 1 primitive 0" "mesh 1 primitive 1"; do
 done
 CM_CHECKS=$((CM_CHECKS + 1))
 grep -q "mesh 1 primitive 2" "$CM_T/body" && fail "the 422 lists the LINES primitive as a choice"
-submit "rich.gltf mesh 1 primitive 1" "$IN/rich.gltf" '{"gltf":{"mesh":1,"primitive":1}}' 1 1
+# one chart asked for: the writer that keeps the primitive's vertices
+submit "rich.gltf mesh 1 primitive 1" "$IN/rich.gltf" '{"gltf":{"mesh":1,"primitive":1},"charts":"single"}' 1 1
+# the default: one chart or an atlas, as the library judges the natural map
+# (checked below by what the statistics say it is)
+submit "rich.gltf mesh 1 primitive 1 (default)" "$IN/rich.gltf" '{"gltf":{"mesh":1,"primitive":1}}' 1 1
 submit "rich.gltf mesh 0 (instanced twice)" "$IN/rich.gltf" '{"gltf":{"mesh":0}}' 0 0
 # a raw GLB body with the spec in the query, a rectangle, normalized
 req POST /v1/jobs -H 'Content-Type: model/gltf-binary' --data-binary "@$IN/rich.glb" \
@@ -85,12 +100,29 @@ JOBS+=("$(body_get id)|$IN/rich.glb|1|1|normalized")
 # parts): its result is a GLB, checked against rich.glb like the others
 mkdir -p "$IN/separate"
 check "glb_to_gltf.py (rich)" python3 "$SRC/tools/glb_to_gltf.py" "$IN/rich.glb" "$IN/separate/rich.gltf"
-req POST /v1/jobs -F "mesh=@$IN/separate/rich.gltf" -F "file=@$IN/separate/rich.bin" -F 'spec={"gltf":{"mesh":1,"primitive":1}}'
+req POST /v1/jobs -F "mesh=@$IN/separate/rich.gltf" -F "file=@$IN/separate/rich.bin" -F 'spec={"gltf":{"mesh":1,"primitive":1},"charts":"single"}'
 expect_eq "rich.gltf + rich.bin (file parts) accepted" "$CODE" 202
 JOBS+=("$(body_get id)|$IN/rich.glb|1|1|")
 
+# closed models: refused as one chart, an atlas by default. ATLAS_JOBS
+# rows: "id|input file|mesh|primitive" (also the jobs above whose
+# statistics say they became atlases).
+ATLAS_JOBS=()
+tetrahedron "$IN/tet.obj"
+obj_to_gltf "$IN/tet.obj" "$IN/tet.glb"
+obj_to_gltf "$IN/tet.obj" "$IN/tet.gltf"
+req POST /v1/jobs -F "mesh=@$IN/tet.glb" -F 'spec={"charts":"single"}'
+expect_eq "tet.glb as one chart refused" "$CODE" 422
+expect_eq "tet.glb: why" "$(body_get code)" closed_surface
+for f in "$IN/tet.glb" "$IN/tet.gltf"; do
+    req POST /v1/jobs -F "mesh=@$f"
+    expect_eq "$(basename "$f") accepted by default" "$CODE" 202
+    ATLAS_JOBS+=("$(body_get id)|$f")
+done
+
 # ../shared/data/meshes: MANIFEST.md classes these as no disk (closed when
-# welded, several components apart, or Draco-compressed without its buffer)
+# welded, several components apart, or Draco-compressed without its buffer):
+# refused as one chart; all but Box-Draco are atlases by default
 declare -A REFUSED=(
     [AnimatedMorphSphere-embedded.gltf]=closed_surface
     [BoxTextured-embedded.gltf]=closed_surface
@@ -105,14 +137,22 @@ if [[ -n "$M" && -d "$M" ]]; then
         b=$(basename "$f")
         shared=$((shared + 1))
         if [[ -n "${REFUSED[$b]:-}" ]]; then
-            req POST /v1/jobs -F "mesh=@$f"
-            expect_eq "$b refused" "$CODE" 422
+            req POST /v1/jobs -F "mesh=@$f" -F 'spec={"charts":"single"}'
+            expect_eq "$b refused as one chart" "$CODE" 422
             expect_eq "$b: why" "$(body_get code)" "${REFUSED[$b]}"
+            req POST /v1/jobs -F "mesh=@$f"
+            if [[ "${REFUSED[$b]}" == unsupported ]]; then
+                expect_eq "$b refused by default too (unreadable)" "$CODE" 422
+                expect_eq "$b: why" "$(body_get code)" unsupported
+            else
+                expect_eq "$b accepted by default" "$CODE" 202
+                ATLAS_JOBS+=("$(body_get id)|$f")
+            fi
         else
             submit "$b" "$f" ""
         fi
     done
-    note "$shared glTF files from $M (${#REFUSED[@]} refused at submission, as expected)"
+    note "$shared glTF files from $M (${#REFUSED[@]} refused as one chart at submission, as expected)"
 else
     note "../shared/data/meshes not found: the project's own glTF files only"
 fi
@@ -125,6 +165,11 @@ for row in "${JOBS[@]}"; do
     expect_eq "$b: job $id" "$(wait_final "$id" 600)" succeeded
     req GET "/v1/jobs/$id/stats"
     expect_eq "$b: stats" "$CODE" 200
+    if [[ "$(body_get atlas)" != null ]]; then # a disk whose natural map missed the bounds
+        note "$b: job $id is an atlas of $(body_get atlas.charts) chart(s)"
+        ATLAS_JOBS+=("$id|$file|${mesh:-0}|${prim:-0}")
+        continue
+    fi
     flipped=$(body_get quality.flipped_faces)
     req GET "/v1/jobs/$id/result"
     expect_eq "$b: result" "$CODE" 200
@@ -141,11 +186,54 @@ for row in "${JOBS[@]}"; do
     done
 done
 CM_CHECKS=$((CM_CHECKS + 1))
-(( ${#RESULTS[@]} >= 10 )) || fail "only ${#RESULTS[@]} glTF results to check"
+(( ${#RESULTS[@]} >= 8 )) || fail "only ${#RESULTS[@]} one-chart glTF results to check"
+
+# atlases: the closed models, and disks the statistics said are atlases
+ATLAS_FILES=()
+for row in "${ATLAS_JOBS[@]}"; do
+    IFS='|' read -r id file mesh prim <<<"$row"
+    b=$(basename "$file")
+    expect_eq "$b (atlas): job $id" "$(wait_final "$id" 600)" succeeded
+    req GET "/v1/jobs/$id/stats"
+    expect_eq "$b (atlas): stats" "$CODE" 200
+    cp "$CM_T/body" "$OUT/${b%.*}-$id.json"
+    charts=$(body_get atlas.charts)
+    CM_CHECKS=$((CM_CHECKS + 1))
+    [[ "$charts" =~ ^[0-9]+$ ]] && (( charts >= 1 )) || fail "$b (atlas): atlas.charts is '$charts'"
+    expect_eq "$b (atlas): no flipped face" "$(body_get quality.flipped_faces)" 0
+    expect_eq "$b (atlas): no overlapping pair" "$(body_get quality.overlapping_pairs)" 0
+    req GET "/v1/jobs/$id/result"
+    case "$file" in
+        *.glb) expect_eq "$b (atlas): the result keeps the input's format" "$(header Content-Type)" model/gltf-binary ;;
+        *) expect_eq "$b (atlas): the result keeps the input's format" "$(header Content-Type)" model/gltf+json ;;
+    esac
+    for fmt in glb gltf; do
+        req GET "/v1/jobs/$id/result?format=$fmt"
+        expect_eq "$b (atlas): result as $fmt" "$CODE" 200
+        out="$OUT/${b%.*}-$id-atlas.$fmt"
+        cp "$CM_T/body" "$out"
+        ATLAS_FILES+=("$out")
+        problems=$(gltf_atlas_check "$out" "$file" "$OUT/${b%.*}-$id.json" "${mesh:-0}" "${prim:-0}")
+        check "$b (atlas) as $fmt: split primitive, UVs, origins, orientation (${problems:-ok})" \
+            test -z "$problems"
+    done
+    req GET "/v1/jobs/$id/result?format=obj"
+    expect_eq "$b (atlas): result as obj" "$CODE" 200
+    cp "$CM_T/body" "$OUT/${b%.*}-$id-atlas.obj"
+    rc=0
+    report=$(python3 "$SRC/tests/cli/uvcheck.py" "$OUT/${b%.*}-$id-atlas.obj" --require-bounds --max-seam 30) || rc=$?
+    note "$b (atlas) as obj: $report"
+    expect_eq "$b (atlas) as obj: uvcheck.py --require-bounds ($report)" "$rc" 0
+    req GET "/v1/jobs/$id/preview.svg"
+    check "$b (atlas): the preview is an SVG" is_svg "$CM_T/body"
+done
+CM_CHECKS=$((CM_CHECKS + 1))
+(( ${#ATLAS_FILES[@]} >= 4 )) || fail "only ${#ATLAS_FILES[@]} glTF atlas results to check"
 
 # ---- the Khronos glTF validator --------------------------------------------
 files=()
 for row in "${RESULTS[@]}"; do files+=("${row%%|*}"); done
+files+=("${ATLAS_FILES[@]}")
 "$NODE" "$CLIENTS_DIR/validate_gltf.mjs" "${files[@]}" >"$CM_T/validator.txt" 2>&1
 rc=$?
 CM_CHECKS=$((CM_CHECKS + 1))

@@ -11,7 +11,11 @@
 #      test_server_memory_budget's table);
 #   2. a daemon with --max-memory 1500M --workers 2 given two ~800K-face
 #      jobs (camelhead x64 cut to 800K faces with tools/grow_patch.py; each
-#      estimated under 1500M, both together over it) runs them one at a
+#      estimated under 1500M, both together over it; "charts": "single",
+#      the one-chart run the model was fitted to: by default this disk's
+#      natural map misses the chart bounds and the atlas maps it 21 times
+#      into 6 charts, 160 s a job instead of one map, which two jobs in a
+#      row would take past the poll's 300 s) runs them one at a
 #      time: polled every 0.2 s, never both running, the second seen
 #      queued with waiting_for "memory" while the first runs, /v1/info
 #      showing the budget and the first job's estimate in use; both
@@ -131,12 +135,13 @@ req GET /v1/info
 expect_eq "/v1/info limits.max_memory_bytes" "$(body_get limits.max_memory_bytes)" "$BUDGET"
 expect_eq "/v1/info limits.memory_in_use_bytes when idle" "$(body_get limits.memory_in_use_bytes)" 0
 
-submit_obj "$P800"
+ONE='{"charts":"single"}'
+submit_obj "$P800" "$ONE"
 expect_eq "the first 800K job accepted" "$CODE" 202
 J1=$JOB
 expect_eq "its status gives the estimate" "$(body_get memory_estimate_bytes)" "$JOB_EST"
 check "the first job starts" wait_state "$J1" running 60
-submit_obj "$P800"
+submit_obj "$P800" "$ONE"
 expect_eq "the second 800K job accepted" "$CODE" 202
 J2=$JOB
 both=0 saw_memory=0 saw_in_use="" s1="" s2=""

@@ -7,7 +7,9 @@
 # document lists for it: a plain one (--workers 1 --queue-length 1, to
 # reach a full queue with slow jobs) and one with bearer tokens, an
 # --max-upload just over the slow mesh and a short --job-timeout (401, 404 for another token's
-# job, 413, a job that fails). Each exchange is recorded and
+# job, 413, a job that fails). Both kinds of statistics are exercised: one
+# chart (Stats) and an atlas of several (AtlasStats: a closed tetrahedron
+# as OBJ and as GLB, whose /stats has gltf_vertex_origin). Each exchange is recorded and
 # tests/clients/check_responses.mjs checks it against the document: the
 # operation and status are documented, every API header sent is documented
 # with a value that fits, and a JSON body validates against its schema
@@ -42,6 +44,7 @@ sample "$CM_T/s12.obj" 12
 sample "$CM_T/s10.obj" 10
 obj_to_gltf "$CM_T/s10.obj" "$CM_T/s10.glb"
 tetrahedron "$CM_T/tet.obj"
+obj_to_gltf "$CM_T/tet.obj" "$CM_T/tet.glb"
 slow_sample "$CM_T/slow.obj" 3
 OBJ=(-H 'Content-Type: model/obj' --data-binary "@$CM_T/s12.obj")
 
@@ -93,6 +96,33 @@ expect_eq "unknown format" "$CODE" 400
 for fmt in glb gltf obj; do
     rq "" GET "/v1/jobs/$G/result?format=$fmt"
     expect_eq "glTF job as $fmt" "$CODE" 200
+done
+# atlases: a closed mesh by default, as OBJ and as GLB
+rq "an atlas" POST /v1/jobs -H 'Content-Type: model/obj' --data-binary "@$CM_T/tet.obj" -H 'Prefer: wait=60'
+expect_eq "POST a closed OBJ, waiting" "$CODE" 200
+expect_eq "the atlas job" "$(body_get state)" succeeded
+TA=$(body_get id)
+rq "an atlas (glTF)" POST /v1/jobs -H 'Content-Type: model/gltf-binary' --data-binary "@$CM_T/tet.glb" -H 'Prefer: wait=60'
+expect_eq "POST a closed GLB, waiting" "$CODE" 200
+TG=$(body_get id)
+for id in "$TA" "$TG"; do
+    rq "atlas" GET "/v1/jobs/$id"
+    expect_eq "GET an atlas job" "$CODE" 200
+    for p in result stats preview.svg; do
+        rq "atlas" GET "/v1/jobs/$id/$p"
+        expect_eq "GET an atlas's $p" "$CODE" 200
+    done
+done
+rq "atlas" GET "/v1/jobs/$TG/stats"
+cp "$CM_T/body" "$CM_T/tg-stats.json"
+expect_eq "the GLB atlas's /stats lists the vertex origins" \
+    "$(python3 -c 'import json,sys; print(len(json.load(open(sys.argv[1])).get("gltf_vertex_origin", [])) > 0)' "$CM_T/tg-stats.json")" True
+rq "atlas" GET "/v1/jobs/$TG"
+expect_eq "the status document's stats leave the vertex origins out" "$(body_get stats.gltf_vertex_origin)" null
+expect_eq "... and have the atlas" "$(body_get stats.atlas.charts)" "$(jget "$CM_T/tg-stats.json" atlas.charts)"
+for fmt in glb gltf obj; do
+    rq "atlas" GET "/v1/jobs/$TG/result?format=$fmt"
+    expect_eq "glTF atlas as $fmt" "$CODE" 200
 done
 
 # idempotency
@@ -148,8 +178,10 @@ expect_eq "unknown spec member" "$CODE" 400
 rq "" POST /v1/jobs "${OBJ[@]}" --url-query \
     'spec={"boundary":"polygon","corners":[{"vertex":0,"turning":90},{"vertex":1,"turning":90},{"vertex":2,"turning":90}]}'
 expect_eq "turning angles summing to 270" "$CODE" 422
-rq "" POST /v1/jobs -H 'Content-Type: model/obj' --data-binary "@$CM_T/tet.obj"
-expect_eq "closed mesh" "$CODE" 422
+rq "" POST /v1/jobs -H 'Content-Type: model/obj' --data-binary "@$CM_T/tet.obj" --url-query 'spec={"charts":"single"}'
+expect_eq "closed mesh as one chart" "$CODE" 422
+rq "" POST /v1/jobs "${OBJ[@]}" --url-query 'spec={"atlas":{"padding":0}}'
+expect_eq "atlas padding 0" "$CODE" 400
 
 # a running job, a queued one, a full queue
 submit_obj "$CM_T/slow.obj"

@@ -9,6 +9,8 @@
  *   CM_WRITE_OPENAPI=$PWD/api/openapi.json build/test_openapi
  * It then writes the file instead of comparing (the other checks still run).
  */
+#include "atlas_json.h"
+#include "circlemap_atlas.h"
 #include "openapi.h"
 #include "problem.h"
 #include "spec.h"
@@ -175,7 +177,7 @@ static void test_components(json_t *doc)
 {
     json_t *comp = json_object_get(doc, "components");
     json_t *schemas = json_object_get(comp, "schemas");
-    const char *names[] = {"BoundarySpec", "StatusDocument", "JobList", "Stats", "Problem", "Info"};
+    const char *names[] = {"BoundarySpec", "StatusDocument", "JobList", "Stats", "AtlasStats", "Problem", "Info"};
     for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
         CHECK(json_object_get(schemas, names[i]) != NULL);
     /* the spec schema is the parser's own */
@@ -212,6 +214,43 @@ static void test_components(json_t *doc)
     CHECK(sj != NULL);
     check_members(json_object_get(schemas, "Stats"), sj, "stats");
     json_decref(sj);
+
+    /* the atlas writer's document of a real multi-chart atlas (a closed
+     * tetrahedron) fits AtlasStats, and a job's stats are one of the two */
+    static const double tet_pos[] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+    static const int32_t tet_tri[] = {0, 2, 1, 0, 1, 3, 1, 2, 3, 2, 0, 3};
+    cm_mesh *tet = NULL;
+    cm_atlas *atlas = NULL;
+    cm_atlas_options ao;
+    memset(&ao, 0, sizeof ao);
+    cm_error aerr;
+    CHECK_EQ_INT(cm_mesh_create(tet_pos, 4, tet_tri, 4, &tet, &aerr), CM_OK);
+    if (tet) CHECK_EQ_INT(cm_atlas_build(tet, &ao, &atlas, &aerr), CM_OK);
+    CHECK(atlas && !cm_atlas_single(atlas));
+    json_t *aj = atlas ? cm_atlas_stats_to_json(atlas) : NULL;
+    CHECK(aj != NULL);
+    json_t *atlas_schema = json_object_get(schemas, "AtlasStats");
+    if (aj) {
+        json_object_set_new(aj, "gltf_vertex_origin", json_pack("[i,i]", 0, 1)); /* GET /stats of a glTF */
+        check_members(atlas_schema, aj, "atlas_stats");
+        json_t *ch = json_object_get(aj, "charts");
+        CHECK(json_array_size(ch) >= 1);
+        check_members(json_object_get(json_object_get(json_object_get(atlas_schema, "properties"), "charts"),
+                                      "items"), json_array_get(ch, 0), "atlas_stats.charts[0]");
+    }
+    json_decref(aj);
+    cm_atlas_free(atlas);
+    cm_mesh_free(tet);
+    /* gltf_vertex_origin is documented but optional: the status document
+     * and OBJ uploads have none */
+    CHECK(json_object_get(json_object_get(atlas_schema, "properties"), "gltf_vertex_origin") != NULL);
+    size_t ri;
+    json_t *rv;
+    json_array_foreach(json_object_get(atlas_schema, "required"), ri, rv)
+        CHECK(strcmp(json_string_value(rv), "gltf_vertex_origin") != 0);
+    CHECK_EQ_INT(json_array_size(json_object_get(atlas_schema, "required")), 6);
+    json_t *one_of = json_object_get(json_object_get(sprops, "stats"), "oneOf");
+    CHECK_EQ_INT(json_array_size(one_of), 2);
 
     /* and the problem writer's fits Problem */
     cm_error err = {CM_ERR_BAD_OPTION, 2, 7, "$.corners[2].turning: expected a number"};

@@ -336,6 +336,199 @@ static void test_solver(void)
     CHECK_EQ_INT(err.index, -1);
 }
 
+/* charts, chart_bounds, atlas (the CLI's --charts, --max-qc-mean, --max-qc,
+ * --min-area, --resolution, --padding): into cm_atlas_options, whose map
+ * is the one-chart options; in the canonical text only when not the
+ * default. */
+static void test_charts(void)
+{
+    cm_error err;
+    cm_spec *s = parse("{\"charts\":\"auto\",\"chart_bounds\":{\"qc_mean\":1.1,\"qc_p99\":1.5,"
+                       "\"area_log2_p1\":-3},\"atlas\":{\"resolution\":2048,\"padding\":4.5},"
+                       "\"normalize\":true}", &err);
+    CHECK(s != NULL);
+    if (!s) { fprintf(stderr, "%s\n", err.message); return; }
+    CHECK_EQ_INT(s->atlas.charts, CM_CHARTS_AUTO);
+    CHECK(s->atlas.max_qc_mean == 1.1 && s->atlas.max_qc_p99 == 1.5 && s->atlas.min_area_log2 == -3);
+    CHECK_EQ_INT(s->atlas.resolution, 2048);
+    CHECK(s->atlas.padding == 4.5);
+    CHECK_EQ_INT(s->atlas.max_charts, 0); /* not a spec member: the library's default */
+    /* options is atlas.map: one storage */
+    CHECK((void *)&s->options == (void *)&s->atlas.map);
+    CHECK_EQ_INT(s->atlas.map.normalize, 1);
+    CHECK_EQ_INT(s->atlas.map.boundary, CM_BOUNDARY_NATURAL);
+    char *t = cm_spec_canonical_text(s);
+    CHECK(t && !strcmp(t, "{\"atlas\":{\"padding\":4.5,\"resolution\":2048},\"boundary\":\"natural\","
+                          "\"chart_bounds\":{\"area_log2_p1\":-3.0,\"qc_mean\":1.1000000000000001,"
+                          "\"qc_p99\":1.5},\"interior\":\"auto\",\"normalize\":true,"
+                          "\"triangulation\":\"intrinsic\"}"));
+    if (t) fprintf(stderr, "canonical: %s\n", t);
+    cm_spec *s2 = t ? parse(t, &err) : NULL;
+    CHECK(s2 && s2->atlas.max_qc_mean == 1.1 && s2->atlas.max_qc_p99 == 1.5 && s2->atlas.min_area_log2 == -3 &&
+          s2->atlas.resolution == 2048 && s2->atlas.padding == 4.5 && s2->atlas.charts == CM_CHARTS_AUTO);
+    char *t2 = s2 ? cm_spec_canonical_text(s2) : NULL;
+    CHECK(t && t2 && !strcmp(t, t2));
+    free(t2);
+    cm_spec_free(s2);
+    free(t);
+    cm_spec_free(s);
+
+    /* single, with and without a prescribed boundary */
+    s = parse("{\"charts\":\"single\"}", &err);
+    CHECK(s && s->atlas.charts == CM_CHARTS_SINGLE && s->options.boundary == CM_BOUNDARY_NATURAL);
+    cm_spec_free(s);
+    s = parse("{\"boundary\":\"disk\",\"charts\":\"single\",\"center\":{\"vertex\":2}}", &err);
+    CHECK(s && s->atlas.charts == CM_CHARTS_SINGLE && s->atlas.map.boundary == CM_BOUNDARY_DISK &&
+          s->atlas.map.has_center && s->atlas.map.center.index == 2);
+    cm_spec_free(s);
+    /* the bounds at their edges: 1 is a QC bound that can be asked for,
+     * any negative area bound too; the atlas's ranges are inclusive */
+    s = parse("{\"chart_bounds\":{\"qc_mean\":1,\"qc_p99\":1.0,\"area_log2_p1\":-1e9},"
+              "\"atlas\":{\"resolution\":16,\"padding\":1e6}}", &err);
+    CHECK(s && s->atlas.max_qc_mean == 1 && s->atlas.max_qc_p99 == 1 && s->atlas.min_area_log2 == -1e9 &&
+          s->atlas.resolution == 16 && s->atlas.padding == 1e6);
+    cm_spec_free(s);
+    s = parse("{\"atlas\":{\"resolution\":65536.0,\"padding\":1e-9}}", &err);
+    CHECK(s && s->atlas.resolution == 65536 && s->atlas.padding == 1e-9);
+    cm_spec_free(s);
+
+    /* defaults spelt out mean the same as nothing; each choice differs */
+    const char *same[] = {"{\"charts\":\"auto\"}", "{\"chart_bounds\":{}}", "{\"atlas\":{}}",
+                          "{\"charts\":\"auto\",\"chart_bounds\":{},\"atlas\":{}}"};
+    char *none = canon("{}");
+    for (size_t i = 0; i < sizeof same / sizeof same[0]; i++) {
+        char *a = canon(same[i]);
+        CHECK(a && none && !strcmp(a, none));
+        free(a);
+    }
+    const char *differ[] = {"{\"charts\":\"single\"}", "{\"chart_bounds\":{\"qc_mean\":1.05}}",
+                            "{\"chart_bounds\":{\"qc_p99\":1.05}}", "{\"chart_bounds\":{\"area_log2_p1\":-2}}",
+                            "{\"atlas\":{\"resolution\":1024}}", "{\"atlas\":{\"padding\":2}}",
+                            "{\"atlas\":{\"padding\":2,\"resolution\":1024}}",
+                            "{\"charts\":\"single\",\"boundary\":\"rectangle\"}"};
+    char *seen[sizeof differ / sizeof differ[0]];
+    for (size_t i = 0; i < sizeof differ / sizeof differ[0]; i++) {
+        seen[i] = canon(differ[i]);
+        CHECK(seen[i] && none && strcmp(seen[i], none) != 0);
+        for (size_t k = 0; k < i; k++) CHECK(seen[i] && seen[k] && strcmp(seen[i], seen[k]) != 0);
+        char *back = seen[i] ? canon(seen[i]) : NULL;
+        CHECK(back && !strcmp(back, seen[i]));
+        free(back);
+    }
+    for (size_t i = 0; i < sizeof differ / sizeof differ[0]; i++) free(seen[i]);
+    free(none);
+    /* member order and number spelling do not matter */
+    char *a = canon("{\"atlas\":{\"resolution\":512,\"padding\":3},\"chart_bounds\":{\"qc_p99\":2,\"qc_mean\":1.2}}");
+    char *b = canon("{\"chart_bounds\":{\"qc_mean\":1.2,\"qc_p99\":2.0},\"atlas\":{\"padding\":3.0,\"resolution\":5.12e2}}");
+    CHECK(a && b && !strcmp(a, b));
+    free(a); free(b);
+
+    /* wrong types, values out of range, unknown members: at their paths */
+    EXPECT_ERROR("{\"charts\": \"many\"}", CM_ERR_BAD_OPTION, "$.charts: expected one of auto, single, got \"many\"");
+    EXPECT_ERROR("{\"charts\": 1}", CM_ERR_BAD_OPTION, "$.charts: expected one of auto, single, got an integer");
+    EXPECT_ERROR("{\"charts\": null}", CM_ERR_BAD_OPTION, "$.charts: expected one of auto, single, got null");
+    EXPECT_ERROR("{\"chart_bounds\": []}", CM_ERR_BAD_OPTION, "$.chart_bounds: expected an object");
+    EXPECT_ERROR("{\"chart_bounds\": 1.3}", CM_ERR_BAD_OPTION, "$.chart_bounds: expected an object");
+    EXPECT_ERROR("{\"chart_bounds\": {\"qc_mean\": 0.99}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.qc_mean: bound 0.98999999999999999 is below 1");
+    EXPECT_ERROR("{\"chart_bounds\": {\"qc_p99\": 0}}", CM_ERR_BAD_OPTION, "$.chart_bounds.qc_p99: bound 0 is below 1");
+    EXPECT_ERROR("{\"chart_bounds\": {\"qc_p99\": -1.5}}", CM_ERR_BAD_OPTION, "$.chart_bounds.qc_p99: bound -1.5 is below 1");
+    EXPECT_ERROR("{\"chart_bounds\": {\"qc_p99\": \"1.3\"}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.qc_p99: expected a number, got a string");
+    EXPECT_ERROR("{\"chart_bounds\": {\"area_log2_p1\": 0}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.area_log2_p1: bound 0 is not below 0");
+    EXPECT_ERROR("{\"chart_bounds\": {\"area_log2_p1\": -0.0}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.area_log2_p1: bound -0 is not below 0");
+    EXPECT_ERROR("{\"chart_bounds\": {\"area_log2_p1\": 2}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.area_log2_p1: bound 2 is not below 0");
+    EXPECT_ERROR("{\"chart_bounds\": {\"area_log2_p1\": true}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.area_log2_p1: expected a number, got a boolean");
+    EXPECT_ERROR("{\"chart_bounds\": {\"qc_max\": 2}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.qc_max: unknown field (expected qc_mean, qc_p99, area_log2_p1)");
+    EXPECT_ERROR("{\"atlas\": true}", CM_ERR_BAD_OPTION, "$.atlas: expected an object");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": 15}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer in 16..65536, got 15");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": 65537}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer in 16..65536, got 65537");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": -1024}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer in 16..65536, got -1024");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": 9223372036854775807}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer in 16..65536");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": 1024.5}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer, got 1024.5");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": \"1024\"}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer, got a string");
+    EXPECT_ERROR("{\"atlas\": {\"padding\": 0}}", CM_ERR_BAD_OPTION, "$.atlas.padding: padding 0 is not in (0, 1e6]");
+    EXPECT_ERROR("{\"atlas\": {\"padding\": -2}}", CM_ERR_BAD_OPTION, "$.atlas.padding: padding -2 is not in (0, 1e6]");
+    EXPECT_ERROR("{\"atlas\": {\"padding\": 1000000.5}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.padding: padding 1000000.5 is not in (0, 1e6]");
+    EXPECT_ERROR("{\"atlas\": {\"padding\": null}}", CM_ERR_BAD_OPTION, "$.atlas.padding: expected a number, got null");
+    EXPECT_ERROR("{\"atlas\": {\"size\": 3}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.size: unknown field (expected resolution, padding)");
+    EXPECT_ERROR("{\"atlas\": {\"padding\": 2, \"padding\": 3}}", CM_ERR_PARSE, "$.atlas.padding: malformed JSON");
+    EXPECT_ERROR("{\"resolution\": 1024}", CM_ERR_BAD_OPTION, "$.resolution: unknown field");
+    EXPECT_ERROR("{\"max_qc\": 1.3}", CM_ERR_BAD_OPTION, "$.max_qc: unknown field");
+    /* chart_bounds and atlas only where charts are made: charts auto and
+     * the natural boundary, whatever the order of the members */
+    EXPECT_ERROR("{\"charts\": \"single\", \"chart_bounds\": {\"qc_mean\": 1.1}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds: not allowed with \"charts\": \"single\" (only with charts auto and the natural boundary)");
+    EXPECT_ERROR("{\"atlas\": {}, \"charts\": \"single\"}", CM_ERR_BAD_OPTION,
+                 "$.atlas: not allowed with \"charts\": \"single\"");
+    EXPECT_ERROR("{\"atlas\": {\"padding\": 4}, \"boundary\": \"disk\"}", CM_ERR_BAD_OPTION,
+                 "$.atlas: not allowed with boundary \"disk\" (only with the natural boundary");
+    EXPECT_ERROR("{\"boundary\": \"rectangle\", \"chart_bounds\": {}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds: not allowed with boundary \"rectangle\"");
+    /* a member's own error comes before the rule across members */
+    EXPECT_ERROR("{\"charts\": \"single\", \"chart_bounds\": {\"qc_mean\": 0}}", CM_ERR_BAD_OPTION,
+                 "$.chart_bounds.qc_mean: bound 0 is below 1");
+    CHECK(parse("{\"charts\":\"single\",\"atlas\":{}}", &err) == NULL);
+    CHECK_EQ_INT(err.index, -1);
+    CHECK(parse("{\"atlas\":{\"resolution\":3}}", &err) == NULL);
+    CHECK_EQ_INT(err.index, -1);
+}
+
+/* Canonical texts written before charts existed (by the parser of commit
+ * 01c1727, the last without them): job records and Idempotency-Key hashes
+ * made then must keep matching, so each spec must still give exactly the
+ * text it gave then. */
+static void test_old_canonical(void)
+{
+    static const char *const old[][2] = {
+        {"{}", "{\"boundary\":\"natural\",\"interior\":\"auto\",\"normalize\":false,\"triangulation\":\"intrinsic\"}"},
+        {"{\"boundary\":\"disk\",\"center\":{\"vertex\":3},\"weld\":true,\"output\":\"obj\"}",
+         "{\"boundary\":\"disk\",\"center\":{\"vertex\":3},\"interior\":\"auto\",\"normalize\":false,"
+         "\"output\":\"obj\",\"triangulation\":\"intrinsic\",\"weld\":true}"},
+        {"{\"boundary\":\"rectangle\",\"keep_folded\":true,\"crowding\":\"refuse\",\"solver\":{\"unweighted\":true,"
+         "\"angle_margin\":0.002}}",
+         "{\"boundary\":\"rectangle\",\"crowding\":\"refuse\",\"interior\":\"auto\",\"keep_folded\":true,"
+         "\"normalize\":false,\"solver\":{\"angle_margin\":0.002,\"unweighted\":true},\"triangulation\":\"intrinsic\"}"},
+        {"{\"boundary\":\"polygon\",\"corners\":[{\"vertex\":1,\"turning\":90},{\"point\":[0.5,0.25,-1],\"turning\":90},"
+         "{\"vertex\":3,\"turning\":90},{\"vertex\":4,\"turning\":90}],\"gltf\":{\"mesh\":1,\"primitive\":2},"
+         "\"normalize\":true,\"triangulation\":\"input\",\"interior\":\"circle\"}",
+         "{\"boundary\":\"polygon\",\"corners\":[{\"turning\":90.0,\"vertex\":1},{\"point\":[0.5,0.25,-1.0],"
+         "\"turning\":90.0},{\"turning\":90.0,\"vertex\":3},{\"turning\":90.0,\"vertex\":4}],\"gltf\":{\"mesh\":1,"
+         "\"primitive\":2},\"interior\":\"circle\",\"normalize\":true,\"triangulation\":\"input\"}"},
+        {"{\"boundary\":\"curvature\",\"kappa\":[{\"vertex\":2,\"value\":2},{\"vertex\":5,\"value\":2},"
+         "{\"vertex\":9,\"value\":2.2831853071795862}],\"solver\":{\"theta_margin\":1e-3}}",
+         "{\"boundary\":\"curvature\",\"interior\":\"auto\",\"kappa\":[{\"value\":2.0,\"vertex\":2},{\"value\":2.0,"
+         "\"vertex\":5},{\"value\":2.2831853071795862,\"vertex\":9}],\"normalize\":false,\"solver\":"
+         "{\"theta_margin\":0.001},\"triangulation\":\"intrinsic\"}"},
+        {"{\"weld\":false,\"output\":\"gltf\"}",
+         "{\"boundary\":\"natural\",\"interior\":\"auto\",\"normalize\":false,\"output\":\"gltf\","
+         "\"triangulation\":\"intrinsic\",\"weld\":false}"},
+    };
+    for (size_t i = 0; i < sizeof old / sizeof old[0]; i++) {
+        char *t = canon(old[i][0]);
+        CHECK(t && !strcmp(t, old[i][1]));
+        if (t && strcmp(t, old[i][1])) fprintf(stderr, "  now  %s\n  then %s\n", t, old[i][1]);
+        /* and the old text itself is still its own canonical form */
+        char *u = canon(old[i][1]);
+        CHECK(u && !strcmp(u, old[i][1]));
+        free(t);
+        free(u);
+    }
+}
+
 static void test_errors(void)
 {
     /* malformed JSON: CM_ERR_PARSE, line and column, path of the place */
@@ -508,7 +701,8 @@ static void test_schema(void)
     CHECK(json_is_false(json_object_get(sc, "additionalProperties")));
     json_t *props = json_object_get(sc, "properties");
     const char *members[] = {"boundary", "corners", "kappa", "center", "triangulation", "interior", "normalize",
-                             "weld", "gltf", "output", "keep_folded", "crowding", "solver"};
+                             "weld", "gltf", "output", "keep_folded", "crowding", "solver", "charts",
+                             "chart_bounds", "atlas"};
     CHECK_EQ_INT(json_object_size(props), sizeof members / sizeof members[0]);
     for (size_t i = 0; i < sizeof members / sizeof members[0]; i++)
         CHECK(json_object_get(props, members[i]) != NULL);
@@ -532,7 +726,7 @@ static void test_schema(void)
     json_t *corner = json_object_get(json_object_get(props, "corners"), "items");
     CHECK(json_is_false(json_object_get(corner, "additionalProperties")));
     CHECK_EQ_INT(json_array_size(json_object_get(corner, "oneOf")), 2);
-    CHECK_EQ_INT(json_array_size(json_object_get(sc, "allOf")), 5);
+    CHECK_EQ_INT(json_array_size(json_object_get(sc, "allOf")), 6);
     /* solver: closed, and its margin bounds are the parser's */
     json_t *solver = json_object_get(props, "solver");
     CHECK(json_is_false(json_object_get(solver, "additionalProperties")));
@@ -559,6 +753,55 @@ static void test_schema(void)
             s = NULL;
         }
     }
+    /* charts: the parser's names */
+    json_t *modes = json_object_get(json_object_get(props, "charts"), "enum");
+    CHECK_EQ_INT(json_array_size(modes), 2);
+    for (size_t i = 0; i < json_array_size(modes); i++) {
+        char text[64];
+        snprintf(text, sizeof text, "{\"charts\":\"%s\"}", json_string_value(json_array_get(modes, i)));
+        cm_spec *s = NULL;
+        cm_error err;
+        CHECK_EQ_INT(cm_spec_parse(text, strlen(text), &s, &err), CM_OK);
+        cm_spec_free(s);
+    }
+    /* chart_bounds and atlas: closed, and their bounds are the parser's:
+     * a bound refused where the schema excludes it, accepted just inside */
+    static const struct { const char *group, *member, *fmt; } lim[] = {
+        {"chart_bounds", "qc_mean", "%.17g"}, {"chart_bounds", "qc_p99", "%.17g"},
+        {"chart_bounds", "area_log2_p1", "%.17g"}, {"atlas", "resolution", "%.0f"}, {"atlas", "padding", "%.17g"},
+    };
+    for (size_t i = 0; i < sizeof lim / sizeof lim[0]; i++) {
+        json_t *g = json_object_get(props, lim[i].group);
+        CHECK(json_is_false(json_object_get(g, "additionalProperties")));
+        json_t *m = json_object_get(json_object_get(g, "properties"), lim[i].member);
+        CHECK(m != NULL);
+        static const char *const kw[] = {"minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"};
+        int bounds = 0;
+        for (int k = 0; k < 4; k++) {
+            json_t *b = json_object_get(m, kw[k]);
+            if (!b) continue;
+            bounds++;
+            double x = json_number_value(b), up = k % 2 == 0 ? 1 : -1; /* towards the inside */
+            int integer = !strcmp(lim[i].member, "resolution");
+            double outside = k < 2 ? x - up * (integer ? 1 : fabs(x) * 1e-12 + 1e-300) : x;
+            double inside = k < 2 ? x : x + up * (fabs(x) * 1e-12 + 1e-12);
+            char val[64], text[160];
+            cm_spec *s = NULL;
+            cm_error err;
+            snprintf(val, sizeof val, lim[i].fmt, outside);
+            snprintf(text, sizeof text, "{\"%s\":{\"%s\":%s}}", lim[i].group, lim[i].member, val);
+            CHECK_EQ_INT(cm_spec_parse(text, strlen(text), &s, &err), CM_ERR_BAD_OPTION);
+            cm_spec_free(s);
+            s = NULL;
+            snprintf(val, sizeof val, lim[i].fmt, inside);
+            snprintf(text, sizeof text, "{\"%s\":{\"%s\":%s}}", lim[i].group, lim[i].member, val);
+            CHECK_EQ_INT(cm_spec_parse(text, strlen(text), &s, &err), CM_OK);
+            cm_spec_free(s);
+        }
+        CHECK(bounds >= 1);
+    }
+    CHECK_EQ_INT(json_integer_value(json_object_get(json_object_get(json_object_get(json_object_get(props, "atlas"),
+                                                    "properties"), "resolution"), "minimum")), 16);
     json_decref(sc);
 }
 
@@ -569,6 +812,8 @@ int main(void)
     test_curvature_rectangle_disk();
     test_canonical();
     test_solver();
+    test_charts();
+    test_old_canonical();
     test_errors();
     test_schema();
     return cm_test_finish("spec");
