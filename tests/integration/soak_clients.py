@@ -9,9 +9,9 @@ the same port meanwhile; every client retries through refused connections):
     fetch the result of those that succeed; every job answered 202 is
     recorded with its id;
   - 2 bad clients send malformed requests (garbage heads, two Content-Length
-    fields, a bad spec, an oversized Content-Length, a closed mesh, %00 in
-    ?spec=) and check each answer is a problem document (or a refused
-    connection during a restart);
+    fields, a bad spec, an oversized Content-Length, a closed mesh with
+    "charts": "single", %00 in ?spec=) and check each answer is a problem
+    document (or a refused connection during a restart);
   - 1 slow client keeps 30 connections that send a header line now and then.
 At the end OUT_JSON gets {"accepted": [ids], "good": n, "bad": n, "bad_ok": n,
 "unexpected": [first few]} and the process exits 0.
@@ -143,7 +143,10 @@ def bad(seed):
                                       {"Content-Type": "model/obj"})
                 ok = st == 400 and h.get("content-type") == "application/problem+json"
             else:
-                st, h, data = request("POST", "/v1/jobs", CLOSED, {"Content-Type": "model/obj"})
+                # a closed mesh is refused by the one-disk pipeline only
+                # (the default, "charts": "auto", maps it as an atlas)
+                st, h, data = request("POST", "/v1/jobs?spec=%7B%22charts%22%3A%22single%22%7D", CLOSED,
+                                      {"Content-Type": "model/obj"})
                 ok = st in (422, 429, 503) and h.get("content-type") == "application/problem+json"
             with lock:
                 state["bad"] += 1
