@@ -450,10 +450,14 @@ private:
 
     cm_status mesh(const json &me, const std::string &at)
     {
+        /* glTF 2.0 requires primitives with at least one item; tinygltf
+         * reads a mesh without them but writes "primitives": {}, which no
+         * reader takes back (found by fuzz_gltf) */
         auto ps = me.find("primitives");
-        if (ps == me.end()) return CM_OK;
         const std::string where = at + ".primitives";
+        if (ps == me.end()) return fail("%.200s: missing (a mesh needs at least one primitive)", where.c_str());
         if (!ps->is_array()) return fail("%.200s: %s is not an array", where.c_str(), shown(*ps).c_str());
+        if (ps->empty()) return fail("%.200s: empty (a mesh needs at least one primitive)", where.c_str());
         for (size_t j = 0; j < ps->size(); j++) {
             const json &p = (*ps)[j];
             const std::string pat = where + "[" + std::to_string(j) + "]";

@@ -758,6 +758,10 @@ static void test_reference_checks(void)
         /* in int range but past the array */
         {"'indices':0", "'indices':0,'material':0", "meshes[0].primitives[0].material: 0 is not an index"},
         {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':0,'skin':2}]", "nodes[0].skin: 2"},
+        /* a mesh without primitives (glTF 2.0: required, at least one):
+         * tinygltf read it and wrote "primitives": {} back (fuzz_gltf) */
+        {"'indices':0}]}]", "'indices':0}]},{'name':'empty'}]", "meshes[1].primitives: missing"},
+        {"'indices':0}]}]", "'indices':0}]},{'primitives':[]}]", "meshes[1].primitives: empty"},
         {"'nodes':[{'mesh':0}]", "'nodes':[{'mesh':0,'camera':1}],'cameras':[{'type':'perspective',"
          "'perspective':{'yfov':1,'znear':0.1}}]", "nodes[0].camera: 1 is not an index"},
         {"'indices':0", "'indices':0,'targets':[{'POSITION':9}]", "meshes[0].primitives[0].targets[0].POSITION: 9"},
