@@ -4,17 +4,21 @@
  *
  * The chart loop keeps a FIFO of regions (region.h), starting with the
  * mesh's manifold pieces. A region that is a disk is mapped; one with holes
- * or handles is first cut to a disk (cut_graph.h) and the cut disk is
- * mapped; a map that meets the bounds is a chart. Anything else - a closed
- * genus-0 region (no cut graph opens it), a map the pipeline refused, one
- * that misses a bound - is halved (cm_region_bisect) and both halves go to
- * the back of the queue. A single triangle is always a chart (laid out as it
- * is), so the loop ends. FIFO order and deterministic halving give the same
- * charts for the same input.
+ * or handles is first cut to a disk (cut_graph.h), a closed genus-0 one
+ * opened between two far-apart vertices (cones.h), and the cut disk is
+ * mapped; a map that meets the bounds is a chart. A map that misses a QC
+ * or area bound gets slits to the vertices that spoiled it (cones.h) and is
+ * mapped again; one that overlaps itself is re-solved with projected
+ * boundary curvatures first (chart_map.c, kappa.h). What still fails - or a
+ * map the pipeline refused - is halved (cm_region_bisect) and both halves go
+ * to the back of the queue. A single triangle is always a chart (laid out
+ * as it is), so the loop ends. FIFO order, merging two threads' results in
+ * that order, and deterministic halving give the same charts for the same
+ * input.
  *
- * What this does not do yet (the issue's later steps): cone singularities
- * in the energy, seams placed by visibility (curvature, creases), the kappa
- * projection that repairs a self-overlapping natural map without a split.
+ * Not done yet (the issue's later steps): cone singularities with chosen
+ * angles in the energy (seamless cuts), seams placed by visibility
+ * (creases, existing seams), user seams.
  */
 #include "circlemap_atlas.h"
 #include "circlemap_error.h"

@@ -23,14 +23,20 @@
  *     edge-connected pieces (core/mesh/pieces.h: non-manifold edges and
  *     vertices split, faces re-oriented, duplicate faces apart).
  *  3. Each piece with holes or handles is cut to a disk along a short cut
- *     graph (core/atlas/cut_graph.h); a disk is mapped with the natural
- *     boundary; a map that misses a bound (or a closed genus-0 piece,
- *     which no cut graph opens) is split in two and each part is treated
- *     the same way, until every chart meets the bounds.
+ *     graph (core/atlas/cut_graph.h), a closed genus-0 piece between two
+ *     far-apart vertices; a disk is mapped with the natural boundary. A map
+ *     that misses a QC or area bound gets slits from its boundary to the
+ *     vertices that spoiled it (core/atlas/cones.h: a boundary vertex's
+ *     angle sum is free) and is mapped again; one that overlaps itself is
+ *     re-solved with its boundary curvatures projected onto the condition
+ *     for an embedding (core/atlas/kappa.h). What still fails is split in
+ *     two and each part is treated the same way, until every chart meets
+ *     the bounds.
  *  4. The charts are scaled to one texel density (UV area = 3D area) and
  *     packed without overlap (core/atlas/pack.h).
- * The bounds are per chart, so that they hold for the whole atlas: QC mean
- * (area-weighted) <= max_qc_mean, 99th percentile <= max_qc_p99, the 1st
+ * The bounds are per chart, so that they hold for the whole atlas (the QC
+ * mean for the atlas's area-weighted mean: charts may first pass a looser
+ * one): QC mean <= max_qc_mean, 99th percentile <= max_qc_p99, the 1st
  * percentile of log2(UV area share / 3D area share) >= min_area_log2, no
  * flipped face and no overlapping pair of UV triangles (an exact test).
  */
