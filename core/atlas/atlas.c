@@ -199,17 +199,9 @@ static cm_status cut_region(const cm_region *r, const int32_t *terminals, int32_
     cm_status s = cm_cut_to_disk(r->pos, r->nv, r->tri, r->nf, NULL, terminals, nt, &c, &e);
     if (s == CM_ERR_NOMEM) { if (err) *err = e; return s; }
     if (s != CM_OK) return CM_OK;
-    cm_region *d = calloc(1, sizeof *d);
+    cm_region *d = cm_region_create(c->nv, c->nf);
     int32_t *loc = malloc(((size_t)c->nv + 1) * sizeof *loc);
-    if (d) {
-        d->nv = c->nv;
-        d->nf = c->nf;
-        d->pos = malloc(((size_t)c->nv * 3 + 1) * sizeof *d->pos);
-        d->tri = malloc(((size_t)c->nf * 3 + 1) * sizeof *d->tri);
-        d->vsrc = malloc(((size_t)c->nv + 1) * sizeof *d->vsrc);
-        d->fsrc = malloc(((size_t)c->nf + 1) * sizeof *d->fsrc);
-    }
-    if (!d || !loc || !d->pos || !d->tri || !d->vsrc || !d->fsrc) {
+    if (!d || !loc) {
         cm_region_free(d);
         free(loc);
         cm_cut_result_free(c);
@@ -565,15 +557,8 @@ static cm_status measure(const cm_mesh *mesh, cm_atlas *A, cm_error *err)
 /* The mesh as one region (identity maps), to judge its own one-chart map. */
 static cm_region *whole_region(const cm_mesh *mesh)
 {
-    cm_region *r = calloc(1, sizeof *r);
+    cm_region *r = cm_region_create(mesh->nv, mesh->nf);
     if (!r) return NULL;
-    r->nv = mesh->nv;
-    r->nf = mesh->nf;
-    r->pos = malloc(((size_t)mesh->nv * 3 + 1) * sizeof *r->pos);
-    r->tri = malloc(((size_t)mesh->nf * 3 + 1) * sizeof *r->tri);
-    r->vsrc = malloc(((size_t)mesh->nv + 1) * sizeof *r->vsrc);
-    r->fsrc = malloc(((size_t)mesh->nf + 1) * sizeof *r->fsrc);
-    if (!r->pos || !r->tri || !r->vsrc || !r->fsrc) { cm_region_free(r); return NULL; }
     memcpy(r->pos, mesh->pos, 3 * (size_t)mesh->nv * sizeof *r->pos);
     memcpy(r->tri, mesh->tri, 3 * (size_t)mesh->nf * sizeof *r->tri);
     for (int32_t v = 0; v < mesh->nv; v++) r->vsrc[v] = v;

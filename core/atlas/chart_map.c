@@ -28,6 +28,7 @@ void cm_chart_map_free(cm_chart_map *m)
     if (!m) return;
     free(m->uv);
     free(m->face_qc);
+    free(m->face_area_log2);
     free(m);
 }
 
@@ -87,17 +88,13 @@ static void map_single(const cm_region *r, cm_chart_map *m)
     m->face_qc[0] = 1;
 }
 
-/* The bounds on a map in m->uv / m->face_qc. */
+/* The bounds on a map in m->uv / m->face_qc; fills m->face_area_log2. */
 static cm_status judge(const cm_region *r, const cm_chart_bounds *b, cm_chart_map *m, cm_error *err)
 {
     size_t nf = (size_t)r->nf;
-    double *a3 = malloc((nf + 1) * sizeof *a3), *lg = malloc((nf + 1) * sizeof *lg);
+    double *a3 = malloc((nf + 1) * sizeof *a3), *lg = m->face_area_log2;
     int32_t *tri = r->tri;
-    if (!a3 || !lg) {
-        free(a3);
-        free(lg);
-        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
-    }
+    if (!a3) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
     double t3 = 0, t2 = 0, qsum = 0;
     for (size_t f = 0; f < nf; f++) {
         a3[f] = cm_triangle_area3(r->pos + 3 * (size_t)tri[3 * f], r->pos + 3 * (size_t)tri[3 * f + 1],
@@ -117,7 +114,6 @@ static cm_status judge(const cm_region *r, const cm_chart_bounds *b, cm_chart_ma
     m->qc_p99 = cm_weighted_percentile(m->face_qc, a3, r->nf, 99);
     m->area_p1 = cm_weighted_percentile(lg, a3, r->nf, 1);
     free(a3);
-    free(lg);
     if (isnan(m->qc_p99) || isnan(m->area_p1)) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
 
     cm_overlap_report rep;
@@ -151,7 +147,8 @@ static cm_chart_map *chart_map_alloc(const cm_region *r)
     if (!m) return NULL;
     m->uv = malloc(((size_t)r->nv * 2 + 1) * sizeof *m->uv);
     m->face_qc = malloc(((size_t)r->nf + 1) * sizeof *m->face_qc);
-    if (!m->uv || !m->face_qc) {
+    m->face_area_log2 = malloc(((size_t)r->nf + 1) * sizeof *m->face_area_log2);
+    if (!m->uv || !m->face_qc || !m->face_area_log2) {
         cm_chart_map_free(m);
         return NULL;
     }
@@ -213,11 +210,12 @@ static cm_status try_kappa(const cm_region *r, const cm_mesh *mesh, const cm_opt
     if (s == CM_OK && k->failure != CM_CHART_FLIPPED && k->failure != CM_CHART_OVERLAP) {
         /* valid: it replaces the natural map, even if a QC or area bound
          * still fails (then slits or halving go on from the valid map) */
-        double *uv = m->uv, *qc = m->face_qc;
+        double *uv = m->uv, *qc = m->face_qc, *lg = m->face_area_log2;
         *m = *k;
         m->kappa_projected = 1;
         k->uv = uv;
         k->face_qc = qc;
+        k->face_area_log2 = lg;
     }
     cm_chart_map_free(k);
     return s;

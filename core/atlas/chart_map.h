@@ -35,6 +35,8 @@ typedef struct cm_chart_map {
     char reason[160];      /* which bound failed, or the pipeline's message */
     double *uv;            /* 2*r->nv, owned (NULL when not mapped) */
     double *face_qc;       /* r->nf, owned */
+    double *face_area_log2;/* r->nf, owned: log2 of the face's share of the UV area
+                              over its share of the 3D area (-60 for none) */
     double qc_mean, qc_p99, area_p1;
     int64_t flipped, overlapping_pairs;
     int newton_iterations; /* for the statistics */

@@ -134,29 +134,14 @@ int32_t cm_cones_next(const cm_region *r, const cm_region *target, const int32_t
     for (size_t v = 0; v < nv; v++)
         if (copies[v] > 1) blocked[v] = 1;
     for (int32_t i = 0; i < nt; i++) blocked[terminals[i]] = 1;
-    /* Face f of target is face f of r. */
-    double t3 = 0, t2 = 0;
-    for (size_t f = 0; f < nf; f++) {
-        const int32_t *t = target->tri + 3 * f;
-        const double *a = map->uv + 2 * (size_t)t[0], *b = map->uv + 2 * (size_t)t[1], *c = map->uv + 2 * (size_t)t[2];
-        double a2 = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
-        t2 += a2 > 0 ? a2 : 0;
-        t3 += cm_triangle_area3(target->pos + 3 * (size_t)t[0], target->pos + 3 * (size_t)t[1], target->pos + 3 * (size_t)t[2]);
-    }
+    /* Face f of target is face f of r; the map's per-face log2 area ratio
+     * is the judge's (chart_map.c). */
     int area = map->failure == CM_CHART_AREA;
     for (size_t f = 0; f < nf; f++) {
         const int32_t *t = target->tri + 3 * f;
         double a3 = cm_triangle_area3(target->pos + 3 * (size_t)t[0], target->pos + 3 * (size_t)t[1], target->pos + 3 * (size_t)t[2]);
-        double sc;
-        if (area) {
-            const double *a = map->uv + 2 * (size_t)t[0], *b = map->uv + 2 * (size_t)t[1], *c = map->uv + 2 * (size_t)t[2];
-            double a2 = 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
-            double ratio = (a2 > 0 && a3 > 0 && t2 > 0 && t3 > 0) ? (a2 / t2) / (a3 / t3) : 0;
-            double lg = ratio > 0 ? log2(ratio) : -60;
-            sc = lg < -1 ? a3 * (-1 - lg) : 0;
-        } else {
-            sc = a3 * (map->face_qc[f] - 1);
-        }
+        double lg = map->face_area_log2[f];
+        double sc = area ? (lg < -1 ? a3 * (-1 - lg) : 0) : a3 * (map->face_qc[f] - 1);
         fscore[f] = sc;
         for (int k = 0; k < 3; k++) score[rloc[t[k]]] += sc;
     }

@@ -29,7 +29,7 @@ void cm_region_free(cm_region *r)
     free(r);
 }
 
-static cm_region *region_alloc(int32_t nv, int32_t nf)
+cm_region *cm_region_create(int32_t nv, int32_t nf)
 {
     cm_region *r = calloc(1, sizeof *r);
     if (!r) return NULL;
@@ -56,7 +56,7 @@ static cm_status regions_from_pieces(const cm_pieces *P, const double *pos,
 {
     for (int32_t i = 0; i < P->count; i++) {
         const cm_piece *p = &P->piece[i];
-        cm_region *r = region_alloc(p->nv, p->nf);
+        cm_region *r = cm_region_create(p->nv, p->nf);
         if (!r) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory");
         for (int32_t v = 0; v < p->nv; v++) {
             int32_t s = p->vert[v];

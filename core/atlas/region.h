@@ -32,6 +32,10 @@ typedef struct cm_region {
                          looser per-chart one (atlas.c) */
 } cm_region;
 
+/* A region of nv vertices and nf faces with its arrays allocated and not
+ * filled (piece, splits, ... zero), or NULL when memory runs out. Free
+ * with cm_region_free. */
+cm_region *cm_region_create(int32_t nv, int32_t nf);
 void cm_region_free(cm_region *r); /* accepts NULL */
 
 /* The pieces (pieces.h) of an input mesh as regions, in piece order; the

@@ -17,15 +17,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* A region with identity maps and zeroed positions and faces. */
 static cm_region *region_new(int nv, int nf)
 {
-    cm_region *r = calloc(1, sizeof *r);
-    r->nv = nv;
-    r->nf = nf;
-    r->pos = calloc((size_t)nv * 3, sizeof *r->pos);
-    r->tri = calloc((size_t)nf * 3, sizeof *r->tri);
-    r->vsrc = malloc((size_t)nv * sizeof *r->vsrc);
-    r->fsrc = malloc((size_t)nf * sizeof *r->fsrc);
+    cm_region *r = cm_region_create(nv, nf);
+    memset(r->pos, 0, (size_t)nv * 3 * sizeof *r->pos);
+    memset(r->tri, 0, (size_t)nf * 3 * sizeof *r->tri);
     for (int v = 0; v < nv; v++) r->vsrc[v] = v;
     for (int f = 0; f < nf; f++) r->fsrc[f] = f;
     return r;
