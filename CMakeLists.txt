@@ -108,10 +108,21 @@ foreach(src ${CM_UNIT_TESTS})
   add_executable(${name} ${src} ${CMAKE_SOURCE_DIR}/tests/unit/testlib.c)
   target_include_directories(${name} PRIVATE ${CM_CORE_INTERNAL_DIRS} ${CMAKE_SOURCE_DIR}/tests/unit ${CHOLMOD_INCLUDE_DIR})
   target_link_libraries(${name} PRIVATE circlemap_api circlemap_core circlemap_progs)
+  if(name MATCHES "^test_server_(redis|store_redis)" AND HIREDIS_LIBRARY)
+    target_link_libraries(${name} PRIVATE ${HIREDIS_LIBRARY} Threads::Threads)
+  endif()
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77
     ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_SHARED_REFERENCE=${CM_SHARED_REFERENCE};CM_CLI=$<TARGET_FILE:circlemap>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
 endforeach()
+
+# tangents_dump (tests/unit/io/tangents_dump.c): a test-only program for
+# tests/cli/test_tangents_reference.sh, which finds it beside $CM_CLI. It
+# writes test meshes' corners for the npm MikkTSpace reference and compares
+# core/io/tangents.c's tangents with the reference's answer.
+add_executable(tangents_dump ${CMAKE_SOURCE_DIR}/tests/unit/io/tangents_dump.c)
+target_include_directories(tangents_dump PRIVATE ${CM_CORE_INTERNAL_DIRS})
+target_link_libraries(tangents_dump PRIVATE circlemap_core)
 
 # Integration tests: the real daemon on a loopback port, driven with curl.
 file(GLOB CM_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/integration/test_*.sh)

@@ -38,23 +38,30 @@ json_t *cm_atlas_stats_to_json(const cm_atlas *a)
         "flipped_faces", (json_int_t)s->flipped_faces,
         "degenerate_uv_faces", (json_int_t)s->degenerate_uv_faces,
         "overlapping_pairs", (json_int_t)s->overlapping_pairs);
-    json_t *pk = json_pack("{s:i,s:o,s:o,s:o,s:o,s:o}",
+    static const char *const rotation[] = {"free", "quarter", "none"};
+    json_t *pk = json_pack("{s:i,s:o,s:s,s:o,s:o,s:o,s:o,s:i,s:i,s:i,s:i,s:i,s:i,s:i}",
         "resolution", s->resolution, "padding", num(s->padding),
+        "rotation", rotation[s->rotation >= 0 && s->rotation <= 2 ? s->rotation : 0],
         "efficiency", num(s->pack_efficiency), "min_gap_texels", num(s->pack_min_gap_texels),
         "min_border_texels", num(s->pack_min_border_texels),
-        "texels_per_unit", num(s->texels_per_unit));
+        "texels_per_unit", num(s->texels_per_unit), "pages", s->pack_pages,
+        "trials", s->pack_trials, "turned", s->pack_turned,
+        "split_trials", s->pack_split_trials, "split_kept", s->pack_split_kept,
+        "groups", s->pack_groups, "upright", s->pack_upright);
     json_t *ch = json_array();
     size_t n = 0;
     const cm_chart_info *ci = cm_atlas_charts(a, &n);
     for (size_t i = 0; ch && i < n; i++)
-        json_array_append_new(ch, json_pack("{s:i,s:i,s:o,s:o,s:o,s:o,s:i,s:i,s:i,s:i,s:i,s:b}",
+        json_array_append_new(ch, json_pack("{s:i,s:i,s:o,s:o,s:o,s:o,s:i,s:i,s:i,s:i,s:i,s:b,s:i}",
             "faces", ci[i].faces, "uv_vertices", ci[i].uv_vertices, "area3d", num(ci[i].area3d),
             "qc_mean", num(ci[i].qc_mean), "qc_p99", num(ci[i].qc_p99),
             "area_log2_p1", num(ci[i].area_p1), "piece", ci[i].piece,
             "generators", ci[i].generators, "holes_joined", ci[i].holes_joined,
-            "slits", ci[i].slits, "splits", ci[i].splits, "kappa_projected", ci[i].kappa_projected != 0));
-    json_t *t = json_pack("{s:o,s:o,s:o,s:o,s:o}",
-        "pieces", num(s->time_pieces), "charts", num(s->time_charts), "pack", num(s->time_pack),
+            "slits", ci[i].slits, "splits", ci[i].splits, "kappa_projected", ci[i].kappa_projected != 0,
+            "group", ci[i].group));
+    json_t *t = json_pack("{s:o,s:o,s:o,s:o,s:o,s:o}",
+        "pieces", num(s->time_pieces), "charts", num(s->time_charts),
+        "pack_split", num(s->time_pack_split), "pack", num(s->time_pack),
         "check", num(s->time_check), "total", num(s->time_total));
     if (!at || !in || !q || !pk || !ch || !t) {
         json_decref(at); json_decref(in); json_decref(q); json_decref(pk); json_decref(ch); json_decref(t);

@@ -58,7 +58,8 @@ static json_t *ref(const char *section, const char *name)
 /* One member of a statistics group: 'i' integer, 'n' number or null (the
  * stats writer sends null for a non-finite value, e.g. QC max over a
  * flipped face), 'c' count that must be >= 0, 'm' the angle QP's method,
- * 'l' the layout's method, 'h' the interior's, 'w' the spread's weights or null. */
+ * 'l' the layout's method, 'h' the interior's, 'w' the spread's weights or null,
+ * 'r' the packing's rotation. */
 typedef struct member {
     const char *name;
     char kind;
@@ -81,6 +82,9 @@ static json_t *member_schema(const member *m)
                          "description", m->description);
     if (m->kind == 'w')
         return json_pack("{s:[s,s],s:[s,s,n],s:s}", "type", "string", "null", "enum", "cotan", "positive",
+                         "description", m->description);
+    if (m->kind == 'r')
+        return json_pack("{s:s,s:[s,s,s],s:s}", "type", "string", "enum", "free", "quarter", "none",
                          "description", m->description);
     if (m->kind == 'l')
         return json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "traversal", "least_squares",
@@ -309,10 +313,20 @@ static const member AT_QUALITY[] = {
 static const member AT_PACKING[] = {
     {"resolution", 'c', "texels per side of the square (spec atlas.resolution)"},
     {"padding", 'n', "texels between charts and from the border asked for (spec atlas.padding)"},
-    {"efficiency", 'n', "UV area of the charts / area of the unit square"},
-    {"min_gap_texels", 'n', "smallest gap between two charts, texels"},
-    {"min_border_texels", 'n', "smallest gap between a chart and the square's border, texels"},
+    {"rotation", 'r', "turns the charts could take (spec atlas.rotation)"},
+    {"efficiency", 'n', "UV area of the charts / area of the pages"},
+    {"min_gap_texels", 'n', "smallest distance between the outlines of two charts, texels (exact up to "
+                            "4 paddings, reported as that beyond; null with one chart)"},
+    {"min_border_texels", 'n', "smallest distance between a chart and its page's border, texels"},
     {"texels_per_unit", 'n', "texels per unit of 3D length (one density for every chart)"},
+    {"pages", 'c', "squares used, side by side in u (more than 1 only with atlas.texel_density)"},
+    {"trials", 'c', "whole packings tried by the scale search"},
+    {"turned", 'c', "charts packed at another turn than their base orientation"},
+    {"split_trials", 'c', "charts halved for packing, tried (few-chart atlases below 0.65 of the square)"},
+    {"split_kept", 'c', "of them, kept (the packing gained and the seam ratio stayed <= 8)"},
+    {"upright", 'c', "charts turned so that their 3D up points along +v (the CLI's --orient up)"},
+    {"groups", 'c', "squares packed apart (the CLI's --group mesh|material), 1 for one atlas; efficiency is "
+                    "then the groups' mean, the gaps and texels_per_unit their smallest"},
 };
 static const member AT_CHART[] = {
     {"faces", 'c', "triangles"},
@@ -328,10 +342,12 @@ static const member AT_CHART[] = {
     {"splits", 'c', "halvings between its piece and it"},
     {"kappa_projected", 'b', "its natural map overlapped itself and was re-solved with its boundary "
                              "curvatures projected onto the embedding condition"},
+    {"group", 'c', "the square it is packed in (0 for one atlas)"},
 };
 static const member AT_TIMES[] = {
     {"pieces", 'n', "seconds, splitting into pieces"},
     {"charts", 'n', "seconds, cutting and mapping the charts"},
+    {"pack_split", 'n', "seconds, halving charts for packing (trial packings included)"},
     {"pack", 'n', "seconds, packing"},
     {"check", 'n', "seconds, the exact flip and overlap check"},
     {"total", 'n', "seconds, the whole run"},
@@ -377,7 +393,7 @@ static json_t *problem_schema(void)
         "out_of_memory, io, insufficient_storage (the server's disk is full: 507), internal) or an HTTP "
         "one (bad_request, unauthorized, not_found, method_not_allowed, not_acceptable, "
         "idempotency_conflict, job_not_finished, job_failed, payload_too_large, "
-        "unsupported_media_type, queue_full, shutting_down, too_large, uploads_in_flight, request_timeout, "
+        "unsupported_media_type, queue_full, shutting_down, store_unavailable, too_large, uploads_in_flight, request_timeout, "
         "uri_too_long, header_too_large, not_implemented, http_version_not_supported). Clients should branch on \"code\", not "
         "on \"title\" or \"detail\".",
         "properties",
@@ -527,6 +543,21 @@ static json_t *info_schema(void)
         "required", "version", "limits", "input_formats", "authentication");
 }
 
+/* Info's store and daemon_id members (the scale-out: docs/scale-out.md). */
+static json_t *info_with_store(doc *d, json_t *info)
+{
+    json_t *props = json_object_get(info, "properties"), *req = json_object_get(info, "required");
+    put(d, props, "store", json_pack("{s:s,s:[s,s],s:s}", "type", "string", "enum", "dir", "redis",
+        "description", "where jobs live: dir, this server's data directory (--data-dir), or redis, "
+                       "a Redis that several servers may share (--store redis://)"));
+    put(d, props, "daemon_id", json_pack("{s:s,s:i,s:s}", "type", "string", "minLength", 1,
+        "description", "this server process: its host name and 8 random hex digits, new at every "
+                       "start (tells apart the servers behind one address)"));
+    if (!req || json_array_append_new(req, json_string("store")) || json_array_append_new(req, json_string("daemon_id")))
+        d->fail = 1;
+    return info;
+}
+
 static json_t *job_list_schema(void)
 {
     return json_pack("{s:s,s:s,s:s,s:{s:{s:s,s:{s:s},s:s},s:{s:[s,s],s:s,s:s}},s:[s,s]}",
@@ -666,8 +697,13 @@ static json_t *responses_section(doc *d)
     put(d, r, "ServiceUnavailable", problem_response(d,
         "The server cannot take the job now: it is shutting down (shutting_down, Retry-After 10), "
         "the uploads being received would pass --max-inflight bytes together (uploads_in_flight, "
-        "Retry-After 5; with a Content-Length the answer comes before the body is read), or it is "
-        "out of memory (out_of_memory); try again later.", retry_after()));
+        "Retry-After 5; with a Content-Length the answer comes before the body is read), the job "
+        "store (Redis, --store redis://) cannot be reached or refuses writes for now "
+        "(store_unavailable, Retry-After 5), or it is out of memory (out_of_memory); try again "
+        "later.", retry_after()));
+    put(d, r, "StoreUnavailable", problem_response(d,
+        "The job store (Redis, --store redis://) cannot be reached or answers with an error that may "
+        "pass (store_unavailable); try again after Retry-After seconds.", retry_after()));
     put(d, r, "RequestTimeout", problem_response(d,
         "The request head did not arrive within --header-timeout seconds of the connection's start "
         "(request_timeout); the connection is closed. An upload slower than --min-upload-rate is "
@@ -853,6 +889,7 @@ static json_t *list_jobs(doc *d)
     put(d, ok, "headers", json_pack("{s:o}", "Cache-Control", ref("headers", "Cache-Control")));
     json_t *responses = json_pack("{s:o}", "200", ok);
     put(d, responses, "400", ref("responses", "BadRequest"));
+    put(d, responses, "503", ref("responses", "StoreUnavailable"));
     return operation(d, "listJobs", "jobs", "List jobs",
         "The jobs of this bearer token (all jobs when the server has no tokens), newest first, a "
         "page at a time. Jobs are listed until they expire.", params, NULL, responses, 1);
@@ -868,6 +905,7 @@ static json_t *get_job(doc *d)
                               "headers as the 200 would have (Retry-After while the job runs).",
             "headers", status_headers(d, 0, 1));
     put(d, responses, "404", ref("responses", "NotFound"));
+    put(d, responses, "503", ref("responses", "StoreUnavailable"));
     json_t *params = json_pack("[{s:s,s:s,s:s,s:{s:s}}]", "name", "If-None-Match", "in", "header",
         "description", "ETags from earlier responses (a comma-separated list, W/ prefixes allowed, "
                        "or *): 304 when one is the current ETag", "schema", "type", "string");
@@ -882,6 +920,7 @@ static json_t *delete_job(doc *d)
     json_t *responses = json_pack("{s:{s:s}}", "204",
         "description", "The job was canceled if it was queued or running, and deleted with its files.");
     put(d, responses, "404", ref("responses", "NotFound"));
+    put(d, responses, "503", ref("responses", "StoreUnavailable"));
     return operation(d, "deleteJob", "jobs", "Cancel and delete a job",
         "Cancels the job if it has not ended and forgets it: later requests for it give 404. A "
         "running job stops at its solver's next iteration; the answer waits for that (up to 10 s) "
@@ -918,6 +957,7 @@ static json_t *get_result(doc *d)
     put(d, responses, "409", ref("responses", "NotFinished"));
     put(d, responses, "422", ref("responses", "Unprocessable"));
     put(d, responses, "500", ref("responses", "InternalError"));
+    put(d, responses, "503", ref("responses", "StoreUnavailable"));
     return operation(d, "getJobResult", "jobs", "Download the mesh with UVs",
         "The result of a succeeded job.", params, NULL, responses, 1);
 }
@@ -930,6 +970,7 @@ static json_t *get_stats(doc *d)
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
     put(d, responses, "500", ref("responses", "InternalError"));
+    put(d, responses, "503", ref("responses", "StoreUnavailable"));
     return operation(d, "getJobStats", "jobs", "Get a job's statistics",
         "Distortion, solver residuals, iteration counts and the time of each pipeline stage of a "
         "succeeded job (the status document's stats, as a file); for an atlas of several charts, "
@@ -947,6 +988,7 @@ static json_t *get_preview(doc *d)
     put(d, responses, "404", ref("responses", "NotFound"));
     put(d, responses, "409", ref("responses", "NotFinished"));
     put(d, responses, "500", ref("responses", "InternalError"));
+    put(d, responses, "503", ref("responses", "StoreUnavailable"));
     return operation(d, "getJobPreview", "jobs", "Get a picture of the UV layout",
         "A preview of a succeeded job's UV map.", NULL, NULL, responses, 1);
 }
@@ -1024,7 +1066,8 @@ static json_t *paths_section(doc *d)
     json_t *ready = json_pack("{s:o}", "200", text_response("Ready to accept jobs.", "ready\n"));
     put(d, ready, "503", problem_response(d,
         "Not ready: shutting down (shutting_down), the job queue is full (queue_full), or the job "
-        "store cannot be written (io); with Retry-After.", retry_after()));
+        "store cannot be written (io; store_unavailable while Redis cannot be reached or refuses "
+        "writes); with Retry-After.", retry_after()));
     put(d, p, "/readyz", get_item(d, NULL, operation(d, "getReadiness", "service",
         "Readiness probe", "200 exactly when a POST /v1/jobs could be accepted now: the server is "
         "not draining, the queue has a free place and the job store takes a write (checked at most "
@@ -1109,7 +1152,7 @@ json_t *cm_openapi_document(void)
     put(&d, schemas, "Stats", stats_schema(&d));
     put(&d, schemas, "AtlasStats", atlas_stats_schema(&d));
     put(&d, schemas, "Problem", problem_schema());
-    put(&d, schemas, "Info", info_schema());
+    put(&d, schemas, "Info", info_with_store(&d, info_schema()));
     json_t *components = json_object();
     put(&d, components, "schemas", schemas);
     put(&d, components, "parameters", parameters_section());

@@ -48,7 +48,8 @@
 /* The atlas's ranges, the CLI's (cli/main.c): texels per side of the
  * square, and the padding in texels (beyond 1e6 texels no atlas fits). */
 #define SPEC_RESOLUTION_MIN 16
-#define SPEC_RESOLUTION_MAX 65536
+#define SPEC_RESOLUTION_MAX 8192
+#define SPEC_MAX_PAGES 1024
 #define SPEC_PADDING_MAX 1e6
 
 /* ---- JSON paths ---------------------------------------------------------- */
@@ -605,9 +606,12 @@ static cm_status parse_chart_bounds(const json_t *v, spec_path *p, cm_spec *s, c
     return CM_OK;
 }
 
-/* "atlas": {"resolution": n, "padding": t}, the CLI's --resolution and
- * --padding: the square's texels per side and the texels between charts
- * and from its border. */
+/* "atlas": {"resolution": n, "padding": t, "rotation": r, "texel_density":
+ * d, "max_pages": p}, the CLI's --resolution, --padding, --rotation,
+ * --texel-density and --max-pages: the square's texels per side, the
+ * texels between charts and from its border, the turns a chart may take,
+ * texels per 3D unit instead of fitting one square, and the squares a
+ * density may fill (only with texel_density). */
 static cm_status parse_atlas(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
 {
     if (!json_is_object(v))
@@ -629,11 +633,37 @@ static cm_status parse_atlas(const json_t *v, spec_path *p, cm_spec *s, cm_error
             if (st == CM_OK && !(d > 0 && d <= SPEC_PADDING_MAX))
                 st = bad(err, p, -1, "padding %.17g is not in (0, 1e6] texels (omit it for the default)", d);
             if (st == CM_OK) s->atlas.padding = d;
+        } else if (klen == 8 && !memcmp(key, "rotation", 8)) {
+            const char *r = json_string_value(x);
+            if (!r) st = bad(err, p, -1, "expected \"free\", \"quarter\" or \"none\", got %s", type_name(x));
+            else if (!strcmp(r, "free")) s->atlas.rotation = CM_ATLAS_ROTATE_FREE;
+            else if (!strcmp(r, "quarter")) s->atlas.rotation = CM_ATLAS_ROTATE_QUARTER;
+            else if (!strcmp(r, "none")) s->atlas.rotation = CM_ATLAS_ROTATE_NONE;
+            else st = bad(err, p, -1, "unknown rotation (expected free, quarter or none)");
+        } else if (klen == 13 && !memcmp(key, "texel_density", 13)) {
+            double d = 0;
+            st = get_number(x, p, -1, &d, err);
+            if (st == CM_OK && !(d > 0 && isfinite(d)))
+                st = bad(err, p, -1, "texel_density %.17g is not a positive number of texels per unit", d);
+            if (st == CM_OK) s->atlas.texel_density = d;
+        } else if (klen == 9 && !memcmp(key, "max_pages", 9)) {
+            int64_t r = 0;
+            st = get_int_range(x, p, 1, SPEC_MAX_PAGES, &r, err);
+            if (st == CM_OK) s->atlas.max_pages = (int)r;
         } else {
-            st = bad(err, p, -1, "unknown field (expected resolution, padding)");
+            st = bad(err, p, -1, "unknown field (expected resolution, padding, rotation, "
+                                 "texel_density, max_pages)");
         }
         if (st != CM_OK) return st;
         path_restore(p, m);
+    }
+    if (s->atlas.max_pages > 1 && s->atlas.texel_density == 0) {
+        path_mark m = path_save(p);
+        path_push_key(p, "max_pages", 9);
+        cm_status st = bad(err, p, -1, "max_pages %d needs texel_density (fitting one square never "
+                                       "needs a second)", s->atlas.max_pages);
+        path_restore(p, m);
+        return st;
     }
     return CM_OK;
 }
@@ -867,12 +897,19 @@ json_t *cm_spec_to_json(const cm_spec *s)
     if (!j) return NULL;
     int fail = 0;
     /* the atlas members as keep_folded below: only when not the default */
-    if (a->resolution > 0 || a->padding > 0) {
+    if (a->resolution > 0 || a->padding > 0 || a->rotation != CM_ATLAS_ROTATE_FREE ||
+        a->texel_density > 0 || a->max_pages > 0) {
+        static const char *const rotation[] = {"free", "quarter", "none"};
         json_t *at = json_object();
         if (!at) fail = 1;
         else {
+            if (a->max_pages > 0) fail |= json_object_set_new(at, "max_pages", json_integer(a->max_pages));
             if (a->padding > 0) fail |= json_object_set_new(at, "padding", json_real(a->padding));
             if (a->resolution > 0) fail |= json_object_set_new(at, "resolution", json_integer(a->resolution));
+            if (a->rotation != CM_ATLAS_ROTATE_FREE)
+                fail |= json_object_set_new(at, "rotation", json_string(rotation[a->rotation]));
+            if (a->texel_density > 0)
+                fail |= json_object_set_new(at, "texel_density", json_real(a->texel_density));
             fail |= json_object_set_new(j, "atlas", at);
         }
     }
@@ -1080,16 +1117,26 @@ json_t *cm_spec_schema(void)
                 "description", "1st percentile of log2(UV area share / 3D area share) of a chart's faces "
                                "at least this (-1e9: no bound)"));
         json_object_set_new(props, "atlas", json_pack(
-            "{s:s,s:b,s:s,s:{s:{s:s,s:i,s:i,s:i,s:s},s:{s:s,s:f,s:f,s:f,s:s}}}",
+            "{s:s,s:b,s:s,s:{s:{s:s,s:i,s:i,s:i,s:s},s:{s:s,s:f,s:f,s:f,s:s},"
+            "s:{s:s,s:[s,s,s],s:s,s:s},s:{s:s,s:f,s:s},s:{s:s,s:i,s:i,s:i,s:s}}}",
             "type", "object", "additionalProperties", 0,
             "description", "charts auto with the natural boundary only: how the charts are packed into "
-                           "[0,1]^2 (the CLI's --resolution, --padding); each member omitted means the "
-                           "default",
+                           "[0,1]^2 (the CLI's --resolution, --padding, --rotation, --texel-density, "
+                           "--max-pages); each member omitted means the default",
             "properties",
             "resolution", "type", "integer", "minimum", SPEC_RESOLUTION_MIN, "maximum", SPEC_RESOLUTION_MAX,
                 "default", 1024, "description", "texels per side of the square the padding is counted in",
             "padding", "type", "number", "exclusiveMinimum", 0.0, "maximum", SPEC_PADDING_MAX, "default", 2.0,
-                "description", "texels between charts and from the square's border"));
+                "description", "texels between charts and from the square's border",
+            "rotation", "type", "string", "enum", "free", "quarter", "none", "default", "free",
+                "description", "turns a chart may take when packed: 45-degree steps, 90-degree steps or "
+                               "none (never a mirror)",
+            "texel_density", "type", "number", "exclusiveMinimum", 0.0,
+                "description", "texels per 3D unit instead of the largest density that fits one square; "
+                               "refused (422) when the charts do not fit max_pages squares",
+            "max_pages", "type", "integer", "minimum", 1, "maximum", SPEC_MAX_PAGES, "default", 1,
+                "description", "with texel_density only: squares to fill, side by side in u (page p is "
+                               "[p, p+1] x [0, 1], UDIM-style)"));
     }
     /* chart_bounds and atlas shape charts, which only auto with the
      * natural boundary makes: refused otherwise, as the parser does */

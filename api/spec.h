@@ -19,8 +19,11 @@
  *    "chart_bounds": {"qc_mean": 1.05,   (>= 1, CLI --max-qc-mean)
  *                     "qc_p99": 1.3,     (>= 1, CLI --max-qc)
  *                     "area_log2_p1": -2},  (< 0, CLI --min-area)
- *    "atlas": {"resolution": 1024,       (texels per side, 16..65536, CLI --resolution)
- *              "padding": 2}}            (texels, in (0, 1e6], CLI --padding)
+ *    "atlas": {"resolution": 1024,       (texels per side, 16..8192, CLI --resolution)
+ *              "padding": 2,             (texels, in (0, 1e6], CLI --padding)
+ *              "rotation": "free",       (free | quarter | none, CLI --rotation)
+ *              "texel_density": 100,     (texels per 3D unit, > 0, CLI --texel-density)
+ *              "max_pages": 1}}          (1..1024, only with texel_density, CLI --max-pages)
  *
  * No spec, or {}, means natural boundary with the defaults. Unknown fields
  * and wrong types are refused with the field's JSON path ("$.corners[2].turning").

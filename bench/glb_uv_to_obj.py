@@ -2,7 +2,11 @@
 welding vertices with identical positions into one v (so that a peer's split
 seam vertices read as seams, not as boundary), for tests/cli/uvcheck.py.
 
-usage: glb_uv_to_obj.py IN.glb OUT.obj [--all-primitives]
+usage: glb_uv_to_obj.py IN.glb OUT.obj [--all-primitives] [--mesh M]
+
+--all-primitives: every TRIANGLES primitive with a TEXCOORD_0, in mesh and
+primitive order (their local positions, not transformed by any node);
+--mesh M: only those of mesh M.
 """
 import os, sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests", "cli"))
@@ -17,9 +21,12 @@ def main():
     if probs:
         print("\n".join(probs), file=sys.stderr)
         return 1
-    prims = [p for m in doc.get("meshes", []) for p in m["primitives"]]
+    only = int(sys.argv[sys.argv.index("--mesh") + 1]) if "--mesh" in sys.argv else None
+    prims = [p for mi, m in enumerate(doc.get("meshes", [])) for p in m["primitives"] if only in (None, mi)]
     if "--all-primitives" not in sys.argv:
         prims = prims[:1]
+    else:  # the triangle primitives with UVs (points and lines are not charts)
+        prims = [p for p in prims if p.get("mode", 4) == 4 and "TEXCOORD_0" in p["attributes"]]
     vid, vs, vts, faces = {}, [], [], []
     for p in prims:
         pos = gltfcheck.read_accessor(doc, bufs, p["attributes"]["POSITION"])

@@ -83,6 +83,16 @@ static const char usage_text[] =
     "                     UV area share over its 3D area share (-2)\n"
     "  --resolution N     charts: texels per side of the atlas (1024)\n"
     "  --padding P        charts: texels between charts and from the border (2)\n"
+    "  --rotation R       charts: turns a chart may take when packed: free (45-degree\n"
+    "                     steps, default) | quarter (90-degree steps) | none; never\n"
+    "                     a mirror\n"
+    "  --orient O         charts: free (default) | up: a chart whose 3D +y runs along\n"
+    "                     it is turned so that up is up in the texture (+v), at some\n"
+    "                     cost in packing\n"
+    "  --texel-density D  charts: texels per 3D unit instead of the largest that fits\n"
+    "                     the square (refused when the charts do not fit --max-pages)\n"
+    "  --max-pages N      charts, with --texel-density: squares to fill, side by side\n"
+    "                     in u (page p is [p, p+1] x [0, 1], UDIM-style; default 1)\n"
     "  --boundary KIND    natural (default) | curvature | polygon | rectangle | disk\n"
     "                     (all but natural: one disk, one chart)\n"
     "  --corners LIST     ';'-separated corners VERTEX:VALUE, VERTEX a 0-based index\n"
@@ -108,10 +118,24 @@ static const char usage_text[] =
     "                     keep the file's seams; the default for OBJ)\n"
     "  --mesh N           glTF: map primitive --primitive (default 0) of mesh N\n"
     "  --primitive M      glTF: map primitive M of --mesh (default 0); without\n"
-    "                     either, the file's only triangle primitive (a file with\n"
-    "                     several is refused with exit 4 and a list of them)\n"
+    "                     either, every triangle primitive of every mesh in one\n"
+    "                     atlas (--charts auto, natural boundary: each primitive\n"
+    "                     gets its own TEXCOORD_0, a mesh instanced by several\n"
+    "                     nodes is mapped once, other primitives are kept as\n"
+    "                     they are); with --charts single or another boundary,\n"
+    "                     the file's only triangle primitive (a file with several\n"
+    "                     is refused with exit 4 and a list of them)\n"
     "  --format F         obj | glb | gltf: OUT's format when its extension is\n"
     "                     none of these (e.g. OUT '-' for stdout)\n"
+    "  --group G          glTF scene: scene (default: every primitive in one atlas)\n"
+    "                     | mesh (one [0,1]^2 per glTF mesh) | material (one per\n"
+    "                     material: the primitives that share a texture share\n"
+    "                     the square)\n"
+    "  --texcoord N       glTF OUT: write the UVs as TEXCOORD_N, replacing that set\n"
+    "                     or appended after the last, other sets and materials\n"
+    "                     untouched (a lightmap set); default 0: TEXCOORD_0, an\n"
+    "                     old TEXCOORD_0 moved to the next free set and the\n"
+    "                     material remapped to it\n"
     "  --embed            .gltf OUT: the buffer as a base64 data: URI inside OUT\n"
     "                     instead of the file OUT.bin\n"
     "  --unweighted       angle QP with the paper's plain sum of squares (default:\n"
@@ -480,10 +504,13 @@ static char *bin_path_for(const char *outp)
  * free it). */
 static cm_status write_gltf(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res,
                             const cm_atlas *atlas, int32_t **origin, size_t *n_origin, const char *in,
-                            const char *outp, int binary, int embed, char **buf, size_t *len, cm_error *err)
+                            const char *outp, int binary, int embed, int texcoord, cm_gltf_write_report *rep,
+                            char **buf, size_t *len, cm_error *err)
 {
     cm_gltf_write_options wo = {0};
     wo.binary = binary;
+    wo.texcoord = texcoord;
+    wo.report = rep;
     const int to_file = strcmp(outp, "-") != 0;
     char *bin_path = NULL, *bin_uri = NULL, *din = NULL, *dout = NULL, *prefix = NULL;
     uint8_t *bin = NULL;
@@ -558,12 +585,35 @@ static void print_estimate(const cm_mesh *mesh, const cm_options *opts, size_t f
            (double)(job + CM_MEMORY_PROCESS_BASE) / (1024.0 * 1024.0), (long long)job);
 }
 
+/* The primitives mapped (mesh, primitive, triangles, vertices and their
+ * place in the mesh's numbering, which gltf_vertex_origin uses), the
+ * primitives left untouched, the meshes instanced by several nodes
+ * (mapped once, their instances share the UVs) and what the write did to
+ * tangents (rep). */
+static json_t *gltf_scene_json(const cm_gltf *doc, const cm_gltf_write_report *rep)
+{
+    size_t n = 0;
+    const cm_gltf_part *parts = cm_gltf_parts(doc, &n);
+    int32_t untouched = 0, instanced = 0;
+    cm_gltf_scene_counts(doc, &untouched, &instanced);
+    json_t *arr = json_array();
+    for (size_t i = 0; arr && i < n; i++)
+        json_array_append_new(arr, json_pack("{s:i,s:i,s:i,s:i,s:i,s:i}", "mesh", parts[i].mesh,
+                                             "primitive", parts[i].primitive, "triangles", parts[i].triangles,
+                                             "vertices", parts[i].vertices, "first_vertex", parts[i].first_vertex,
+                                             "first_triangle", parts[i].first_triangle));
+    return json_pack("{s:o,s:i,s:i,s:i,s:i,s:I}", "primitives", arr ? arr : json_array(),
+                     "untouched_primitives", untouched, "instanced_meshes", instanced,
+                     "tangents_recomputed", rep->tangents_recomputed, "tangents_kept", rep->tangents_kept,
+                     "tangent_vertices_inexact", (json_int_t)rep->tangent_vertices_inexact);
+}
+
 /* A multi-chart atlas: OBJ with a vt per chart corner, or the input glTF
  * with the mapped primitive split along the seams (the statistics then
  * list each written vertex's input vertex, "gltf_vertex_origin"); the
  * atlas statistics document; the SVG preview of the square; a summary line. */
 static int write_atlas(const cm_mesh *mesh, const cm_gltf *doc, const cm_atlas *atlas, const char *in,
-                       const char *outp, mesh_format out_format, int embed, const char *preview_path,
+                       const char *outp, mesh_format out_format, int embed, int texcoord, const char *preview_path,
                        const char *stats_path, int quiet)
 {
     const cm_atlas_stats *st = cm_atlas_statistics(atlas);
@@ -572,10 +622,12 @@ static int write_atlas(const cm_mesh *mesh, const cm_gltf *doc, const cm_atlas *
     size_t len = 0;
     int32_t *origin = NULL;
     size_t n_origin = 0;
+    cm_gltf_write_report trep = {0};
     errno = 0;
     cm_status s = out_format == FMT_OBJ ? cm_atlas_obj_write(mesh, atlas, &buf, &len, &err)
                                         : write_gltf(doc, mesh, NULL, atlas, &origin, &n_origin, in, outp,
-                                                     out_format == FMT_GLB, embed, &buf, &len, &err);
+                                                     out_format == FMT_GLB, embed, texcoord, &trep, &buf, &len,
+                                                     &err);
     if (s != CM_OK || !write_file(outp, buf, len)) {
         fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
         free(buf);
@@ -599,6 +651,7 @@ static int write_atlas(const cm_mesh *mesh, const cm_gltf *doc, const cm_atlas *
             for (size_t i = 0; arr && i < n_origin; i++) json_array_append_new(arr, json_integer(origin[i]));
             json_object_set_new(j, "gltf_vertex_origin", arr);
         }
+        if (j && doc) json_object_set_new(j, "gltf", gltf_scene_json(doc, &trep));
         char *txt = cm_json_document_text(j);
         if (!txt || !write_file(stats_path, txt, strlen(txt))) {
             fprintf(stderr, "circlemap: cannot write %s\n", stats_path);
@@ -636,6 +689,9 @@ int main(int argc, char **argv)
     int weld = -1; /* -1: the format's default (glTF welds, OBJ does not) */
     int has_mesh = 0, has_prim = 0;
     int embed = 0; /* --embed: a .gltf output keeps its buffer inside */
+    int texcoord = 0; /* --texcoord N: the glTF set the new UVs go to */
+    int group = 0;    /* --group: 0 scene, 1 mesh, 2 material */
+    int32_t *face_group = NULL;
     mesh_format out_format = FMT_UNKNOWN;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -691,11 +747,51 @@ int main(int argc, char **argv)
             }
         } else if (!strcmp(a, "--resolution") && has_next) {
             int r = 0;
-            if (!parse_index(argv[++i], &r) || r < 16 || r > 65536) {
-                fprintf(stderr, "circlemap: --resolution: '%s' is not an integer in [16, 65536]\n", argv[i]);
+            if (!parse_index(argv[++i], &r) || r < 16 || r > 8192) {
+                fprintf(stderr, "circlemap: --resolution: '%s' is not an integer in [16, 8192]\n", argv[i]);
                 return EXIT_USAGE;
             }
             ao.resolution = (int)r;
+        } else if (!strcmp(a, "--rotation") && has_next) {
+            const char *k = argv[++i];
+            if (!strcmp(k, "free")) ao.rotation = CM_ATLAS_ROTATE_FREE;
+            else if (!strcmp(k, "quarter")) ao.rotation = CM_ATLAS_ROTATE_QUARTER;
+            else if (!strcmp(k, "none")) ao.rotation = CM_ATLAS_ROTATE_NONE;
+            else { fprintf(stderr, "circlemap: unknown rotation '%s' (free, quarter or none)\n", k); return EXIT_USAGE; }
+        } else if (!strcmp(a, "--texel-density") && has_next) {
+            char *end = NULL;
+            const char *v = argv[++i];
+            double x = strtod(v, &end);
+            if (end == v || *end || !isfinite(x) || !(x > 0)) {
+                fprintf(stderr, "circlemap: --texel-density: '%s' is not a positive number of texels per unit\n", v);
+                return EXIT_USAGE;
+            }
+            ao.texel_density = x;
+        } else if (!strcmp(a, "--orient") && has_next) {
+            const char *k = argv[++i];
+            if (!strcmp(k, "up")) ao.orient_up = 1;
+            else if (!strcmp(k, "free")) ao.orient_up = 0;
+            else { fprintf(stderr, "circlemap: unknown orient '%s' (up or free)\n", k); return EXIT_USAGE; }
+        } else if (!strcmp(a, "--group") && has_next) {
+            const char *k = argv[++i];
+            if (!strcmp(k, "scene")) group = 0;
+            else if (!strcmp(k, "mesh")) group = 1;
+            else if (!strcmp(k, "material")) group = 2;
+            else { fprintf(stderr, "circlemap: unknown group '%s' (scene, mesh or material)\n", k); return EXIT_USAGE; }
+        } else if (!strcmp(a, "--texcoord") && has_next) {
+            int r = 0;
+            if (!parse_index(argv[++i], &r) || r > 31) {
+                fprintf(stderr, "circlemap: --texcoord: '%s' is not a set index in [0, 31]\n", argv[i]);
+                return EXIT_USAGE;
+            }
+            texcoord = r;
+        } else if (!strcmp(a, "--max-pages") && has_next) {
+            int r = 0;
+            if (!parse_index(argv[++i], &r) || r < 1 || r > 1024) {
+                fprintf(stderr, "circlemap: --max-pages: '%s' is not an integer in [1, 1024]\n", argv[i]);
+                return EXIT_USAGE;
+            }
+            ao.max_pages = r;
         }
         else if (!strcmp(a, "--angle-margin") && has_next) opts.angle_margin = atof(argv[++i]);
         else if (!strcmp(a, "--theta-margin") && has_next) opts.theta_margin = atof(argv[++i]);
@@ -734,6 +830,8 @@ int main(int argc, char **argv)
     if (format_from_path(outp)) out_format = format_from_path(outp);
     go.has_primitive = has_mesh || has_prim;
     go.keep_seams = weld == 0;
+    /* A whole glTF scene makes one atlas; one chart needs one primitive. */
+    go.all_primitives = ao.charts == CM_CHARTS_AUTO && opts.boundary == CM_BOUNDARY_NATURAL;
 
     cm_corner *corners = NULL;
     if (corners_arg) {
@@ -784,6 +882,9 @@ int main(int argc, char **argv)
     } else if (in_format == FMT_OBJ && go.has_primitive) {
         fprintf(stderr, "circlemap: %s is OBJ: --mesh and --primitive are for glTF input\n", in);
         code = EXIT_USAGE;
+    } else if (in_format == FMT_OBJ && group) {
+        fprintf(stderr, "circlemap: %s is OBJ: --group mesh|material is for glTF input\n", in);
+        code = EXIT_USAGE;
     }
     if (code != EXIT_OK) {
         free(bytes);
@@ -811,11 +912,40 @@ int main(int argc, char **argv)
         free(corners);
         return exit_code_for_read(s);
     }
+    /* A set the document cannot take is refused before the work. */
+    if (doc && texcoord > 0 && out_format != FMT_OBJ && (s = cm_gltf_check_texcoord(doc, texcoord, &err)) != CM_OK) {
+        fprintf(stderr, "circlemap: %s: %s: %s\n", in, cm_status_name(s), err.message);
+        code = EXIT_BOUNDARY;
+        goto done;
+    }
     if (dry_run) {
         print_estimate(mesh, &opts, nbytes, in_format != FMT_OBJ);
         goto done;
     }
     ao.map = opts;
+    if (doc && group) {
+        /* one square per glTF mesh or material: dense ids in first-use order */
+        size_t np = 0;
+        const cm_gltf_part *parts = cm_gltf_parts(doc, &np);
+        face_group = malloc(((size_t)cm_mesh_triangle_count(mesh) + 1) * sizeof *face_group);
+        int *keys = malloc((np + 1) * sizeof *keys);
+        if (!face_group || !keys) {
+            free(keys);
+            fprintf(stderr, "circlemap: out of memory\n");
+            code = EXIT_SOLVER;
+            goto done;
+        }
+        int32_t nkeys = 0;
+        for (size_t i = 0; i < np; i++) {
+            int key = group == 1 ? parts[i].mesh : parts[i].material;
+            int32_t id = 0;
+            while (id < nkeys && keys[id] != key) id++;
+            if (id == nkeys) keys[nkeys++] = key;
+            for (int32_t f = 0; f < parts[i].triangles; f++) face_group[parts[i].first_triangle + f] = id;
+        }
+        free(keys);
+        ao.face_group = face_group;
+    }
     s = cm_atlas_build(mesh, &ao, &atlas, &err);
     if (ps.bar) fputs("\r\033[K", stderr);
     if (s != CM_OK) {
@@ -827,13 +957,13 @@ int main(int argc, char **argv)
     size_t len = 0;
     errno = 0;
     if (!cm_atlas_single(atlas)) {
-        code = write_atlas(mesh, doc, atlas, in, outp, out_format, embed, preview_path, stats_path, quiet);
+        code = write_atlas(mesh, doc, atlas, in, outp, out_format, embed, texcoord, preview_path, stats_path, quiet);
         goto done;
     }
     res = (cm_result *)cm_atlas_single(atlas);
     s = out_format == FMT_OBJ ? cm_obj_write(mesh, res, &buf, &len, &err)
                               : write_gltf(doc, mesh, res, NULL, NULL, NULL, in, outp, out_format == FMT_GLB, embed,
-                                           &buf, &len, &err);
+                                           texcoord, NULL, &buf, &len, &err);
     if (s != CM_OK || !write_file(outp, buf, len)) {
         fprintf(stderr, "circlemap: cannot write %s: %s\n", outp, s != CM_OK ? err.message : strerror(errno));
         free(buf);
@@ -894,6 +1024,7 @@ int main(int argc, char **argv)
                 "output keeps the doubles\n",
                 outp, (long long)st->float32_invalid_faces, (long long)st->tiny_faces);
 done:
+    free(face_group);
     cm_atlas_free(atlas); /* owns res */
     cm_gltf_free(doc);
     cm_mesh_free(mesh);

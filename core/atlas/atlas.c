@@ -28,6 +28,7 @@
 #include "mesh.h"
 #include "overlap.h"
 #include "pack.h"
+#include "pack_split.h"
 #include "region.h"
 #include "result.h"
 #include "topology.h"
@@ -84,11 +85,19 @@ const cm_atlas_stats *cm_atlas_statistics(const cm_atlas *a) { return &a->stats;
 
 #define NOMEM() cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory")
 
+/* Halving charts for packing (pack_split.h): at most this many charts, the
+ * efficiency it aims at (issue goal: 0.65 of the square), the seam ratio it
+ * may not exceed (the charts' goal of 8), and the halvings it may try. */
+#define ATLAS_PACK_SPLIT_MAX_CHARTS 12
+#define ATLAS_PACK_TARGET 0.65
+#define ATLAS_PACK_SPLIT_MAX_SEAM 8.0
+#define ATLAS_PACK_SPLIT_TRIALS 6
+/* A chart whose 3D up has less than this share of its extent in the chart
+ * (a floor, a ceiling) has no up direction for orient_up. */
+#define ATLAS_UP_MIN 0.2
+
 /* An accepted chart: its region and its map (both owned). */
-typedef struct chart {
-    cm_region *r;
-    cm_chart_map *m;
-} chart;
+typedef cm_chart_pair chart;
 
 /* The work of one build; everything is freed in one place. */
 typedef struct build {
@@ -382,6 +391,125 @@ static cm_status drain_queue(build *B, cm_error *err)
     return s;
 }
 
+/* The packer's options from the atlas's. */
+static void pack_options(const cm_atlas_options *o, cm_pack_options *po)
+{
+    memset(po, 0, sizeof *po);
+    po->resolution = o->resolution > 0 ? o->resolution : 1024;
+    po->padding = o->padding > 0 ? o->padding : 2;
+    po->rotation = o->rotation == CM_ATLAS_ROTATE_QUARTER ? CM_PACK_ROTATE_QUARTER
+                   : o->rotation == CM_ATLAS_ROTATE_NONE  ? CM_PACK_ROTATE_NONE
+                                                          : CM_PACK_ROTATE_FREE;
+    po->texel_density = o->texel_density;
+    po->max_pages = o->max_pages;
+    po->orient_up = o->orient_up;
+}
+
+/* The group of each chart (cm_atlas_options.face_group; 0 without): that
+ * of its faces, which must agree. */
+static cm_status chart_groups(const build *B, int32_t *group, cm_error *err)
+{
+    const int32_t *fg = B->opts->face_group;
+    for (int32_t i = 0; i < B->n_charts; i++) {
+        const cm_region *r = B->charts[i].r;
+        group[i] = 0;
+        if (!fg || r->nf == 0) continue;
+        group[i] = fg[r->fsrc[0]];
+        if (group[i] < 0)
+            return cm_fail(err, CM_ERR_BAD_OPTION, 0, r->fsrc[0], "face_group of face %d is negative (%d)",
+                           (int)r->fsrc[0], (int)group[i]);
+        for (int32_t f = 1; f < r->nf; f++)
+            if (fg[r->fsrc[f]] != group[i])
+                return cm_fail(err, CM_ERR_BAD_OPTION, 0, r->fsrc[f],
+                               "chart %d spans face groups %d and %d (faces %d and %d): faces of different "
+                               "groups must not share a vertex", (int)i, (int)group[i], (int)fg[r->fsrc[f]],
+                               (int)r->fsrc[0], (int)r->fsrc[f]);
+    }
+    return CM_OK;
+}
+
+/* Pack each group's charts into a square of its own (all charts one group
+ * without face_group); the report is the groups' together: mean
+ * efficiency, smallest gaps and density, most pages, trials and turns
+ * summed. */
+static cm_status pack_groups(const cm_pack_chart *pc, int32_t nc, const int32_t *group, const cm_pack_options *po,
+                             cm_pack_transform *tr, cm_pack_report *rep, int32_t *n_groups, cm_error *err)
+{
+    int32_t gmax = 0;
+    for (int32_t i = 0; i < nc; i++) gmax = group[i] > gmax ? group[i] : gmax;
+    if (gmax == 0) {
+        *n_groups = 1;
+        return cm_pack_charts(pc, nc, po, tr, rep, err);
+    }
+    cm_pack_chart *sub = malloc(((size_t)nc + 1) * sizeof *sub);
+    cm_pack_transform *st = malloc(((size_t)nc + 1) * sizeof *st);
+    int32_t *idx = malloc(((size_t)nc + 1) * sizeof *idx);
+    if (!sub || !st || !idx) { free(sub); free(st); free(idx); return NOMEM(); }
+    cm_pack_report all;
+    memset(&all, 0, sizeof all);
+    all.min_gap_texels = all.min_border_texels = all.texels_per_unit = INFINITY;
+    all.first_unscaled = -1;
+    int32_t ng = 0;
+    cm_status s = CM_OK;
+    for (int32_t g = 0; g <= gmax && s == CM_OK; g++) {
+        int32_t m = 0;
+        for (int32_t i = 0; i < nc; i++)
+            if (group[i] == g) { idx[m] = i; sub[m++] = pc[i]; }
+        if (m == 0) continue;
+        cm_pack_report r;
+        s = cm_pack_charts(sub, m, po, st, &r, err);
+        if (s != CM_OK) break;
+        for (int32_t k = 0; k < m; k++) tr[idx[k]] = st[k];
+        ng++;
+        all.efficiency += r.efficiency;
+        all.min_gap_texels = fmin(all.min_gap_texels, r.min_gap_texels);
+        all.min_border_texels = fmin(all.min_border_texels, r.min_border_texels);
+        all.texels_per_unit = fmin(all.texels_per_unit, r.texels_per_unit);
+        all.charts += r.charts;
+        if (r.first_unscaled >= 0 && all.first_unscaled < 0) all.first_unscaled = idx[r.first_unscaled];
+        all.unscaled_charts += r.unscaled_charts;
+        all.pages = r.pages > all.pages ? r.pages : all.pages;
+        all.trials += r.trials;
+        all.turned += r.turned;
+    }
+    free(sub);
+    free(st);
+    free(idx);
+    if (s != CM_OK) return s;
+    all.efficiency /= ng > 0 ? ng : 1;
+    *rep = all;
+    *n_groups = ng;
+    return CM_OK;
+}
+
+/* The direction in a chart's uv that 3D +y (glTF's up) maps to: the
+ * gradient of y over the uv plane, summed over the faces weighted by their
+ * uv area (each face's gradient is M^-1 dy for its uv edge matrix M; times
+ * det M / 2 that needs no division). Below ATLAS_UP_MIN of the chart's
+ * scale (a floor, a ceiling: up is across the chart), none. */
+static void up_direction(const cm_region *r, const double *uv, double up[2])
+{
+    double gx = 0, gy = 0, a = 0, a3 = 0;
+    for (int32_t f = 0; f < r->nf; f++) {
+        const int32_t *t = r->tri + 3 * (size_t)f;
+        const double *p0 = uv + 2 * t[0], *p1 = uv + 2 * t[1], *p2 = uv + 2 * t[2];
+        const double du1 = p1[0] - p0[0], dv1 = p1[1] - p0[1], du2 = p2[0] - p0[0], dv2 = p2[1] - p0[1];
+        const double dy1 = r->pos[3 * t[1] + 1] - r->pos[3 * t[0] + 1], dy2 = r->pos[3 * t[2] + 1] - r->pos[3 * t[0] + 1];
+        const double det = du1 * dv2 - dv1 * du2, sg = det > 0 ? 0.5 : det < 0 ? -0.5 : 0;
+        gx += sg * (dv2 * dy1 - dv1 * dy2);
+        gy += sg * (du1 * dy2 - du2 * dy1);
+        a += 0.5 * fabs(det);
+    }
+    a3 = cm_region_area(r);
+    up[0] = up[1] = 0;
+    /* |gradient| is 3D length per uv length: over the uv area it sums to
+     * about sqrt(a * a3) when the chart faces sideways */
+    if (a > 0 && a3 > 0 && hypot(gx, gy) > ATLAS_UP_MIN * sqrt(a * a3)) {
+        up[0] = gx;
+        up[1] = gy;
+    }
+}
+
 /* Pack the charts and lay the UVs, corners and per-face arrays out. */
 static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
 {
@@ -398,23 +526,29 @@ static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
         pc[i].tri = r->tri;
         pc[i].n_tri = r->nf;
         pc[i].area3d = cm_region_area(r);
+        if (B->opts->orient_up) up_direction(r, B->charts[i].m->uv, pc[i].up);
         n_uv += r->nv;
     }
     cm_pack_options po;
-    memset(&po, 0, sizeof po);
-    po.resolution = B->opts->resolution > 0 ? B->opts->resolution : 1024;
-    po.padding = B->opts->padding > 0 ? B->opts->padding : 2;
+    pack_options(B->opts, &po);
     cm_pack_report rep;
     double t0 = cm_now();
-    cm_status s = cm_pack_charts(pc, nc, &po, tr, &rep, err);
+    int32_t *group = malloc(((size_t)nc + 1) * sizeof *group);
+    cm_status s = group ? chart_groups(B, group, err) : NOMEM();
+    if (s == CM_OK) s = pack_groups(pc, nc, group, &po, tr, &rep, &B->st->pack_groups, err);
     B->st->time_pack = cm_now() - t0;
-    if (s != CM_OK) { free(pc); free(tr); return s; }
+    if (s != CM_OK) { free(pc); free(tr); free(group); return s; }
     B->st->pack_efficiency = rep.efficiency;
     B->st->pack_min_gap_texels = rep.min_gap_texels;
     B->st->pack_min_border_texels = rep.min_border_texels;
     B->st->texels_per_unit = rep.texels_per_unit;
     B->st->resolution = po.resolution;
     B->st->padding = po.padding;
+    B->st->pack_pages = rep.pages;
+    B->st->pack_trials = rep.trials;
+    B->st->pack_turned = rep.turned;
+    B->st->pack_upright = rep.upright;
+    B->st->rotation = B->opts->rotation;
 
     /* Faces left out of every piece (a repeated vertex index) take the
      * first UV vertex of each corner's vertex, or one of their own at the
@@ -432,7 +566,7 @@ static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
     A->uv_vertex = malloc(cap_uv * sizeof *A->uv_vertex);
     if (!A->corner_uv || !A->face_reversed || !A->face_chart || !A->face_qc || !A->charts ||
         !first_uv || !A->uv || !A->uv_vertex) {
-        free(pc); free(tr); free(first_uv);
+        free(pc); free(tr); free(first_uv); free(group);
         return NOMEM();
     }
     for (int32_t f = 0; f < nf; f++) {
@@ -458,7 +592,7 @@ static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
                 for (int j = 0; j < 3; j++)
                     if (r->vsrc[r->tri[3 * f + j]] == it[k]) loc[k] = r->tri[3 * f + j];
                 if (loc[k] < 0) {
-                    free(pc); free(tr); free(first_uv);
+                    free(pc); free(tr); free(first_uv); free(group);
                     return cm_fail(err, CM_ERR_INTERNAL, 0, F, "chart %d: face %d lost its corner %d", i, F, k);
                 }
                 A->corner_uv[3 * F + k] = base + loc[k];
@@ -481,6 +615,7 @@ static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
         ci->generators = r->generators;
         ci->holes_joined = r->holes_joined;
         ci->splits = r->splits;
+        ci->group = group[i];
         ci->slits = r->slits;
         ci->kappa_projected = r->kappa_projected;
         base += r->nv;
@@ -500,6 +635,7 @@ static cm_status assemble(build *B, cm_atlas *A, cm_error *err)
     A->n_uv = base;
     A->n_charts = nc;
     free(pc);
+    free(group);
     free(tr);
     free(first_uv);
     return CM_OK;
@@ -539,13 +675,41 @@ static cm_status measure(const cm_mesh *mesh, cm_atlas *A, cm_error *err)
     st->area_p1 = pct[0];
     st->area_p5 = pct[1];
     st->area_p50 = pct[2];
-    cm_overlap_report rep;
-    if (s == CM_OK) s = cm_uv_overlap_count(A->uv, A->n_uv, otri, m, NULL, &rep, err);
+    /* Overlaps within each packing group (groups have squares of their
+     * own, which lie on top of each other by design). */
+    int32_t gmax = 0;
+    for (int32_t i = 0; i < A->n_charts; i++) gmax = A->charts[i].group > gmax ? A->charts[i].group : gmax;
+    st->flipped_faces = st->degenerate_uv_faces = st->overlapping_pairs = 0;
+    int32_t *gtri = gmax > 0 ? malloc((3 * (size_t)m + 1) * sizeof *gtri) : NULL;
+    if (gmax > 0 && !gtri) s = NOMEM();
+    for (int32_t g = 0; g <= gmax && s == CM_OK; g++) {
+        const int32_t *t = otri;
+        int32_t mg = m;
+        if (gmax > 0) {
+            mg = 0;
+            int32_t k = 0;
+            for (int32_t f = 0; f < nf; f++) {
+                const int32_t c = A->face_chart[f];
+                if (c < 0 || !(cm_triangle_area3(mesh->pos + 3 * (size_t)mesh->tri[3 * f],
+                                                 mesh->pos + 3 * (size_t)mesh->tri[3 * f + 1],
+                                                 mesh->pos + 3 * (size_t)mesh->tri[3 * f + 2]) > 0))
+                    continue;
+                if (A->charts[c].group == g) memcpy(gtri + 3 * (size_t)mg++, otri + 3 * (size_t)k, 3 * sizeof *gtri);
+                k++;
+            }
+            t = gtri;
+            if (mg == 0) continue;
+        }
+        cm_overlap_report rep;
+        s = cm_uv_overlap_count(A->uv, A->n_uv, t, mg, NULL, &rep, err);
+        if (s != CM_OK) break;
+        st->flipped_faces += rep.flipped;
+        st->degenerate_uv_faces += rep.degenerate;
+        st->overlapping_pairs += rep.overlapping_pairs;
+    }
+    free(gtri);
     free(otri);
     if (s != CM_OK) return s;
-    st->flipped_faces = rep.flipped;
-    st->degenerate_uv_faces = rep.degenerate;
-    st->overlapping_pairs = rep.overlapping_pairs;
     cm_seam_report sr;
     s = cm_seam_ratio(mesh->pos, mesh->nv, mesh->tri, A->corner_uv, nf, &sr, err);
     if (s != CM_OK) return s;
@@ -722,6 +886,25 @@ cm_status cm_atlas_build(const cm_mesh *mesh, const cm_atlas_options *opts,
         s = push(&B, r, err);
     }
     st->time_charts = cm_now() - tc;
+    /* 5. A few charts whose outlines leave the square mostly empty are
+     * halved, keeping their maps, while that pays (pack_split.h). Many
+     * charts pack well already, a texel density fixes the scale, and
+     * groups pack apart (not measured by its trials). */
+    if (s == CM_OK && B.n_charts <= ATLAS_PACK_SPLIT_MAX_CHARTS && opts->texel_density == 0 && !opts->face_group) {
+        double ts = cm_now();
+        cm_pack_split_options so;
+        memset(&so, 0, sizeof so);
+        pack_options(opts, &so.pack);
+        so.target_efficiency = ATLAS_PACK_TARGET;
+        so.max_seam_ratio = ATLAS_PACK_SPLIT_MAX_SEAM;
+        so.max_splits = ATLAS_PACK_SPLIT_TRIALS;
+        so.bounds = B.bounds;
+        cm_pack_split_report sr;
+        s = cm_pack_split(mesh, &B.charts, &B.n_charts, &B.cap_charts, &so, &sr, err);
+        st->pack_split_trials = sr.trials;
+        st->pack_split_kept = sr.kept;
+        st->time_pack_split = cm_now() - ts;
+    }
     if (s == CM_OK) s = assemble(&B, A, err);
     double tk = cm_now();
     if (s == CM_OK) s = measure(mesh, A, err);

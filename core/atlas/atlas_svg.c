@@ -51,7 +51,7 @@ cm_status cm_atlas_svg_write(const cm_mesh *mesh, const cm_atlas *a,
     view.stats.qc_max = st->qc_max;
     view.stats.flipped_faces = st->flipped_faces;
     view.stats.collapsed_faces = st->degenerate_uv_faces;
-    cm_status s = cm_svg_write_layout(&view, 1, buf, len, err);
+    cm_status s = cm_svg_write_layout(&view, st->pack_pages > 1 ? st->pack_pages : 1, buf, len, err);
     free(tri);
     free(fq);
     return s;

@@ -1,78 +1,90 @@
-/* pack.c - charts at one texel density in [0,1]^2: density scale, rotating
- * calipers, shelf packing, a bisection on the global scale.
+/* pack.c - charts at one texel density in [0,1]^2 by their outlines: density
+ * scale, base orientation, footprints on the texel grid, bottom-left
+ * placement, a bisection on the global scale, and the measurement.
  *
- * Each chart is first scaled by sqrt(area3d / uv area) so that all charts
- * share one density, then turned so that the minimum-area rectangle of its
- * convex hull (Freeman and Shapira: one side lies on a hull edge; the
- * rotating calipers find it in O(h) after Andrew's monotone-chain hull) is
- * axis-aligned, by the smallest such rotation. The rectangles, grown by the
- * padding, go to a first-fit decreasing-height shelf packer (tallest first,
- * ties by chart index; each item on the first shelf with room, else on a new
- * shelf). Whether a global scale fits is decided by running the packer, so
- * the scale is found by bisection with a fixed number of steps between 0 and
- * an area and side-length bound, once with every box laid wider than tall
- * and once stood taller than wide; the larger scale wins.
+ * Each chart is scaled by sqrt(area3d / uv area) so that all charts share
+ * one density and turned to its base orientation (the minimum-area
+ * rectangle of its convex hull along the axes: hull.h). Its outline is the
+ * set of edges used by one of its triangles (a chart that folds uses its
+ * hull instead). For one global scale S (texels per density unit) a trial
+ * rasterizes every chart in each of its candidate turns (footprint.h) and,
+ * largest box first, puts it where its turn ends lowest on the grid
+ * (occupancy.h: lowest row, then column; ties to the smaller turn index), on
+ * the first page with room. A trial fails when a chart finds no room and no
+ * new page may be opened.
  *
- * Why shelves: they are simple to get exactly right, O(n * open shelves),
- * and their gaps are correct by construction. A skyline or a guillotine
- * packer, and packing the charts' outlines instead of their boxes, are
- * the later, tighter step.
+ * Fitting the square: the largest S is bracketed below the area bound
+ * res / sqrt(sum of areas) (halving the area until a trial succeeds) and
+ * then bisected on a log scale for PACK_SEARCH_STEPS steps (the scale is
+ * then within 2^(-1/2^(steps+1)) of the largest a trial found feasible:
+ * about 0.5%). No monotonicity is assumed: the result is always a trial that
+ * succeeded. With a texel density there is one trial at that scale.
  *
- * The padding is enforced on the transformed coordinates, not only on the
- * plan: the packer adds a margin of 1e-6 texel plus a bound on the rounding
- * of scale * R * uv + t (which grows with |uv| when a chart lies far from its
- * origin), and the report is measured from the transformed points; a gap
- * below the padding there would be a bug and is returned as CM_ERR_INTERNAL.
+ * Why bottom-left on footprints: the footprint makes the padding exact by
+ * construction (see footprint.h: any two charts end at least
+ * ceil(padding) texels apart), and placing by the real outline lets a small
+ * chart sit in the bay of a large one, which boxes cannot. The result is
+ * measured, not trusted: the smallest distance between outlines of
+ * different charts and to the borders (pack_gap.h), and a value below the
+ * padding is returned as CM_ERR_INTERNAL.
  */
 #include "pack.h"
 #include "circlemap_error.h"
-#include <float.h>
+#include "footprint.h"
+#include "hull.h"
+#include "occupancy.h"
+#include "pack_gap.h"
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
 #define PACK_DEFAULT_RESOLUTION 1024
+#define PACK_MAX_RESOLUTION 8192
 #define PACK_DEFAULT_PADDING 2.0
-#define PACK_MARGIN_TEXELS 1e-6
-#define PACK_BISECTION_STEPS 64
-/* Calipers candidates whose areas agree to this relative amount count as a
- * tie, which goes to the smaller rotation (an axis-aligned rectangle stays). */
-#define PACK_AREA_TIE 1e-12
+#define PACK_SEARCH_STEPS 6
+#define PACK_ALT_STEP 0.005   /* scale step of the other placing orders' tries */
+#define PACK_ALT_STEPS 4
+#define PACK_ALT_BELOW 0.65   /* the goal: packings that reach it are kept as found */
+#define PACK_BRACKET_HALVINGS 60
+#define PACK_MAX_TURNS 8
 
-typedef struct pt { double x, y; } pt;
+/* Per chart, fixed for the whole packing. */
+typedef struct chart_geo {
+    double density, uv_area;
+    double c0, s0;        /* base orientation */
+    int32_t n_turns;      /* the turns it may take: 8, 4 or 1 (upright, or no rotation) */
+    double cx, cy;        /* centre of the chart's box, uv: the footprint is built about it,
+                             so that charts far from their origin keep small coordinates */
+    size_t seg_at;        /* outline segments: g->seg[4 * seg_at ...], n_seg of them */
+    int32_t n_seg;
+    size_t pt_at;         /* loose points: g->pts[2 * pt_at ...] */
+    int32_t n_pts;
+    double box_area;      /* of the base orientation, density units: the placing order */
+    double perimeter;     /* of that box, density units: another placing order */
+} chart_geo;
+
+/* Where one chart went in a trial. */
+typedef struct placed {
+    int32_t turn, x, y, ox, oy, page;
+} placed;
+
+typedef struct packing {
+    const cm_pack_chart *charts;
+    int32_t n, res, k, n_turns, max_pages, orient_up, upright;
+    double pad;
+    chart_geo *geo;
+    double *seg, *pts;    /* outlines and loose points of all charts, chart frame */
+    int32_t *order;       /* the placing order in use: one of the three below */
+    int32_t *order_box, *order_area, *order_perimeter; /* largest first by each measure */
+    double *work;         /* transformed segments or points of one chart */
+    cm_footprint fp[PACK_MAX_TURNS];
+    cm_occupancy **grid;  /* max_pages, created on demand */
+    placed *cur, *best;
+    int32_t trials, pages_cur, pages_best;
+} packing;
+
 typedef struct keyed { double key; int32_t i; } keyed;
 
-/* Per chart, after density scaling and the calipers' rotation (c, s), in
- * 3D units: the box [x0, x1] x [y0, y1] of the rotated, scaled points. */
-typedef struct chart_frame {
-    double density;   /* sqrt(area3d / uv area), or 1 */
-    double c, s;
-    double x0, y0, x1, y1;
-    double reach;     /* density * max(|u| + |v|): the size of the rounding in apply */
-} chart_frame;
-
-typedef struct packer {
-    int32_t n;
-    double P, L;      /* padding plus margin, and the side of the region items live in */
-    double *w, *h;    /* the orientation's box sides, 3D units */
-    double wmin;
-    int32_t *order;   /* tallest first, ties by index */
-    keyed *keys;      /* n: sorting workspace */
-    double *shelf_y, *shelf_fill;
-    double *X, *Y;    /* lower-left corners of the padded items in [0, L]^2 */
-    int32_t steps;
-} packer;
-
-static int cmp_pt(const void *a, const void *b)
-{
-    const pt *p = a, *q = b;
-    if (p->x != q->x) return p->x < q->x ? -1 : 1;
-    if (p->y != q->y) return p->y < q->y ? -1 : 1;
-    return 0;
-}
-
-/* Descending key, then ascending index: a total order, so qsort's
- * instability cannot show. */
 static int cmp_keyed_desc(const void *a, const void *b)
 {
     const keyed *p = a, *q = b;
@@ -80,239 +92,436 @@ static int cmp_keyed_desc(const void *a, const void *b)
     return (p->i > q->i) - (p->i < q->i);
 }
 
-static int cmp_keyed_asc(const void *a, const void *b)
+typedef struct edge_key { int32_t a, b, dir; } edge_key;
+
+static int cmp_edge(const void *x, const void *y)
 {
-    const keyed *p = a, *q = b;
-    if (p->key != q->key) return p->key < q->key ? -1 : 1;
-    return (p->i > q->i) - (p->i < q->i);
+    const edge_key *p = x, *q = y;
+    if (p->a != q->a) return p->a < q->a ? -1 : 1;
+    return (p->b > q->b) - (p->b < q->b);
 }
 
-static double cross3(pt o, pt a, pt b)
+static double tri_signed_area(const double *uv, const int32_t *t)
 {
-    return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
-}
-
-/* Andrew's monotone chain. Sorts p[0..m-1] in place; writes the hull,
- * counter-clockwise without collinear points, to hull (room for 2m);
- * returns its size: 1 when all points are equal, 2 when they are collinear. */
-static int32_t convex_hull(pt *p, int32_t m, pt *hull)
-{
-    qsort(p, (size_t)m, sizeof *p, cmp_pt);
-    if (m == 1 || (p[0].x == p[m - 1].x && p[0].y == p[m - 1].y)) {
-        hull[0] = p[0];
-        return 1;
-    }
-    int32_t k = 0;
-    for (int32_t i = 0; i < m; i++) {
-        while (k >= 2 && cross3(hull[k - 2], hull[k - 1], p[i]) <= 0) k--;
-        hull[k++] = p[i];
-    }
-    for (int32_t i = m - 2, lo = k + 1; i >= 0; i--) {
-        while (k >= lo && cross3(hull[k - 2], hull[k - 1], p[i]) <= 0) k--;
-        hull[k++] = p[i];
-    }
-    return k - 1; /* the last point repeats the first */
-}
-
-/* Of the four directions u turned by multiples of 90 degrees, the one
- * closest to +x (at exactly 45 degrees, the one above the axis): mapping it
- * to +x is the smallest rotation giving the same box. */
-static pt nearest_to_x(pt u)
-{
-    pt cand[4] = {{u.x, u.y}, {-u.y, u.x}, {-u.x, -u.y}, {u.y, -u.x}};
-    pt best = cand[0];
-    for (int k = 1; k < 4; k++)
-        if (cand[k].x > best.x || (cand[k].x == best.x && cand[k].y > best.y)) best = cand[k];
-    return best;
-}
-
-static double proj(pt p, double ux, double uy) { return p.x * ux + p.y * uy; }
-
-/* The unit direction of the hull edge on which the minimum-area bounding
- * rectangle lies, already turned to the nearest of +x (nearest_to_x).
- * Rotating calipers on the counter-clockwise hull H[0..h-1], h >= 3: for
- * edge i the extreme points along the edge (r, then l going round) and
- * away from it (t) only move forward, so each index goes round at most
- * once; the step guards only stop rounding noise from looping. */
-static pt min_area_direction(const pt *H, int32_t h)
-{
-    int64_t r = 1, t = 1, l = 1;
-    double best = INFINITY;
-    pt bestd = {1, 0};
-    for (int32_t i = 0; i < h; i++) {
-        pt a = H[i], b = H[(i + 1) % h];
-        double ex = b.x - a.x, ey = b.y - a.y, len = hypot(ex, ey);
-        if (!(len > 0)) continue;
-        double ux = ex / len, uy = ey / len, nx = -uy, ny = ux;
-        if (r < i + 1) r = i + 1;
-        for (int32_t g = 0; g < h && proj(H[(r + 1) % h], ux, uy) > proj(H[r % h], ux, uy); g++)
-            r++;
-        if (t < r) t = r;
-        for (int32_t g = 0; g < h && proj(H[(t + 1) % h], nx, ny) > proj(H[t % h], nx, ny); g++)
-            t++;
-        if (l < t) l = t;
-        for (int32_t g = 0; g < h && proj(H[(l + 1) % h], ux, uy) < proj(H[l % h], ux, uy); g++)
-            l++;
-        double width = proj(H[r % h], ux, uy) - proj(H[l % h], ux, uy);
-        double height = proj(H[t % h], nx, ny) - proj(a, nx, ny);
-        double area = width * height;
-        pt d = nearest_to_x((pt){ux, uy});
-        if (area < best * (1 - PACK_AREA_TIE) ||
-            (area <= best * (1 + PACK_AREA_TIE) && d.x > bestd.x)) {
-            best = area;
-            bestd = d;
-        }
-    }
-    return bestd;
-}
-
-/* The frame of one chart: density, rotation, box. ws holds 3 * n_uv points. */
-static void chart_frame_compute(const cm_pack_chart *ch, double uv_area, int rotate,
-                                pt *ws, chart_frame *f)
-{
-    f->density = (uv_area > 0 && ch->area3d > 0) ? sqrt(ch->area3d / uv_area) : 1.0;
-    double reach = 0;
-    for (int32_t j = 0; j < ch->n_uv; j++) {
-        ws[j].x = ch->uv[2 * j];
-        ws[j].y = ch->uv[2 * j + 1];
-        double r = fabs(ws[j].x) + fabs(ws[j].y);
-        if (r > reach) reach = r;
-    }
-    f->reach = f->density * reach;
-    pt *hull = ws + ch->n_uv;
-    int32_t h = convex_hull(ws, ch->n_uv, hull);
-    pt d = {1, 0};
-    if (rotate && h == 2) {
-        double ex = hull[1].x - hull[0].x, ey = hull[1].y - hull[0].y, len = hypot(ex, ey);
-        d = nearest_to_x((pt){ex / len, ey / len});
-    } else if (rotate && h >= 3) {
-        d = min_area_direction(hull, h);
-    }
-    /* R maps d to +x: R = [c -s; s c] with c = d.x, s = -d.y. */
-    f->c = d.x;
-    f->s = -d.y;
-    f->x0 = f->y0 = INFINITY;
-    f->x1 = f->y1 = -INFINITY;
-    for (int32_t j = 0; j < h; j++) {
-        double x = f->c * hull[j].x - f->s * hull[j].y;
-        double y = f->s * hull[j].x + f->c * hull[j].y;
-        if (x < f->x0) f->x0 = x;
-        if (x > f->x1) f->x1 = x;
-        if (y < f->y0) f->y0 = y;
-        if (y > f->y1) f->y1 = y;
-    }
-    f->x0 *= f->density;
-    f->x1 *= f->density;
-    f->y0 *= f->density;
-    f->y1 *= f->density;
-}
-
-/* Whether chart i is turned a further 90 degrees in orientation `tall`
- * (1: taller than wide, 0: wider than tall, -1: as the calipers left it). */
-static int quarter_turn(const chart_frame *f, int tall)
-{
-    double w = f->x1 - f->x0, h = f->y1 - f->y0;
-    if (tall < 0) return 0;
-    return tall ? w > h : h > w;
-}
-
-/* First-fit decreasing height at global scale S (UV units per 3D unit).
- * Returns 1 and fills X, Y and *used (the height of the shelves) when every
- * item fits in [0, L]^2. Item sides S * side + P only grow with the side, so
- * the order computed once holds at every S; a shelf is closed for good once
- * even the narrowest item cannot join it. */
-static int shelf_pack(packer *k, double S, double *used)
-{
-    const double P = k->P, L = k->L, wmin = S * k->wmin + P;
-    int32_t ns = 0, open = 0;
-    double top = 0;
-    k->steps++;
-    for (int32_t j = 0; j < k->n; j++) {
-        int32_t i = k->order[j];
-        double w = S * k->w[i] + P, h = S * k->h[i] + P;
-        if (!(w <= L && h <= L)) return 0;
-        while (open < ns && k->shelf_fill[open] + wmin > L) open++;
-        int32_t q = open;
-        while (q < ns && !(k->shelf_fill[q] + w <= L)) q++;
-        if (q == ns) {
-            if (!(top + h <= L)) return 0;
-            k->shelf_y[ns] = top;
-            k->shelf_fill[ns] = 0;
-            ns++;
-            top += h;
-        }
-        k->X[i] = k->shelf_fill[q];
-        k->Y[i] = k->shelf_y[q];
-        k->shelf_fill[q] += w;
-    }
-    *used = top;
-    return 1;
-}
-
-/* Set the orientation's sides and order. */
-static void packer_orient(packer *k, const chart_frame *fr, int tall)
-{
-    k->wmin = INFINITY;
-    for (int32_t i = 0; i < k->n; i++) {
-        double w = fr[i].x1 - fr[i].x0, h = fr[i].y1 - fr[i].y0;
-        if (quarter_turn(&fr[i], tall)) { double t = w; w = h; h = t; }
-        k->w[i] = w;
-        k->h[i] = h;
-        if (w < k->wmin) k->wmin = w;
-        k->keys[i] = (keyed){h, i};
-    }
-    qsort(k->keys, (size_t)k->n, sizeof *k->keys, cmp_keyed_desc);
-    for (int32_t j = 0; j < k->n; j++) k->order[j] = k->keys[j].i;
-}
-
-/* An upper bound on the scale: every side fits, the areas fit. Infinite
- * when every box is a point. */
-static double scale_bound(const packer *k, double P, double L)
-{
-    double wmax = 0, hmax = 0, area = 0;
-    for (int32_t i = 0; i < k->n; i++) {
-        if (k->w[i] > wmax) wmax = k->w[i];
-        if (k->h[i] > hmax) hmax = k->h[i];
-        area += k->w[i] * k->h[i];
-    }
-    double b = INFINITY;
-    if (wmax > 0) b = fmin(b, (L - P) / wmax);
-    if (hmax > 0) b = fmin(b, (L - P) / hmax);
-    if (area > 0) b = fmin(b, L / sqrt(area));
-    return b;
-}
-
-/* The largest scale at which the packer fits, by bisection with a fixed
- * number of steps (the packer decides, so no monotonicity is assumed: the
- * result is always a scale that was tested and fits). -1 when not even
- * points fit. Every box a point: any scale fits; 1 is returned. */
-static double largest_scale(packer *k)
-{
-    double used;
-    if (!shelf_pack(k, 0, &used)) return -1;
-    double lo = 0, hi = scale_bound(k, k->P, k->L);
-    if (!isfinite(hi)) return 1;
-    if (shelf_pack(k, hi, &used)) return hi;
-    for (int s = 0; s < PACK_BISECTION_STEPS; s++) {
-        double mid = lo + 0.5 * (hi - lo);
-        if (!(mid > lo && mid < hi)) break;
-        if (shelf_pack(k, mid, &used)) lo = mid;
-        else hi = mid;
-    }
-    return lo;
-}
-
-static double tri_area(const double *a, const double *b, const double *c)
-{
-    return 0.5 * fabs((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
+    const double *a = uv + 2 * t[0], *b = uv + 2 * t[1], *c = uv + 2 * t[2];
+    return 0.5 * ((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]));
 }
 
 static double chart_uv_area(const double *uv, const int32_t *tri, int32_t n_tri)
 {
     double a = 0;
-    for (int32_t t = 0; t < n_tri; t++)
-        a += tri_area(uv + 2 * tri[3 * t], uv + 2 * tri[3 * t + 1], uv + 2 * tri[3 * t + 2]);
+    for (int32_t t = 0; t < n_tri; t++) a += fabs(tri_signed_area(uv, tri + 3 * t));
     return a;
+}
+
+/* Turn j of a chart with base (c0, s0): the base followed by j steps of
+ * 360 / n_turns degrees; quarter turns are exact. */
+static void turn_of(int32_t j, int32_t n_turns, double c0, double s0, double *c, double *s)
+{
+    static const double r2 = 0.70710678118654752440;
+    double cj, sj;
+    int32_t eighths = n_turns == 8 ? j : 2 * j;
+    switch (eighths & 7) {
+    case 0: cj = 1; sj = 0; break;
+    case 1: cj = r2; sj = r2; break;
+    case 2: cj = 0; sj = 1; break;
+    case 3: cj = -r2; sj = r2; break;
+    case 4: cj = -1; sj = 0; break;
+    case 5: cj = -r2; sj = -r2; break;
+    case 6: cj = 0; sj = -1; break;
+    default: cj = r2; sj = -r2; break;
+    }
+    *c = cj * c0 - sj * s0;
+    *s = sj * c0 + cj * s0;
+}
+
+/* Outline segments (uv coordinates) of one chart into seg (room for 12 *
+ * n_tri + 8 * n_uv doubles), loose points into pts; the hull when the
+ * triangles do not all turn one way. ws: 3 * n_tri edge keys, and 4 * n_uv
+ * + 4 doubles. */
+static void chart_outline(const cm_pack_chart *ch, double *seg, int32_t *n_seg, double *pts,
+                          int32_t *n_pts, edge_key *ek, double *hws, unsigned char *used)
+{
+    int32_t pos = 0, neg = 0;
+    for (int32_t t = 0; t < ch->n_tri; t++) {
+        double a = tri_signed_area(ch->uv, ch->tri + 3 * t);
+        pos += a > 0;
+        neg += a < 0;
+    }
+    *n_seg = *n_pts = 0;
+    memset(used, 0, (size_t)ch->n_uv);
+    for (int32_t j = 0; j < 3 * ch->n_tri; j++) used[ch->tri[j]] = 1;
+    if (pos && neg) {
+        /* A fold: the outline would not bound the chart; its hull does. */
+        for (int32_t v = 0; v < ch->n_uv; v++) {
+            hws[2 * v] = ch->uv[2 * v];
+            hws[2 * v + 1] = ch->uv[2 * v + 1];
+        }
+        double *hull = hws + 2 * ch->n_uv;
+        int32_t h = cm_hull_build(hws, ch->n_uv, hull);
+        for (int32_t i = 0; i < h; i++) {
+            int32_t j = (i + 1) % h;
+            double *s = seg + 4 * (*n_seg)++;
+            s[0] = hull[2 * i]; s[1] = hull[2 * i + 1];
+            s[2] = hull[2 * j]; s[3] = hull[2 * j + 1];
+        }
+        return;
+    }
+    int32_t m = 0;
+    for (int32_t t = 0; t < ch->n_tri; t++)
+        for (int e = 0; e < 3; e++) {
+            int32_t a = ch->tri[3 * t + e], b = ch->tri[3 * t + (e + 1) % 3];
+            if (a == b) continue;
+            ek[m++] = a < b ? (edge_key){a, b, 0} : (edge_key){b, a, 1};
+        }
+    qsort(ek, (size_t)m, sizeof *ek, cmp_edge);
+    for (int32_t i = 0; i < m;) {
+        int32_t j = i;
+        while (j < m && ek[j].a == ek[i].a && ek[j].b == ek[i].b) j++;
+        if ((j - i) & 1) { /* used an odd number of times: on the outline */
+            double *s = seg + 4 * (*n_seg)++;
+            s[0] = ch->uv[2 * ek[i].a]; s[1] = ch->uv[2 * ek[i].a + 1];
+            s[2] = ch->uv[2 * ek[i].b]; s[3] = ch->uv[2 * ek[i].b + 1];
+        }
+        i = j;
+    }
+    for (int32_t v = 0; v < ch->n_uv; v++)
+        if (!used[v]) {
+            pts[2 * *n_pts] = ch->uv[2 * v];
+            pts[2 * *n_pts + 1] = ch->uv[2 * v + 1];
+            (*n_pts)++;
+        }
+    /* A chart whose triangles are all degenerate points has no outline:
+     * its points stand for it. */
+    if (*n_seg == 0)
+        for (int32_t v = 0; v < ch->n_uv; v++)
+            if (used[v]) {
+                pts[2 * *n_pts] = ch->uv[2 * v];
+                pts[2 * *n_pts + 1] = ch->uv[2 * v + 1];
+                (*n_pts)++;
+            }
+}
+
+static void packing_free(packing *p)
+{
+    free(p->geo);
+    free(p->seg);
+    free(p->pts);
+    free(p->order_box);
+    free(p->work);
+    for (int j = 0; j < PACK_MAX_TURNS; j++) cm_footprint_release(&p->fp[j]);
+    if (p->grid)
+        for (int32_t q = 0; q < p->max_pages; q++) cm_occupancy_free(p->grid[q]);
+    free(p->grid);
+    free(p->cur);
+    free(p->best);
+}
+
+/* Outlines, densities, base turns and the placing order. */
+static cm_status packing_init(packing *p, cm_error *err)
+{
+    const int32_t n = p->n;
+    size_t n_seg_cap = 0, n_pt_cap = 0, max_tri = 0, max_uv = 1;
+    for (int32_t i = 0; i < n; i++) {
+        n_seg_cap += 3 * (size_t)p->charts[i].n_tri + 2 * (size_t)p->charts[i].n_uv;
+        n_pt_cap += (size_t)p->charts[i].n_uv;
+        if ((size_t)p->charts[i].n_tri > max_tri) max_tri = (size_t)p->charts[i].n_tri;
+        if ((size_t)p->charts[i].n_uv > max_uv) max_uv = (size_t)p->charts[i].n_uv;
+    }
+    size_t max_work = 4 * (3 * max_tri + 2 * max_uv) + 2 * max_uv + 8;
+    p->geo = calloc((size_t)n, sizeof *p->geo);
+    p->seg = malloc((4 * n_seg_cap + 4) * sizeof *p->seg);
+    p->pts = malloc((2 * n_pt_cap + 2) * sizeof *p->pts);
+    p->order_box = malloc(3 * (size_t)n * sizeof *p->order_box);
+    p->order_area = p->order_box ? p->order_box + n : NULL;
+    p->order_perimeter = p->order_box ? p->order_box + 2 * (size_t)n : NULL;
+    p->order = p->order_box;
+    p->work = malloc(max_work * sizeof *p->work);
+    p->grid = calloc((size_t)p->max_pages, sizeof *p->grid);
+    p->cur = malloc((size_t)n * sizeof *p->cur);
+    p->best = malloc((size_t)n * sizeof *p->best);
+    edge_key *ek = malloc((3 * max_tri + 1) * sizeof *ek);
+    double *hws = malloc((6 * max_uv + 4) * sizeof *hws);
+    unsigned char *used = malloc(max_uv);
+    keyed *keys = malloc((size_t)n * sizeof *keys);
+    cm_status st = CM_OK;
+    if (!p->geo || !p->seg || !p->pts || !p->order_box || !p->work || !p->grid || !p->cur ||
+        !p->best || !ek || !hws || !used || !keys) {
+        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory packing %d charts", (int)n);
+        goto done;
+    }
+    size_t seg_at = 0, pt_at = 0;
+    for (int32_t i = 0; i < n; i++) {
+        const cm_pack_chart *ch = &p->charts[i];
+        chart_geo *g = &p->geo[i];
+        g->uv_area = chart_uv_area(ch->uv, ch->tri, ch->n_tri);
+        g->density = (g->uv_area > 0 && ch->area3d > 0) ? sqrt(ch->area3d / g->uv_area) : 1.0;
+        g->seg_at = seg_at;
+        g->pt_at = pt_at;
+        chart_outline(ch, p->seg + 4 * seg_at, &g->n_seg, p->pts + 2 * pt_at, &g->n_pts, ek,
+                      hws, used);
+        seg_at += (size_t)g->n_seg;
+        pt_at += (size_t)g->n_pts;
+        for (int32_t v = 0; v < ch->n_uv; v++) {
+            hws[2 * v] = ch->uv[2 * v];
+            hws[2 * v + 1] = ch->uv[2 * v + 1];
+        }
+        double *hull = hws + 2 * ch->n_uv;
+        int32_t h = cm_hull_build(hws, ch->n_uv, hull);
+        double bx0 = INFINITY, by0 = INFINITY, bx1 = -INFINITY, by1 = -INFINITY;
+        for (int32_t j = 0; j < h; j++) {
+            bx0 = fmin(bx0, hull[2 * j]); bx1 = fmax(bx1, hull[2 * j]);
+            by0 = fmin(by0, hull[2 * j + 1]); by1 = fmax(by1, hull[2 * j + 1]);
+        }
+        g->cx = 0.5 * (bx0 + bx1);
+        g->cy = 0.5 * (by0 + by1);
+        g->c0 = 1;
+        g->s0 = 0;
+        g->n_turns = p->n_turns;
+        const double ux = ch->up[0], uy = ch->up[1], ul = hypot(ux, uy);
+        if (p->orient_up && ul > 0 && isfinite(ul)) {
+            /* R (ux, uy) = (0, ul): the turn by pi/2 - atan2(uy, ux) */
+            g->c0 = uy / ul;
+            g->s0 = ux / ul;
+            g->n_turns = 1;
+            p->upright++;
+        } else if (p->n_turns > 1) {
+            cm_hull_base_turn(hull, h, &g->c0, &g->s0);
+        }
+        double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+        for (int32_t j = 0; j < h; j++) {
+            double x = g->c0 * hull[2 * j] - g->s0 * hull[2 * j + 1];
+            double y = g->s0 * hull[2 * j] + g->c0 * hull[2 * j + 1];
+            x0 = fmin(x0, x); x1 = fmax(x1, x);
+            y0 = fmin(y0, y); y1 = fmax(y1, y);
+        }
+        g->box_area = (x1 - x0) * (y1 - y0) * g->density * g->density;
+        g->perimeter = 2 * ((x1 - x0) + (y1 - y0)) * g->density;
+    }
+    /* three placing orders, largest first: by box area (the search's), by
+     * the chart's own area and by its box's perimeter (the last try at a
+     * larger scale: no one order packs every model best) */
+    for (int k = 0; k < 3; k++) {
+        int32_t *ord = k == 0 ? p->order_box : k == 1 ? p->order_area : p->order_perimeter;
+        for (int32_t i = 0; i < n; i++) {
+            const chart_geo *g = &p->geo[i];
+            double key = k == 0 ? g->box_area : k == 1 ? g->uv_area * g->density * g->density : g->perimeter;
+            keys[i] = (keyed){key, i};
+        }
+        qsort(keys, (size_t)n, sizeof *keys, cmp_keyed_desc);
+        for (int32_t j = 0; j < n; j++) ord[j] = keys[j].i;
+    }
+done:
+    free(ek);
+    free(hws);
+    free(used);
+    free(keys);
+    return st;
+}
+
+/* The footprint of chart i in turn j at scale S into p->fp[j]. */
+static cm_status chart_footprint(packing *p, int32_t i, int32_t j, double S, cm_error *err)
+{
+    const chart_geo *g = &p->geo[i];
+    double c, s;
+    turn_of(j, g->n_turns, g->c0, g->s0, &c, &s);
+    const double f = S * g->density;
+    double *seg = p->work, *pts = p->work + 4 * (size_t)g->n_seg;
+    const double *src = p->seg + 4 * g->seg_at;
+    for (int32_t q = 0; q < 2 * g->n_seg; q++) {
+        double u = src[2 * q] - g->cx, v = src[2 * q + 1] - g->cy;
+        seg[2 * q] = f * (c * u - s * v);
+        seg[2 * q + 1] = f * (s * u + c * v);
+    }
+    const double *ps = p->pts + 2 * g->pt_at;
+    for (int32_t q = 0; q < g->n_pts; q++) {
+        double u = ps[2 * q] - g->cx, v = ps[2 * q + 1] - g->cy;
+        pts[2 * q] = f * (c * u - s * v);
+        pts[2 * q + 1] = f * (s * u + c * v);
+    }
+    return cm_footprint_build(&p->fp[j], seg, g->n_seg, pts, g->n_pts, p->k, err);
+}
+
+/* One whole packing at scale S into p->cur. Returns 1 when every chart
+ * found room, 0 when one did not (or on an error, set in *st). */
+static int trial(packing *p, double S, cm_status *st, cm_error *err)
+{
+    p->trials++;
+    p->pages_cur = 0;
+    for (int32_t jo = 0; jo < p->n; jo++) {
+        int32_t i = p->order[jo];
+        int found = 0;
+        for (int32_t q = 0; q < p->max_pages && !found; q++) {
+            if (q == p->pages_cur) {
+                if (!p->grid[q]) {
+                    *st = cm_occupancy_create(p->res, &p->grid[q], err);
+                    if (*st != CM_OK) return 0;
+                } else {
+                    cm_occupancy_clear(p->grid[q]);
+                }
+                p->pages_cur++;
+            }
+            placed best = {-1, 0, 0, 0, 0, q};
+            int32_t best_top = 0;
+            for (int32_t j = 0; j < p->geo[i].n_turns; j++) {
+                *st = chart_footprint(p, i, j, S, err);
+                if (*st != CM_OK) return 0;
+                const cm_footprint *fp = &p->fp[j];
+                int32_t y_to = best.turn < 0 ? -1 : best_top - fp->h;
+                if (best.turn >= 0 && y_to < 0) continue;
+                int32_t x, y;
+                if (!cm_occupancy_find(p->grid[q], fp, y_to, &x, &y)) continue;
+                int32_t top = y + fp->h;
+                if (best.turn < 0 || top < best_top ||
+                    (top == best_top && (y < best.y || (y == best.y && x < best.x)))) {
+                    best = (placed){j, x, y, fp->ox, fp->oy, q};
+                    best_top = top;
+                }
+            }
+            if (best.turn < 0) continue;
+            cm_occupancy_place(p->grid[q], &p->fp[best.turn], best.x, best.y);
+            p->cur[i] = best;
+            found = 1;
+        }
+        if (!found) return 0;
+    }
+    return 1;
+}
+
+static void keep_best(packing *p)
+{
+    memcpy(p->best, p->cur, (size_t)p->n * sizeof *p->best);
+    p->pages_best = p->pages_cur;
+}
+
+/* The largest scale of the search (fitting) or the given one (density). */
+static cm_status choose_scale(packing *p, double want, double *S_out, cm_error *err)
+{
+    cm_status st = CM_OK;
+    if (want > 0) {
+        if (trial(p, want, &st, err)) {
+            keep_best(p);
+            *S_out = want;
+            return CM_OK;
+        }
+        if (st != CM_OK) return st;
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "texel_density %g texels per unit: the %d charts do not fit %d "
+                       "%d-texel square%s with %g texels of padding", want, (int)p->n,
+                       p->max_pages, p->res, p->max_pages > 1 ? "s" : "", p->pad);
+    }
+    double area = 0, side = 0;
+    for (int32_t i = 0; i < p->n; i++) {
+        const chart_geo *g = &p->geo[i];
+        area += g->uv_area * g->density * g->density;
+        side = fmax(side, sqrt(g->box_area));
+    }
+    double hi = area > 0 ? p->res / sqrt(area) : side > 0 ? p->res / side : 1;
+    double lo = hi * M_SQRT1_2;
+    int ok = 0;
+    for (int h = 0; h < PACK_BRACKET_HALVINGS && !ok; h++) {
+        ok = trial(p, lo, &st, err);
+        if (st != CM_OK) return st;
+        if (ok) keep_best(p);
+        else { hi = lo; lo *= M_SQRT1_2; }
+    }
+    if (!ok)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "%d charts with %g texels of padding do not fit a %d-texel square "
+                       "at any scale", (int)p->n, p->pad, p->res);
+    double S = lo;
+    for (int step = 0; step < PACK_SEARCH_STEPS; step++) {
+        double mid = sqrt(lo * hi);
+        if (!(mid > lo && mid < hi)) break;
+        if (trial(p, mid, &st, err)) {
+            keep_best(p);
+            lo = S = mid;
+        } else {
+            if (st != CM_OK) return st;
+            hi = mid;
+        }
+    }
+    /* Below PACK_ALT_BELOW of the square (the charts' area at S over the
+     * square's), the other orders, from just above the scale found: kept
+     * while they fit (PACK_ALT_STEPS steps of PACK_ALT_STEP at most each). */
+    int32_t *alt[2] = {p->order_area, p->order_perimeter};
+    const double covered = area * S * S / ((double)p->res * p->res);
+    for (int a = 0; a < 2 && p->n > 1 && covered < PACK_ALT_BELOW; a++) {
+        p->order = alt[a];
+        for (int k = 0; k < PACK_ALT_STEPS; k++) {
+            double next = S * (1 + PACK_ALT_STEP);
+            if (!trial(p, next, &st, err)) {
+                if (st != CM_OK) return st;
+                break;
+            }
+            keep_best(p);
+            S = next;
+        }
+    }
+    p->order = p->order_box;
+    *S_out = S;
+    return CM_OK;
+}
+
+void cm_pack_apply(const cm_pack_transform *t, const double *uv, int32_t n, double *out_uv)
+{
+    for (int32_t j = 0; j < n; j++) {
+        double u = uv[2 * j], v = uv[2 * j + 1];
+        out_uv[2 * j] = t->scale * (t->c * u - t->s * v) + t->tx;
+        out_uv[2 * j + 1] = t->scale * (t->s * u + t->c * v) + t->ty;
+    }
+}
+
+/* Efficiency, gaps and borders, from the transformed charts. */
+static cm_status measure(packing *p, const cm_pack_transform *tr, cm_pack_report *r,
+                         cm_error *err)
+{
+    size_t n_seg = 0, max_uv = 1;
+    for (int32_t i = 0; i < p->n; i++) {
+        n_seg += (size_t)p->geo[i].n_seg + (size_t)p->geo[i].n_pts;
+        if ((size_t)p->charts[i].n_uv > max_uv) max_uv = (size_t)p->charts[i].n_uv;
+    }
+    cm_gap_segment *gs = malloc((n_seg + 1) * sizeof *gs);
+    double *uv = malloc(2 * max_uv * sizeof *uv);
+    if (!gs || !uv) {
+        free(gs);
+        free(uv);
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory measuring %d charts", (int)p->n);
+    }
+    const double res = p->res;
+    double eff = 0, border = INFINITY;
+    size_t m = 0;
+    for (int32_t i = 0; i < p->n; i++) {
+        const cm_pack_chart *ch = &p->charts[i];
+        const chart_geo *g = &p->geo[i];
+        const double page = tr[i].page;
+        cm_pack_apply(&tr[i], ch->uv, ch->n_uv, uv);
+        eff += chart_uv_area(uv, ch->tri, ch->n_tri);
+        for (int32_t v = 0; v < ch->n_uv; v++) {
+            double x = uv[2 * v] - page, y = uv[2 * v + 1];
+            border = fmin(border, fmin(fmin(x, y), fmin(1 - x, 1 - y)));
+        }
+        cm_pack_apply(&tr[i], p->seg + 4 * g->seg_at, 2 * g->n_seg, p->work);
+        for (int32_t q = 0; q < g->n_seg; q++, m++) {
+            const double *s = p->work + 4 * q;
+            gs[m] = (cm_gap_segment){s[0] * res, s[1] * res, s[2] * res, s[3] * res, i};
+        }
+        /* loose points as segments of length zero */
+        cm_pack_apply(&tr[i], p->pts + 2 * g->pt_at, g->n_pts, p->work);
+        for (int32_t q = 0; q < g->n_pts; q++, m++) {
+            const double *s = p->work + 2 * q;
+            gs[m] = (cm_gap_segment){s[0] * res, s[1] * res, s[0] * res, s[1] * res, i};
+        }
+    }
+    double gap;
+    cm_status st = cm_pack_gap(gs, m, PACK_GAP_HORIZON * p->pad, &gap, err);
+    free(gs);
+    free(uv);
+    if (st != CM_OK) return st;
+    r->efficiency = eff / (p->pages_best > 0 ? p->pages_best : 1);
+    r->min_gap_texels = gap;
+    r->min_border_texels = border * res;
+    return CM_OK;
 }
 
 static cm_status check_chart(const cm_pack_chart *ch, int32_t i, cm_error *err)
@@ -341,207 +550,34 @@ static cm_status check_chart(const cm_pack_chart *ch, int32_t i, cm_error *err)
     return CM_OK;
 }
 
-void cm_pack_apply(const cm_pack_transform *t, const double *uv, int32_t n, double *out_uv)
+static cm_status check_options(const cm_pack_options *o, int *res, double *pad, int *pages,
+                               cm_error *err)
 {
-    for (int32_t j = 0; j < n; j++) {
-        double u = uv[2 * j], v = uv[2 * j + 1];
-        out_uv[2 * j] = t->scale * (t->c * u - t->s * v) + t->tx;
-        out_uv[2 * j + 1] = t->scale * (t->s * u + t->c * v) + t->ty;
-    }
-}
-
-/* The report, measured on the transformed points. box holds 4n, keys n,
- * ws 2 * max n_uv doubles. */
-static void measure(const cm_pack_chart *charts, int32_t n, const cm_pack_transform *tr,
-                    int res, double *box, keyed *keys, double *ws, cm_pack_report *rep)
-{
-    double eff = 0, border = INFINITY;
-    for (int32_t i = 0; i < n; i++) {
-        const cm_pack_chart *ch = &charts[i];
-        cm_pack_apply(&tr[i], ch->uv, ch->n_uv, ws);
-        double *b = box + 4 * (size_t)i;
-        b[0] = b[1] = INFINITY;
-        b[2] = b[3] = -INFINITY;
-        for (int32_t j = 0; j < ch->n_uv; j++) {
-            b[0] = fmin(b[0], ws[2 * j]);
-            b[1] = fmin(b[1], ws[2 * j + 1]);
-            b[2] = fmax(b[2], ws[2 * j]);
-            b[3] = fmax(b[3], ws[2 * j + 1]);
-        }
-        eff += chart_uv_area(ws, ch->tri, ch->n_tri);
-        border = fmin(border, fmin(fmin(b[0], b[1]), fmin(1 - b[2], 1 - b[3])));
-        keys[i] = (keyed){b[0], i};
-    }
-    /* Sweep in x: once a box starts more than the best gap right of a's
-     * right side, neither it nor any later one can beat the best. */
-    qsort(keys, (size_t)n, sizeof *keys, cmp_keyed_asc);
-    double gap = INFINITY;
-    for (int32_t p = 0; p < n; p++) {
-        const double *a = box + 4 * (size_t)keys[p].i;
-        for (int32_t q = p + 1; q < n; q++) {
-            const double *b = box + 4 * (size_t)keys[q].i;
-            if (b[0] - a[2] >= gap) break;
-            double gx = fmax(b[0] - a[2], a[0] - b[2]);
-            double gy = fmax(b[1] - a[3], a[1] - b[3]);
-            gap = fmin(gap, fmax(gx, gy));
-        }
-    }
-    rep->efficiency = eff;
-    rep->min_gap_texels = gap * res;
-    rep->min_border_texels = border * res;
-}
-
-typedef struct pack_ws {
-    chart_frame *fr;
-    double *w, *h, *shelf_y, *shelf_fill, *X, *Y, *box, *uvws;
-    int32_t *order;
-    keyed *keys;
-    pt *pts;
-    cm_pack_transform *tr;
-} pack_ws;
-
-static void pack_ws_free(pack_ws *s)
-{
-    free(s->fr);
-    free(s->w);
-    free(s->h);
-    free(s->shelf_y);
-    free(s->shelf_fill);
-    free(s->X);
-    free(s->Y);
-    free(s->box);
-    free(s->uvws);
-    free(s->order);
-    free(s->keys);
-    free(s->pts);
-    free(s->tr);
-}
-
-static int pack_ws_alloc(pack_ws *s, size_t n, size_t max_uv)
-{
-    memset(s, 0, sizeof *s);
-    s->fr = malloc(n * sizeof *s->fr);
-    s->w = malloc(n * sizeof(double));
-    s->h = malloc(n * sizeof(double));
-    s->shelf_y = malloc(n * sizeof(double));
-    s->shelf_fill = malloc(n * sizeof(double));
-    s->X = malloc(n * sizeof(double));
-    s->Y = malloc(n * sizeof(double));
-    s->box = malloc(4 * n * sizeof(double));
-    s->uvws = malloc(2 * max_uv * sizeof(double));
-    s->order = malloc(n * sizeof(int32_t));
-    s->keys = malloc(n * sizeof(keyed));
-    s->pts = malloc(3 * max_uv * sizeof(pt));
-    s->tr = malloc(n * sizeof(cm_pack_transform));
-    return s->fr && s->w && s->h && s->shelf_y && s->shelf_fill && s->X && s->Y && s->box &&
-           s->uvws && s->order && s->keys && s->pts && s->tr;
-}
-
-/* The orientation (-1 none, 0 wide, 1 tall) and the global scale: with a
- * density, the orientation that fits it in the lower pile of shelves;
- * without, the one with the larger scale. Ties go to the first tried. */
-static cm_status choose_scale(packer *k, const chart_frame *fr, const cm_pack_options *o,
-                              int res, double pad, int *best_t, double *best_S, cm_error *err)
-{
-    const double want = o->texel_density / res; /* 0: search */
-    const int n_orient = o->no_rotation ? 1 : 2;
-    double best_used = INFINITY;
-    *best_t = -2;
-    *best_S = -1;
-    for (int t = 0; t < n_orient; t++) {
-        int tall = o->no_rotation ? -1 : t;
-        packer_orient(k, fr, tall);
-        double used = 0, S = want > 0 ? (shelf_pack(k, want, &used) ? want : -1) : largest_scale(k);
-        if (S < 0) continue;
-        if (want > 0 ? used < best_used : S > *best_S) {
-            best_used = used;
-            *best_t = tall;
-            *best_S = S;
-        }
-    }
-    if (*best_S >= 0) return CM_OK;
-    if (want == 0)
+    if (o->resolution < 0 || o->resolution > PACK_MAX_RESOLUTION)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "resolution %d is outside 1..%d",
+                       o->resolution, PACK_MAX_RESOLUTION);
+    *res = o->resolution ? o->resolution : PACK_DEFAULT_RESOLUTION;
+    if (!isfinite(o->padding) || o->padding < 0)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "%d charts with %g texels of padding do not fit a %d-texel square "
-                       "even as points", (int)k->n, pad, res);
-    double fits = -1;
-    for (int t = 0; t < n_orient; t++) {
-        packer_orient(k, fr, o->no_rotation ? -1 : t);
-        fits = fmax(fits, largest_scale(k));
-    }
-    if (fits < 0)
+                       "padding %g texels is negative or not finite", o->padding);
+    *pad = o->padding > 0 ? o->padding : PACK_DEFAULT_PADDING;
+    if (!(2 * *pad < *res))
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "texel_density %g: %d charts with %g texels of padding do not fit "
-                       "a %d-texel square at any density", o->texel_density, (int)k->n,
-                       pad, res);
-    return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                   "texel_density %g texels per unit: the %d charts do not fit one %d-texel "
-                   "square (at most %.6g texels per unit fit)", o->texel_density, (int)k->n,
-                   res, fits * res);
-}
-
-/* The frames, the orientation and scale, the transforms into s->tr and the
- * report into r, for validated charts and resolved options. */
-static cm_status pack(const cm_pack_chart *charts, int32_t n, const cm_pack_options *o,
-                      int res, double pad, pack_ws *s, cm_pack_report *r, cm_error *err)
-{
-    memset(r, 0, sizeof *r);
-    r->charts = n;
-    r->first_unscaled = -1;
-    double reach = 0;
-    for (int32_t i = 0; i < n; i++) {
-        double a = chart_uv_area(charts[i].uv, charts[i].tri, charts[i].n_tri);
-        chart_frame_compute(&charts[i], a, !o->no_rotation, s->pts, &s->fr[i]);
-        if (!(a > 0 && charts[i].area3d > 0) && r->unscaled_charts++ == 0)
-            r->first_unscaled = i;
-        reach = fmax(reach, s->fr[i].reach);
-    }
-
-    packer k = {.n = n, .w = s->w, .h = s->h, .order = s->order, .keys = s->keys,
-                .shelf_y = s->shelf_y, .shelf_fill = s->shelf_fill, .X = s->X, .Y = s->Y};
-    /* The margin bounds the rounding of apply at the largest scale any
-     * orientation can reach (the bounds without the margin are larger). */
-    const double pad_uv = pad / res;
-    double S_reach = o->texel_density / res;
-    for (int t = 0; t < (o->no_rotation ? 1 : 2) && S_reach == 0; t++) {
-        packer_orient(&k, s->fr, o->no_rotation ? -1 : t);
-        double b = scale_bound(&k, pad_uv, 1 - pad_uv);
-        S_reach = fmax(S_reach, isfinite(b) ? b : 1);
-    }
-    k.P = pad_uv + PACK_MARGIN_TEXELS / res + 8 * DBL_EPSILON * (1 + 2 * S_reach * reach);
-    k.L = 1 - k.P;
-
-    int best_t;
-    double S, used;
-    cm_status st = choose_scale(&k, s->fr, o, res, pad, &best_t, &S, err);
-    if (st != CM_OK) return st;
-    packer_orient(&k, s->fr, best_t);
-    if (!shelf_pack(&k, S, &used))
-        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "pack: scale %g fitted once but not again", S);
-    for (int32_t i = 0; i < n; i++) {
-        const chart_frame *f = &s->fr[i];
-        cm_pack_transform *t = &s->tr[i];
-        double x0 = f->x0, y0 = f->y0;
-        t->c = f->c;
-        t->s = f->s;
-        if (quarter_turn(f, best_t)) { /* then (x, y) -> (-y, x) */
-            t->c = -f->s;
-            t->s = f->c;
-            x0 = -f->y1;
-            y0 = f->x0;
-        }
-        t->scale = S * f->density;
-        t->tx = k.P + k.X[i] - S * x0;
-        t->ty = k.P + k.Y[i] - S * y0;
-    }
-    measure(charts, n, s->tr, res, s->box, s->keys, s->uvws, r);
-    r->texels_per_unit = S * res;
-    r->standing = best_t;
-    r->search_steps = k.steps;
-    if (!(r->min_gap_texels >= pad && r->min_border_texels >= pad))
-        return cm_fail(err, CM_ERR_INTERNAL, 0, -1,
-                       "pack: measured gaps %g (boxes) and %g (border) texels are below the "
-                       "padding %g", r->min_gap_texels, r->min_border_texels, pad);
+                       "padding %g texels leaves no room in a %d-texel square", *pad, *res);
+    if (!isfinite(o->texel_density) || o->texel_density < 0)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "texel_density %g is negative or not finite", o->texel_density);
+    if (o->rotation < CM_PACK_ROTATE_FREE || o->rotation > CM_PACK_ROTATE_NONE)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "rotation %d is not a cm_pack_rotation",
+                       (int)o->rotation);
+    if (o->max_pages < 0 || o->max_pages > 1024)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "max_pages %d is outside 0..1024",
+                       o->max_pages);
+    if (o->max_pages > 1 && o->texel_density == 0)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "max_pages %d needs a texel_density (fitting one square never needs "
+                       "a second)", o->max_pages);
+    *pages = o->max_pages ? o->max_pages : 1;
     return CM_OK;
 }
 
@@ -553,37 +589,69 @@ cm_status cm_pack_charts(const cm_pack_chart *charts, int32_t n, const cm_pack_o
     if (n < 1) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "no charts to pack (n = %d)", (int)n);
     if (!charts || !out)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "%s is NULL", charts ? "out" : "charts");
-    if (o.resolution < 0)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "resolution %d is negative", o.resolution);
-    int res = o.resolution ? o.resolution : PACK_DEFAULT_RESOLUTION;
-    if (!isfinite(o.padding) || o.padding < 0)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "padding %g texels is negative or not finite", o.padding);
-    double pad = o.padding > 0 ? o.padding : PACK_DEFAULT_PADDING;
-    if (!(2 * pad < res))
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "padding %g texels leaves no room in a %d-texel square", pad, res);
-    if (!isfinite(o.texel_density) || o.texel_density < 0)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
-                       "texel_density %g is negative or not finite", o.texel_density);
-    int32_t max_uv = 1;
+    int res = 0, pages = 1;
+    double pad = 0;
+    cm_status st = check_options(&o, &res, &pad, &pages, err);
+    if (st != CM_OK) return st;
     for (int32_t i = 0; i < n; i++) {
-        cm_status st = check_chart(&charts[i], i, err);
+        st = check_chart(&charts[i], i, err);
         if (st != CM_OK) return st;
-        if (charts[i].n_uv > max_uv) max_uv = charts[i].n_uv;
     }
 
-    pack_ws s;
+    packing p;
+    memset(&p, 0, sizeof p);
+    p.charts = charts;
+    p.n = n;
+    p.res = res;
+    p.pad = pad;
+    p.k = (int32_t)ceil(pad);
+    p.max_pages = pages;
+    p.n_turns = o.rotation == CM_PACK_ROTATE_FREE ? 8 : o.rotation == CM_PACK_ROTATE_QUARTER ? 4 : 1;
+    p.orient_up = o.orient_up != 0;
+    /* calloc: the bytes between the fields are zero too (same bytes twice) */
+    cm_pack_transform *tr = calloc((size_t)n, sizeof *tr);
     cm_pack_report r;
-    cm_status st;
-    if (!pack_ws_alloc(&s, (size_t)n, (size_t)max_uv))
-        st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory packing %d charts", (int)n);
-    else
-        st = pack(charts, n, &o, res, pad, &s, &r, err);
+    memset(&r, 0, sizeof r);
+    double S = 0;
+    st = tr ? packing_init(&p, err)
+            : cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory packing %d charts", (int)n);
+    if (st == CM_OK) st = choose_scale(&p, o.texel_density, &S, err);
     if (st == CM_OK) {
-        memcpy(out, s.tr, (size_t)n * sizeof *out);
+        r.charts = n;
+        r.first_unscaled = -1;
+        for (int32_t i = 0; i < n; i++) {
+            const chart_geo *g = &p.geo[i];
+            const placed *pl = &p.best[i];
+            if (!(g->uv_area > 0 && charts[i].area3d > 0) && r.unscaled_charts++ == 0)
+                r.first_unscaled = i;
+            double c, s;
+            turn_of(pl->turn, g->n_turns, g->c0, g->s0, &c, &s);
+            /* uv' = scale R (uv - centre) + (x - ox, y - oy) / res + (page, 0) */
+            cm_pack_transform *t = &tr[i];
+            t->c = c;
+            t->s = s;
+            t->scale = S * g->density / res;
+            t->tx = (double)(pl->x - pl->ox) / res + pl->page -
+                    t->scale * (c * g->cx - s * g->cy);
+            t->ty = (double)(pl->y - pl->oy) / res - t->scale * (s * g->cx + c * g->cy);
+            t->page = pl->page;
+            r.turned += pl->turn != 0;
+        }
+        r.pages = p.pages_best;
+        r.upright = p.upright;
+        r.trials = p.trials;
+        r.texels_per_unit = S;
+        st = measure(&p, tr, &r, err);
+    }
+    if (st == CM_OK && !(r.min_gap_texels >= pad && r.min_border_texels >= pad))
+        st = cm_fail(err, CM_ERR_INTERNAL, 0, -1,
+                     "pack: measured gaps %g (between charts) and %g (border) texels are "
+                     "below the padding %g", r.min_gap_texels, r.min_border_texels, pad);
+    if (st == CM_OK) {
+        memcpy(out, tr, (size_t)n * sizeof *out);
         if (rep) *rep = r;
     }
-    pack_ws_free(&s);
+    free(tr);
+    packing_free(&p);
     return st;
 }

@@ -54,6 +54,15 @@ typedef enum cm_charts_mode {
     CM_CHARTS_SINGLE = 1  /* the one-chart pipeline and its refusals (not_a_disk, ...) */
 } cm_charts_mode;
 
+/* Which turns a chart may take when packed; the base orientation lays the
+ * minimum-area rectangle of the chart's convex hull along the axes. Never a
+ * mirror. */
+typedef enum cm_atlas_rotation {
+    CM_ATLAS_ROTATE_FREE = 0, /* the base turned by multiples of 45 degrees */
+    CM_ATLAS_ROTATE_QUARTER,  /* the base turned by multiples of 90 degrees */
+    CM_ATLAS_ROTATE_NONE      /* as flattened */
+} cm_atlas_rotation;
+
 typedef struct cm_atlas_options {
     cm_options map;          /* the one-chart pipeline's options; boundaries other than
                                 natural need a mesh that is one disk */
@@ -64,6 +73,18 @@ typedef struct cm_atlas_options {
                                 large negative value, e.g. -1e9, to disable */
     int resolution;          /* texels per side of the square, 0: 1024 */
     double padding;          /* texels between charts and from the border, 0: 2 */
+    cm_atlas_rotation rotation; /* 0: free */
+    double texel_density;    /* texels per 3D unit; 0: the largest that fits one square */
+    int max_pages;           /* with texel_density: squares side by side in u (page p is
+                                [p, p + 1] x [0, 1], UDIM-style); 0: 1 */
+    int orient_up;           /* nonzero: each chart whose 3D +y (glTF's up) runs along it
+                                is turned so that up points along +v (texture up), at some
+                                cost in packing; the others turn as rotation says */
+    const int32_t *face_group; /* NULL: one atlas. Else a group id >= 0 per face (mesh->nf;
+                                  read during cm_atlas_build only): each group's charts are
+                                  packed into [0,1]^2 of their own (one texture per glTF mesh
+                                  or material); faces of different groups must share no
+                                  vertex (CM_ERR_BAD_OPTION names a chart that spans two) */
     int max_charts;          /* 0: 4096; beyond, CM_ERR_UNSUPPORTED names the count */
 } cm_atlas_options;
 
@@ -79,6 +100,7 @@ typedef struct cm_chart_info {
     int32_t slits;               /* cuts from its boundary to a vertex that spoiled its map */
     int32_t kappa_projected;     /* 1: curvature boundary projected (no self-overlap) */
     int32_t splits;              /* halvings between its piece and it */
+    int32_t group;               /* the square it is packed in (face_group), 0 without */
 } cm_chart_info;
 
 typedef struct cm_atlas_stats {
@@ -101,12 +123,22 @@ typedef struct cm_atlas_stats {
     double seam_length, seam_ratio;      /* cut 3D length; / sqrt(3D area) */
     int64_t flipped_faces, degenerate_uv_faces, overlapping_pairs;
     /* packing */
-    double pack_efficiency;              /* UV area / unit square */
-    double pack_min_gap_texels, pack_min_border_texels, texels_per_unit;
+    double pack_efficiency;              /* UV area / the pages' area */
+    double pack_min_gap_texels;          /* smallest distance between two charts' outlines,
+                                            exact up to 4 paddings (reported as that beyond) */
+    double pack_min_border_texels, texels_per_unit;
     int resolution;
     double padding;
+    int32_t pack_pages, pack_trials, pack_turned; /* squares used, packings tried, charts
+                                                     not in their base orientation */
+    int32_t pack_split_trials, pack_split_kept;   /* charts halved for packing: tried, kept */
+    int32_t pack_upright;                         /* charts turned so that their up is +v */
+    int32_t pack_groups;                          /* squares packed apart (face_group), 1 without;
+                                                     efficiency is then their mean, the gaps their
+                                                     smallest, texels_per_unit the smallest */
+    cm_atlas_rotation rotation;
     /* times, seconds */
-    double time_pieces, time_charts, time_pack, time_check, time_total;
+    double time_pieces, time_charts, time_pack_split, time_pack, time_check, time_total;
 } cm_atlas_stats;
 
 typedef struct cm_atlas cm_atlas; /* opaque */

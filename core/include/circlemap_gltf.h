@@ -49,6 +49,22 @@ extern "C" {
 
 typedef struct cm_gltf cm_gltf; /* opaque parsed document */
 
+/* One primitive read into the cm_mesh: its vertices are the mesh's
+ * first_vertex .. first_vertex + vertices - 1 (its POSITION elements in
+ * order), its triangles first_triangle .. first_triangle + triangles - 1.
+ * With all_primitives the parts follow mesh and primitive order, each in
+ * the world space of its mesh's first instancing node (a mesh instanced by
+ * several nodes is read, and mapped, once: its instances share the UVs),
+ * welded within the part only (so no chart crosses two primitives).
+ * Primitives that are not triangles, and triangle primitives without
+ * triangles, are not parts and are written back untouched. */
+typedef struct cm_gltf_part {
+    int mesh, primitive;
+    int material;                       /* the primitive's material, -1 for none */
+    int32_t first_vertex, vertices;
+    int32_t first_triangle, triangles;
+} cm_gltf_part;
+
 /* Supplies the bytes of an external buffer: one whose uri is not a data:
  * URI (a .gltf exported "separate", with a .bin beside it; or a GLB
  * buffer other than the BIN chunk). Called once per such buffer, in buffer
@@ -79,6 +95,10 @@ typedef int (*cm_gltf_resolve_fn)(void *user, const char *uri, const void **data
 
 typedef struct cm_gltf_options {
     int keep_seams;       /* 0: weld equal positions (default); nonzero: keep apart */
+    int all_primitives;   /* nonzero, without has_primitive: every triangle primitive of every
+                             mesh in one cm_mesh (see cm_gltf_parts), for one atlas of the
+                             whole document; a document with one triangle primitive reads as
+                             without it */
     int has_primitive;    /* 0: the only triangle primitive (error listing them if several) */
     int mesh_index;       /* with has_primitive: glTF mesh index */
     int primitive_index;  /* with has_primitive: primitive index within that mesh */
@@ -130,6 +150,19 @@ cm_status cm_gltf_read(const void *buf, size_t len, const cm_gltf_options *opts,
 cm_status cm_gltf_write(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *result,
                         int binary, char **buf, size_t *len, cm_error *err);
 
+/* What a write did to tangents (cm_gltf_write_options.report). */
+typedef struct cm_gltf_write_report {
+    int32_t tangents_recomputed;      /* primitives whose TANGENT was recomputed by MikkTSpace
+                                         from POSITION, NORMAL and the new UVs: their normal
+                                         map samples the set the UVs were written to */
+    int32_t tangents_kept;            /* primitives whose TANGENT was kept: their normal map
+                                         samples another set (by default it moves with the old
+                                         TEXCOORD_0), they have none, or no NORMAL */
+    int64_t tangent_vertices_inexact; /* vertices whose corners would want different
+                                         tangents (a mirrored UV seam inside one vertex): the
+                                         first corner's is written */
+} cm_gltf_write_report;
+
 /* How cm_gltf_write_ex writes; all-zero is cm_gltf_write(..., binary 0, ...):
  * .gltf JSON with every buffer a base64 data: URI and image URIs as read. */
 typedef struct cm_gltf_write_options {
@@ -148,6 +181,13 @@ typedef struct cm_gltf_write_options {
                                      '/'), so that an output written in another folder still
                                      refers to the input's textures: e.g. "../in/" for an input in
                                      in/ and an output in out/. Images are never read. */
+    int texcoord;                 /* 0: the new UVs become TEXCOORD_0, an old TEXCOORD_0 moves to
+                                     the first free set and the material is remapped to it (see
+                                     cm_gltf_write); N > 0: they become TEXCOORD_N (replacing that
+                                     set, or appended after the last: N at most the number of sets,
+                                     else CM_ERR_BAD_OPTION naming the primitive), every other set
+                                     and the material kept (a lightmap set) */
+    cm_gltf_write_report *report; /* OUT, may be NULL: what happened to tangents */
 } cm_gltf_write_options;
 
 /* cm_gltf_write with options (opts NULL: all zero). *buf / *len as for
@@ -205,6 +245,16 @@ int cm_gltf_is_binary(const cm_gltf *doc);
 
 void cm_gltf_free(cm_gltf *doc); /* accepts NULL */
 
+/* Whether cm_gltf_write_options.texcoord can be written on every primitive
+ * read: CM_OK, or CM_ERR_BAD_OPTION naming the first primitive that has
+ * fewer sets than texcoord (its TEXCOORD_<texcoord> would leave a gap). */
+cm_status cm_gltf_check_texcoord(const cm_gltf *doc, int texcoord, cm_error *err);
+/* The primitives read (one unless all_primitives found several); the
+ * array belongs to doc. NULL and *n 0 for a NULL doc. */
+const cm_gltf_part *cm_gltf_parts(const cm_gltf *doc, size_t *n);
+/* Primitives that are not triangles or have none (written back untouched),
+ * and meshes referenced by two or more nodes (mapped once). */
+void cm_gltf_scene_counts(const cm_gltf *doc, int32_t *untouched_primitives, int32_t *instanced_meshes);
 #ifdef __cplusplus
 }
 #endif

@@ -74,6 +74,7 @@ extern "C" {
 #include "circlemap_error.h"
 #include "mesh.h"
 #include "result.h"
+#include "tangents.h"
 }
 
 namespace {
@@ -111,6 +112,11 @@ struct cm_gltf {
      * (a welded index would lose the seams' normals and UVs). */
     std::vector<int32_t> orig_tri;
     std::vector<int32_t> rep; /* nv weld representatives, or empty */
+    /* The primitives read: one, or with cm_gltf_options.all_primitives every
+     * triangle primitive (mesh_index, prim_index are then -1 when there are
+     * several). orig_tri holds each part's corners in its own numbering. */
+    std::vector<cm_gltf_part> parts;
+    int32_t untouched_primitives = 0, instanced_meshes = 0;
 };
 
 namespace {
@@ -1343,6 +1349,140 @@ cm_status primitive_triangles(const tinygltf::Model &m, const tinygltf::Primitiv
     return CM_OK;
 }
 
+/* The local positions (x, y, z triples) through the world matrix into out
+ * (as many doubles); the first vertex whose result is not finite, or -1. */
+int64_t to_world(const std::vector<double> &local, const Mat4 &world, double *out)
+{
+    const double *M = world.m;
+    for (size_t v = 0; v < local.size() / 3; v++) {
+        const double x = local[3 * v], y = local[3 * v + 1], z = local[3 * v + 2];
+        for (int r = 0; r < 3; r++) {
+            const double w = M[r] * x + M[4 + r] * y + M[8 + r] * z + M[12 + r];
+            if (!std::isfinite(w)) return (int64_t)v;
+            out[3 * v + (size_t)r] = w;
+        }
+    }
+    return -1;
+}
+
+struct MeshFree { void operator()(cm_mesh *x) const { cm_mesh_free(x); } };
+
+/* Meshes referenced by two or more nodes, and non-triangle primitives. */
+void scene_counts(const tinygltf::Model &m, cm_gltf *doc)
+{
+    std::vector<int> uses(m.meshes.size(), 0);
+    for (const tinygltf::Node &n : m.nodes)
+        if (n.mesh >= 0 && (size_t)n.mesh < m.meshes.size()) uses[(size_t)n.mesh]++;
+    doc->instanced_meshes = 0;
+    for (int u : uses) doc->instanced_meshes += u >= 2;
+    doc->untouched_primitives = 0;
+    for (const tinygltf::Mesh &me : m.meshes)
+        for (const tinygltf::Primitive &p : me.primitives) doc->untouched_primitives += !is_triangle_mode(p.mode);
+}
+
+/* Every triangle primitive of every mesh as one cm_mesh: the parts follow
+ * mesh and primitive order, each with its own vertices (welded within the
+ * part only, so no chart crosses from one primitive to another) in the world
+ * space of its mesh's first instance. A triangle primitive without
+ * triangles is left as it is (counted as untouched). */
+cm_status read_scene(std::unique_ptr<cm_gltf> &doc, const cm_gltf_options *opts, cm_gltf **out_doc,
+                     cm_mesh **out_mesh, cm_error *err)
+{
+    const tinygltf::Model &m = doc->model;
+    const bool do_weld = !(opts && opts->keep_seams);
+    std::vector<double> pos;
+    std::vector<int32_t> tri, weld_rep;
+    int64_t input_faces = 0, welded = 0;
+    for (size_t mi = 0; mi < m.meshes.size(); mi++) {
+        Mat4 world = identity();
+        bool have_world = false;
+        for (size_t pi = 0; pi < m.meshes[mi].primitives.size(); pi++) {
+            const tinygltf::Primitive &p = m.meshes[mi].primitives[pi];
+            if (!is_triangle_mode(p.mode)) continue;
+            auto pos_it = p.attributes.find("POSITION");
+            if (pos_it == p.attributes.end())
+                return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)pi,
+                               "mesh %zu primitive %zu has no POSITION attribute", mi, pi);
+            std::vector<double> local;
+            cm_status st = read_vec3(m, pos_it->second, "POSITION", &local, err);
+            if (st) return st;
+            const size_t nv = local.size() / 3;
+            for (size_t v = 0; v < nv; v++)
+                if (!std::isfinite(local[3 * v]) || !std::isfinite(local[3 * v + 1]) ||
+                    !std::isfinite(local[3 * v + 2]))
+                    return cm_fail(err, CM_ERR_NONFINITE, 0, (int64_t)v,
+                                   "mesh %zu primitive %zu: vertex %zu has a non-finite position", mi, pi, v);
+            std::vector<int32_t> local_tri;
+            int64_t faces = 0;
+            st = primitive_triangles(m, p, nv, &local_tri, &faces, err);
+            if (st) return st;
+            const size_t nf = local_tri.size() / 3;
+            if (nv == 0 || nf == 0) { doc->untouched_primitives++; continue; }
+            if (pos.size() / 3 + nv > (size_t)INT32_MAX || tri.size() / 3 + nf > (size_t)INT32_MAX)
+                return cm_fail(err, CM_ERR_UNSUPPORTED, 0, (int64_t)pi,
+                               "mesh %zu primitive %zu: the scene exceeds 2^31 vertices or triangles", mi, pi);
+            if (!have_world) {
+                int node;
+                st = mesh_world(m, (int)mi, &world, &node, err);
+                if (st) return st;
+                have_world = true;
+            }
+            cm_gltf_part part;
+            part.mesh = (int)mi;
+            part.primitive = (int)pi;
+            part.material = p.material;
+            part.first_vertex = (int32_t)(pos.size() / 3);
+            part.vertices = (int32_t)nv;
+            part.first_triangle = (int32_t)(tri.size() / 3);
+            part.triangles = (int32_t)nf;
+            const size_t at = pos.size();
+            pos.resize(at + 3 * nv);
+            const int64_t bad = to_world(local, world, pos.data() + at);
+            if (bad >= 0)
+                return cm_fail(err, CM_ERR_NONFINITE, 0, bad,
+                               "mesh %zu primitive %zu: vertex %lld is not finite after its node's transform", mi,
+                               pi, (long long)bad);
+            std::vector<int32_t> rep;
+            if (do_weld) welded += weld(local, &rep);
+            for (size_t v = 0; v < nv; v++)
+                weld_rep.push_back(part.first_vertex + (do_weld ? rep[v] : (int32_t)v));
+            for (size_t i = 0; i < 3 * nf; i++) {
+                doc->orig_tri.push_back(local_tri[i]);
+                tri.push_back(part.first_vertex + (do_weld ? rep[(size_t)local_tri[i]] : local_tri[i]));
+            }
+            input_faces += faces;
+            doc->parts.push_back(part);
+        }
+    }
+    if (doc->parts.empty())
+        return cm_fail(err, CM_ERR_EMPTY, 0, -1, "no triangle primitive with triangles in the document's %zu meshes",
+                       m.meshes.size());
+    std::unique_ptr<cm_mesh, MeshFree> mesh(cm_mesh_alloc());
+    if (!mesh) throw std::bad_alloc();
+    const size_t nv = pos.size() / 3, nf = tri.size() / 3;
+    mesh->nv = (int32_t)nv;
+    mesh->nf = (int32_t)nf;
+    mesh->input_faces = input_faces;
+    mesh->pos = static_cast<double *>(std::malloc(3 * nv * sizeof(double)));
+    mesh->tri = static_cast<int32_t *>(std::malloc(3 * nf * sizeof(int32_t)));
+    if (!mesh->pos || !mesh->tri) throw std::bad_alloc();
+    std::memcpy(mesh->pos, pos.data(), 3 * nv * sizeof(double));
+    std::memcpy(mesh->tri, tri.data(), 3 * nf * sizeof(int32_t));
+    if (do_weld) {
+        mesh->welded_vertices = welded;
+        mesh->weld_rep = static_cast<int32_t *>(std::malloc(nv * sizeof(int32_t)));
+        if (!mesh->weld_rep) throw std::bad_alloc();
+        std::memcpy(mesh->weld_rep, weld_rep.data(), nv * sizeof(int32_t));
+    }
+    doc->mesh_index = doc->parts.size() == 1 ? doc->parts[0].mesh : -1;
+    doc->prim_index = doc->parts.size() == 1 ? doc->parts[0].primitive : -1;
+    doc->nv = (int32_t)nv;
+    doc->nf = (int32_t)nf;
+    *out_doc = doc.release();
+    *out_mesh = mesh.release();
+    return CM_OK;
+}
+
 cm_status read_impl(const void *buf, size_t len, const cm_gltf_options *opts, cm_gltf **out_doc,
                     cm_mesh **out_mesh, cm_error *err)
 {
@@ -1353,6 +1493,15 @@ cm_status read_impl(const void *buf, size_t len, const cm_gltf_options *opts, cm
     cm_status st = load_model(static_cast<const uint8_t *>(buf), len, opts, doc.get(), err);
     if (st) return st;
     const tinygltf::Model &m = doc->model;
+    scene_counts(m, doc.get());
+
+    if (opts && opts->all_primitives && !opts->has_primitive) {
+        int triangle_prims = 0;
+        for (const tinygltf::Mesh &me : m.meshes)
+            for (const tinygltf::Primitive &p : me.primitives) triangle_prims += is_triangle_mode(p.mode);
+        /* One triangle primitive reads as it always did (same bytes out). */
+        if (triangle_prims > 1) return read_scene(doc, opts, out_doc, out_mesh, err);
+    }
 
     int mi = -1, pi = -1;
     st = choose_primitive(m, opts, &mi, &pi, err);
@@ -1385,7 +1534,6 @@ cm_status read_impl(const void *buf, size_t len, const cm_gltf_options *opts, cm
     st = mesh_world(m, mi, &world, &node, err);
     if (st) return st;
 
-    struct MeshFree { void operator()(cm_mesh *x) const { cm_mesh_free(x); } };
     std::unique_ptr<cm_mesh, MeshFree> mesh(cm_mesh_alloc());
     if (!mesh) throw std::bad_alloc();
     mesh->nv = (int32_t)nv;
@@ -1394,17 +1542,10 @@ cm_status read_impl(const void *buf, size_t len, const cm_gltf_options *opts, cm
     mesh->pos = static_cast<double *>(std::malloc(3 * nv * sizeof(double)));
     mesh->tri = static_cast<int32_t *>(std::malloc(3 * nf * sizeof(int32_t)));
     if (!mesh->pos || !mesh->tri) throw std::bad_alloc();
-    const double *M = world.m;
-    for (size_t v = 0; v < nv; v++) {
-        const double x = local[3 * v], y = local[3 * v + 1], z = local[3 * v + 2];
-        for (int r = 0; r < 3; r++) {
-            double w = M[r] * x + M[4 + r] * y + M[8 + r] * z + M[12 + r];
-            if (!std::isfinite(w))
-                return cm_fail(err, CM_ERR_NONFINITE, 0, (int64_t)v,
-                               "vertex %zu is not finite after node %d's transform", v, node);
-            mesh->pos[3 * v + (size_t)r] = w;
-        }
-    }
+    const int64_t bad = to_world(local, world, mesh->pos);
+    if (bad >= 0)
+        return cm_fail(err, CM_ERR_NONFINITE, 0, bad, "vertex %lld is not finite after node %d's transform",
+                       (long long)bad, node);
     const bool do_weld = !(opts && opts->keep_seams);
     if (do_weld) {
         mesh->welded_vertices = weld(local, &doc->rep);
@@ -1419,6 +1560,15 @@ cm_status read_impl(const void *buf, size_t len, const cm_gltf_options *opts, cm
     doc->prim_index = pi;
     doc->nv = (int32_t)nv;
     doc->nf = (int32_t)nf;
+    cm_gltf_part part;
+    part.mesh = mi;
+    part.primitive = pi;
+    part.material = p.material;
+    part.first_vertex = 0;
+    part.vertices = (int32_t)nv;
+    part.first_triangle = 0;
+    part.triangles = (int32_t)nf;
+    doc->parts.push_back(part);
     *out_doc = doc.release();
     *out_mesh = mesh.release();
     return CM_OK;
@@ -1657,16 +1807,75 @@ void packed_bounds(const Packed &pk, std::vector<double> *mn, std::vector<double
  * the new TEXCOORD_0 (uv: 2 floats per vertex of the primitive), Draco
  * dropped, image URIs, buffers merged, serialized and repaired. m is the
  * caller's copy of doc->model. */
-cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector<float> &uv,
-                       const cm_gltf_write_options *wo, char **buf, size_t *len, uint8_t **bin, size_t *bin_len,
-                       cm_error *err)
+/* Remapped copies of materials: (material, texcoord set moved to) -> the copy. */
+typedef std::map<std::pair<int, int>, int> MaterialCopies;
+
+/* The set a material's normal map samples: its texCoord, or the override
+ * of its KHR_texture_transform; -1 without a normal map. */
+int normal_map_set(const tinygltf::Material &mat)
 {
-    const int binary = wo && wo->binary;
-    const char *ext_uri = !binary && wo && wo->buffer_uri ? wo->buffer_uri : nullptr;
-    const char *image_prefix = wo && wo->image_uri_prefix && wo->image_uri_prefix[0] ? wo->image_uri_prefix : nullptr;
-    Appender app{m};
+    if (mat.normalTexture.index < 0) return -1;
+    auto it = mat.normalTexture.extensions.find("KHR_texture_transform");
+    if (it != mat.normalTexture.extensions.end() && it->second.IsObject() && it->second.Has("texCoord") &&
+        it->second.Get("texCoord").IsInt())
+        return it->second.Get("texCoord").Get<int>();
+    return mat.normalTexture.texCoord;
+}
+
+/* A primitive's TANGENT recomputed by MikkTSpace (tangents.h) from its
+ * POSITION, NORMAL and the new UVs, when its normal map samples the set the
+ * UVs were written to: the old tangents were made for the old coordinates.
+ * A normal map that keeps its set (the default moves it with the old
+ * TEXCOORD_0), no normal map, or no NORMAL (tangents need one): kept. Morph
+ * targets' TANGENT displacements belong to the old frame and are dropped
+ * with it. */
+cm_status refresh_tangents(tinygltf::Model &m, tinygltf::Primitive &p, int written, const std::vector<float> &uv,
+                           Appender &app, cm_gltf_write_report *rep, cm_error *err)
+{
+    auto ta = p.attributes.find("TANGENT");
+    if (ta == p.attributes.end()) return CM_OK;
+    const bool stale = p.material >= 0 && (size_t)p.material < m.materials.size() &&
+                       normal_map_set(m.materials[(size_t)p.material]) == written;
+    auto na = p.attributes.find("NORMAL");
+    if (!stale || na == p.attributes.end()) {
+        rep->tangents_kept++;
+        return CM_OK;
+    }
+    std::vector<double> pos, nrm;
+    cm_status st = read_vec3(m, p.attributes["POSITION"], "POSITION", &pos, err);
+    if (!st) st = read_vec3(m, na->second, "NORMAL", &nrm, err);
+    if (st) return st;
+    const size_t nv = pos.size() / 3;
+    if (nrm.size() != pos.size() || uv.size() != 2 * nv)
+        return cm_fail(err, CM_ERR_PARSE, 0, na->second, "NORMAL has %zu elements, POSITION %zu", nrm.size() / 3, nv);
+    std::vector<int32_t> tri;
+    int64_t faces = 0;
+    st = primitive_triangles(m, p, nv, &tri, &faces, err);
+    if (st) return st;
+    std::vector<float> fp(pos.begin(), pos.end()), fn(nrm.begin(), nrm.end()), tan(4 * nv);
+    std::vector<uint32_t> idx(tri.begin(), tri.end());
+    cm_tangent_stats ts;
+    st = cm_tangents_mikktspace(fp.data(), fn.data(), uv.data(), (int32_t)nv, idx.data(), (int64_t)idx.size(),
+                                CM_TANGENT_SIGN_GLTF, tan.data(), &ts, err);
+    if (st) return st;
+    ta->second = app.floats(tan, 4, TINYGLTF_TYPE_VEC4);
+    for (auto &t : p.targets) t.erase("TANGENT");
+    rep->tangents_recomputed++;
+    rep->tangent_vertices_inexact += ts.n_split_vertices;
+    return CM_OK;
+}
+
+/* The new UVs as TEXCOORD_0 of mesh mi's primitive pi, the old set moved
+ * up and its material remapped (a copy when other primitives share it: one
+ * copy per material and set, which all primitives of a scene that move the
+ * same set share); or, texcoord > 0, as TEXCOORD_<texcoord>, replacing
+ * that set or appending it, the other sets and the material untouched.
+ * POSITION bounds filled in, Draco dropped. */
+cm_status set_primitive_uv(tinygltf::Model &m, int mi, int pi, const std::vector<float> &uv, int texcoord,
+                           Appender &app, MaterialCopies *copies, cm_gltf_write_report *rep, cm_error *err)
+{
     cm_status st = CM_OK;
-    tinygltf::Primitive &p = m.meshes[(size_t)doc->mesh_index].primitives[(size_t)doc->prim_index];
+    tinygltf::Primitive &p = m.meshes[(size_t)mi].primitives[(size_t)pi];
 
     /* POSITION must have min/max (glTF 2.0 3.7.2.1); fill them in when the
      * input left them out. */
@@ -1681,6 +1890,21 @@ cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector
         }
     }
 
+    if (texcoord > 0) {
+        /* glTF numbers the sets from 0 without gaps (3.7.2.1): set N may
+         * replace one that exists or follow the last. A morph target's
+         * displacement of the replaced set no longer applies. */
+        int sets = 0;
+        while (p.attributes.count("TEXCOORD_" + std::to_string(sets))) sets++;
+        if (texcoord > sets)
+            return cm_fail(err, CM_ERR_BAD_OPTION, 0, pi,
+                           "texcoord %d: mesh %d primitive %d has %d TEXCOORD set%s, so TEXCOORD_%d would leave a "
+                           "gap (glTF numbers the sets from 0 without gaps; at most %d here)", texcoord, mi, pi,
+                           sets, sets == 1 ? "" : "s", texcoord, sets);
+        const std::string name = "TEXCOORD_" + std::to_string(texcoord);
+        for (auto &t : p.targets) t.erase(name);
+        p.attributes[name] = app.floats(uv, 2, TINYGLTF_TYPE_VEC2);
+    } else {
     /* An old TEXCOORD_0 moves to the first free TEXCOORD_n (n >= 1, so the
      * sets stay numbered without gaps), and the primitive's material is
      * remapped to read set n where it read set 0 -- on a copy of the
@@ -1697,20 +1921,30 @@ cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector
             if (it != t.end()) { t[moved] = it->second; t.erase("TEXCOORD_0"); }
         }
         if (p.material >= 0 && (size_t)p.material < m.materials.size()) {
-            bool shared = false;
-            for (size_t mi = 0; mi < m.meshes.size() && !shared; mi++)
-                for (size_t pi = 0; pi < m.meshes[mi].primitives.size(); pi++)
-                    if (m.meshes[mi].primitives[pi].material == p.material &&
-                        !((int)mi == doc->mesh_index && (int)pi == doc->prim_index)) { shared = true; break; }
-            if (shared) {
-                m.materials.push_back(m.materials[(size_t)p.material]);
-                p.material = (int)m.materials.size() - 1;
+            auto done = copies->find({p.material, n});
+            if (done != copies->end()) {
+                p.material = done->second;
+            } else {
+                bool shared = false;
+                for (size_t mj = 0; mj < m.meshes.size() && !shared; mj++)
+                    for (size_t pj = 0; pj < m.meshes[mj].primitives.size(); pj++)
+                        if (m.meshes[mj].primitives[pj].material == p.material &&
+                            !((int)mj == mi && (int)pj == pi)) { shared = true; break; }
+                const int from = p.material;
+                if (shared) {
+                    m.materials.push_back(m.materials[(size_t)p.material]);
+                    p.material = (int)m.materials.size() - 1;
+                }
+                remap_material(m.materials[(size_t)p.material], n);
+                (*copies)[{from, n}] = p.material;
             }
-            remap_material(m.materials[(size_t)p.material], n);
         }
     }
 
     p.attributes["TEXCOORD_0"] = app.floats(uv, 2, TINYGLTF_TYPE_VEC2);
+    }
+    st = refresh_tangents(m, p, texcoord > 0 ? texcoord : 0, uv, app, rep, err);
+    if (st) return st;
 
     /* A Draco-capable loader would decode the compressed copy, which has no
      * TEXCOORD_0: drop the extension from this primitive (its uncompressed
@@ -1726,6 +1960,19 @@ cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector
                                                std::string("KHR_draco_mesh_compression")),
                                    m.extensionsUsed.end());
     }
+    return st;
+}
+
+/* The document's images, buffers and bytes: prefixes on relative image
+ * URIs, data: images into a GLB's BIN chunk, buffers merged, serialized. */
+cm_status serialize(tinygltf::Model &m, const cm_gltf_write_options *wo, char **buf, size_t *len, uint8_t **bin,
+                    size_t *bin_len, cm_error *err)
+{
+    const int binary = wo && wo->binary;
+    const char *ext_uri = !binary && wo && wo->buffer_uri ? wo->buffer_uri : nullptr;
+    const char *image_prefix = wo && wo->image_uri_prefix && wo->image_uri_prefix[0] ? wo->image_uri_prefix : nullptr;
+    Appender app{m};
+    cm_status st = CM_OK;
 
     /* Relative image URIs get the caller's prefix (an output in another
      * folder than the input), so that the textures still resolve; data:
@@ -1820,11 +2067,30 @@ cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector
     return CM_OK;
 }
 
+/* One primitive's UVs (the document's chosen one), then the bytes. */
+cm_status finish_write(const cm_gltf *doc, tinygltf::Model &m, const std::vector<float> &uv,
+                       const cm_gltf_write_options *wo, char **buf, size_t *len, uint8_t **bin, size_t *bin_len,
+                       cm_error *err)
+{
+    Appender app{m};
+    MaterialCopies copies;
+    cm_gltf_write_report rep = {};
+    cm_status st = set_primitive_uv(m, doc->mesh_index, doc->prim_index, uv, wo ? wo->texcoord : 0, app, &copies,
+                                    &rep, err);
+    if (st) return st;
+    if (wo && wo->report) *wo->report = rep;
+    return serialize(m, wo, buf, len, bin, bin_len, err);
+}
+
 cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *res, const cm_gltf_write_options *wo,
                      char **buf, size_t *len, uint8_t **bin, size_t *bin_len, cm_error *err)
 {
     if (!doc || !mesh || !res || !buf || !len)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_write: a NULL argument");
+    if (doc->parts.size() > 1)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
+                       "cm_gltf_write: the document was read as a scene of %zu primitives; write its atlas with "
+                       "cm_gltf_write_atlas", doc->parts.size());
 
     if (mesh->nv != doc->nv || mesh->nf != doc->nf)
         return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1,
@@ -1945,6 +2211,116 @@ cm_status write_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_result *r
 
 /* ---- writing an atlas: the primitive split along its seams ------------- */
 
+/* One primitive of an atlas: its vertices split where the atlas gives a
+ * glTF vertex two UV vertices ((glTF vertex, UV vertex) pairs by first use
+ * in the written corner order: 0, 2, 1 for a re-oriented triangle), every
+ * attribute and morph target gathered for them, new indices, the UVs.
+ * origin gets each new vertex's vertex in the cm_mesh's numbering. */
+cm_status write_part_atlas(const cm_gltf *doc, const cm_gltf_part &part, const double *auv,
+                           const int32_t *corner_uv, const uint8_t *reversed, int texcoord, tinygltf::Model &m,
+                           Appender &app, MaterialCopies *copies, cm_gltf_write_report *rep,
+                           std::vector<int32_t> *origin, cm_error *err)
+{
+    static const int order[2][3] = {{0, 1, 2}, {0, 2, 1}};
+    const int32_t nv = part.vertices, nf = part.triangles;
+    std::unordered_map<uint64_t, int32_t> slot;
+    slot.reserve(3 * (size_t)nf);
+    std::vector<int32_t> local;     /* per new vertex: its glTF vertex */
+    std::vector<int32_t> uv_of;     /* per new vertex: its UV vertex */
+    std::vector<uint32_t> corners(3 * (size_t)nf); /* per written corner: its new vertex */
+    for (int32_t t = 0; t < nf; t++) {
+        const int32_t T = part.first_triangle + t;
+        const int *o = order[reversed && reversed[T] ? 1 : 0];
+        for (int k = 0; k < 3; k++) {
+            const size_t c = 3 * (size_t)T + (size_t)o[k];
+            const int32_t g = doc->orig_tri[c], u = corner_uv[c];
+            const uint64_t key = (uint64_t)(uint32_t)g << 32 | (uint32_t)u;
+            auto ins = slot.emplace(key, (int32_t)local.size());
+            if (ins.second) {
+                local.push_back(g);
+                origin->push_back(part.first_vertex + g);
+                uv_of.push_back(u);
+            }
+            corners[3 * (size_t)t + (size_t)k] = (uint32_t)ins.first->second;
+        }
+    }
+    const size_t nout = local.size();
+    tinygltf::Primitive &p = m.meshes[(size_t)part.mesh].primitives[(size_t)part.primitive];
+
+    /* Each accessor the primitive or its targets use is gathered once (an
+     * accessor shared by two attributes stays shared). */
+    std::map<int, int> gathered;
+    auto gather = [&](std::map<std::string, int> &attrs, const std::string &where) -> cm_status {
+        for (auto &kv : attrs) {
+            auto done = gathered.find(kv.second);
+            if (done != gathered.end()) {
+                kv.second = done->second;
+                continue;
+            }
+            const std::string what = where + kv.first;
+            Packed src;
+            cm_status st = read_packed(m, kv.second, what.c_str(), &src, err);
+            if (st) return st;
+            if (src.count != (size_t)nv)
+                return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s (accessor %d) has %zu elements, POSITION %d",
+                               what.c_str(), kv.second, src.count, (int)nv);
+            Packed out;
+            out.count = nout;
+            out.elem = src.elem;
+            out.ctype = src.ctype;
+            out.ncomp = src.ncomp;
+            out.normalized = src.normalized;
+            out.bytes.resize(nout * src.elem);
+            for (size_t i = 0; i < nout; i++)
+                std::memcpy(out.bytes.data() + i * src.elem, src.bytes.data() + (size_t)local[i] * src.elem,
+                            src.elem);
+            const tinygltf::Accessor like = m.accessors[(size_t)kv.second];
+            const int na = app.raw(out, like);
+            /* The bounds of the vertices kept (an unreferenced vertex is
+             * dropped, so the input's may no longer be exact); POSITION's,
+             * also a morph target's, are required. */
+            packed_bounds(out, &m.accessors[(size_t)na].minValues, &m.accessors[(size_t)na].maxValues);
+            gathered[kv.second] = na;
+            kv.second = na;
+        }
+        return CM_OK;
+    };
+    cm_status st = gather(p.attributes, "");
+    if (st) return st;
+    for (size_t t = 0; t < p.targets.size(); t++) {
+        st = gather(p.targets[t], "morph target " + std::to_string(t) + " ");
+        if (st) return st;
+    }
+
+    /* Indices: uint16 while the largest index stays below 65535 (glTF
+     * reserves the type's maximum for primitive restart). */
+    const bool wide = nout > 65535;
+    const size_t isz = wide ? 4 : 2;
+    std::vector<uint8_t> ibytes(isz * corners.size());
+    for (size_t c = 0; c < corners.size(); c++) {
+        if (wide) store_u32(ibytes.data() + 4 * c, corners[c]);
+        else {
+            ibytes[2 * c] = (uint8_t)corners[c];
+            ibytes[2 * c + 1] = (uint8_t)(corners[c] >> 8);
+        }
+    }
+    tinygltf::Accessor ia;
+    ia.bufferView = app.view(ibytes, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    ia.componentType = wide ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+    ia.type = TINYGLTF_TYPE_SCALAR;
+    ia.count = corners.size();
+    m.accessors.push_back(ia);
+    p.indices = (int)m.accessors.size() - 1;
+    p.mode = TINYGLTF_MODE_TRIANGLES;
+
+    std::vector<float> uv(2 * nout);
+    for (size_t i = 0; i < nout; i++) {
+        uv[2 * i] = (float)auv[2 * (size_t)uv_of[i]];
+        uv[2 * i + 1] = (float)auv[2 * (size_t)uv_of[i] + 1];
+    }
+    return set_primitive_uv(m, part.mesh, part.primitive, uv, texcoord, app, copies, rep, err);
+}
+
 /* A multi-chart atlas gives a vertex one UV per chart side, which one glTF
  * vertex cannot hold: every (glTF vertex, UV vertex) pair the corners use
  * becomes a vertex of its own, numbered by first use as the triangles are
@@ -2005,106 +2381,18 @@ cm_status write_atlas_impl(const cm_gltf *doc, const cm_mesh *mesh, const cm_atl
                                (int)uv_vertex[u], (int)mesh->tri[c]);
         }
 
-    /* The new vertices: (glTF vertex, UV vertex) pairs by first use in the
-     * written corner order (0, 2, 1 for a re-oriented triangle). */
-    static const int order[2][3] = {{0, 1, 2}, {0, 2, 1}};
-    std::unordered_map<uint64_t, int32_t> slot;
-    slot.reserve(3 * (size_t)nf);
-    std::vector<int32_t> uv_of;     /* per new vertex: its UV vertex */
-    std::vector<uint32_t> corners(3 * (size_t)nf); /* per written corner: its new vertex */
-    origin->clear();
-    for (int32_t t = 0; t < nf; t++) {
-        const int *o = order[reversed && reversed[t] ? 1 : 0];
-        for (int k = 0; k < 3; k++) {
-            const size_t c = 3 * (size_t)t + (size_t)o[k];
-            const int32_t g = doc->orig_tri[c], u = corner_uv[c];
-            const uint64_t key = (uint64_t)(uint32_t)g << 32 | (uint32_t)u;
-            auto ins = slot.emplace(key, (int32_t)origin->size());
-            if (ins.second) {
-                origin->push_back(g);
-                uv_of.push_back(u);
-            }
-            corners[3 * (size_t)t + (size_t)k] = (uint32_t)ins.first->second;
-        }
-    }
-    const size_t nout = origin->size();
-
     tinygltf::Model m = doc->model;
     Appender app{m};
-    tinygltf::Primitive &p = m.meshes[(size_t)doc->mesh_index].primitives[(size_t)doc->prim_index];
-
-    /* Each accessor the primitive or its targets use is gathered once (an
-     * accessor shared by two attributes stays shared). */
-    std::map<int, int> gathered;
-    auto gather = [&](std::map<std::string, int> &attrs, const std::string &where) -> cm_status {
-        for (auto &kv : attrs) {
-            auto done = gathered.find(kv.second);
-            if (done != gathered.end()) {
-                kv.second = done->second;
-                continue;
-            }
-            const std::string what = where + kv.first;
-            Packed src;
-            cm_status st = read_packed(m, kv.second, what.c_str(), &src, err);
-            if (st) return st;
-            if (src.count != (size_t)nv)
-                return cm_fail(err, CM_ERR_PARSE, 0, kv.second, "%s (accessor %d) has %zu elements, POSITION %d",
-                               what.c_str(), kv.second, src.count, (int)nv);
-            Packed out;
-            out.count = nout;
-            out.elem = src.elem;
-            out.ctype = src.ctype;
-            out.ncomp = src.ncomp;
-            out.normalized = src.normalized;
-            out.bytes.resize(nout * src.elem);
-            for (size_t i = 0; i < nout; i++)
-                std::memcpy(out.bytes.data() + i * src.elem, src.bytes.data() + (size_t)(*origin)[i] * src.elem,
-                            src.elem);
-            const tinygltf::Accessor like = m.accessors[(size_t)kv.second];
-            const int na = app.raw(out, like);
-            /* The bounds of the vertices kept (an unreferenced vertex is
-             * dropped, so the input's may no longer be exact); POSITION's,
-             * also a morph target's, are required. */
-            packed_bounds(out, &m.accessors[(size_t)na].minValues, &m.accessors[(size_t)na].maxValues);
-            gathered[kv.second] = na;
-            kv.second = na;
-        }
-        return CM_OK;
-    };
-    cm_status st = gather(p.attributes, "");
-    if (st) return st;
-    for (size_t t = 0; t < p.targets.size(); t++) {
-        st = gather(p.targets[t], "morph target " + std::to_string(t) + " ");
+    MaterialCopies copies;
+    cm_gltf_write_report rep = {};
+    origin->clear();
+    for (const cm_gltf_part &part : doc->parts) {
+        cm_status st = write_part_atlas(doc, part, auv, corner_uv, reversed, wo ? wo->texcoord : 0, m, app, &copies,
+                                        &rep, origin, err);
         if (st) return st;
     }
-
-    /* Indices: uint16 while the largest index stays below 65535 (glTF
-     * reserves the type's maximum for primitive restart). */
-    const bool wide = nout > 65535;
-    const size_t isz = wide ? 4 : 2;
-    std::vector<uint8_t> ibytes(isz * corners.size());
-    for (size_t c = 0; c < corners.size(); c++) {
-        if (wide) store_u32(ibytes.data() + 4 * c, corners[c]);
-        else {
-            ibytes[2 * c] = (uint8_t)corners[c];
-            ibytes[2 * c + 1] = (uint8_t)(corners[c] >> 8);
-        }
-    }
-    tinygltf::Accessor ia;
-    ia.bufferView = app.view(ibytes, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-    ia.componentType = wide ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
-    ia.type = TINYGLTF_TYPE_SCALAR;
-    ia.count = corners.size();
-    m.accessors.push_back(ia);
-    p.indices = (int)m.accessors.size() - 1;
-    p.mode = TINYGLTF_MODE_TRIANGLES;
-
-    std::vector<float> uv(2 * nout);
-    for (size_t i = 0; i < nout; i++) {
-        uv[2 * i] = (float)auv[2 * (size_t)uv_of[i]];
-        uv[2 * i + 1] = (float)auv[2 * (size_t)uv_of[i] + 1];
-    }
-    return finish_write(doc, m, uv, wo, buf, len, bin, bin_len, err);
+    if (wo && wo->report) *wo->report = rep;
+    return serialize(m, wo, buf, len, bin, bin_len, err);
 }
 
 }  // namespace
@@ -2224,6 +2512,36 @@ cm_status cm_gltf_write_atlas(const cm_gltf *doc, const cm_mesh *mesh, const cm_
 }
 
 int cm_gltf_is_binary(const cm_gltf *doc) { return doc && doc->binary ? 1 : 0; }
+
+cm_status cm_gltf_check_texcoord(const cm_gltf *doc, int texcoord, cm_error *err)
+{
+    cm_error_clear(err);
+    if (!doc) return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "cm_gltf_check_texcoord: doc is NULL");
+    if (texcoord < 0) return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "texcoord %d is negative", texcoord);
+    for (const cm_gltf_part &part : doc->parts) {
+        const tinygltf::Primitive &p = doc->model.meshes[(size_t)part.mesh].primitives[(size_t)part.primitive];
+        int sets = 0;
+        while (p.attributes.count("TEXCOORD_" + std::to_string(sets))) sets++;
+        if (texcoord > sets)
+            return cm_fail(err, CM_ERR_BAD_OPTION, 0, part.primitive,
+                           "texcoord %d: mesh %d primitive %d has %d TEXCOORD set%s, so TEXCOORD_%d would leave a "
+                           "gap (glTF numbers the sets from 0 without gaps; at most %d here)", texcoord, part.mesh,
+                           part.primitive, sets, sets == 1 ? "" : "s", texcoord, sets);
+    }
+    return CM_OK;
+}
+
+const cm_gltf_part *cm_gltf_parts(const cm_gltf *doc, size_t *n)
+{
+    if (n) *n = doc ? doc->parts.size() : 0;
+    return doc && !doc->parts.empty() ? doc->parts.data() : nullptr;
+}
+
+void cm_gltf_scene_counts(const cm_gltf *doc, int32_t *untouched_primitives, int32_t *instanced_meshes)
+{
+    if (untouched_primitives) *untouched_primitives = doc ? doc->untouched_primitives : 0;
+    if (instanced_meshes) *instanced_meshes = doc ? doc->instanced_meshes : 0;
+}
 
 void cm_gltf_free(cm_gltf *doc) { delete doc; }
 

@@ -24,6 +24,7 @@
 #include "preview.h"
 #include "circlemap_error.h"
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -313,7 +314,7 @@ cm_status cm_svg_write(const cm_mesh *mesh, const cm_result *result,
     return cm_svg_write_layout(result, 0, buf, len, err);
 }
 
-cm_status cm_svg_write_layout(const cm_result *result, int unit_square,
+cm_status cm_svg_write_layout(const cm_result *result, int unit_squares,
                               char **buf, size_t *len, cm_error *err)
 {
     if (buf) *buf = NULL;
@@ -331,9 +332,10 @@ cm_status cm_svg_write_layout(const cm_result *result, int unit_square,
         vmin = fmin(vmin, result->uv[2 * (size_t)v + 1]); vmax = fmax(vmax, result->uv[2 * (size_t)v + 1]);
     }
     view w = {0, 0, 1, MARGIN, MARGIN};
-    if (unit_square) {
-        /* an atlas: the whole square, so that the padding shows */
-        umin = 0, umax = 1, vmin = 0, vmax = 1;
+    if (unit_squares > 0) {
+        /* an atlas: the whole squares (pages side by side in u), so that
+         * the padding shows */
+        umin = 0, umax = unit_squares, vmin = 0, vmax = 1;
     }
     if (umin <= umax) {
         double ext = fmax(umax - umin, vmax - vmin);
@@ -354,9 +356,15 @@ cm_status cm_svg_write_layout(const cm_result *result, int unit_square,
     if (result->nf < EDGE_LIMIT) faces_polygons(&b, result, &w);
     else st = faces_buckets(&b, result, &w);
     outline(&b, result, &w);
-    if (unit_square)
-        sb_str(&b, "<rect x=\"200\" y=\"200\" width=\"10000\" height=\"10000\" fill=\"none\" "
-                   "stroke=\"#000000\" stroke-width=\"4\"/>\n");
+    for (int p = 0; p < unit_squares; p++) {
+        char r[200];
+        snprintf(r, sizeof r,
+                 "<rect x=\"%lld\" y=\"%lld\" width=\"%lld\" height=\"%lld\" fill=\"none\" "
+                 "stroke=\"#000000\" stroke-width=\"4\"/>\n",
+                 llround(((p - w.umin) * w.s + w.ox) * SUB), llround(((w.vmax - 1) * w.s + w.oy) * SUB),
+                 llround(w.s * SUB), llround(w.s * SUB));
+        sb_str(&b, r);
+    }
     sb_str(&b, "</g>\n");
     legend(&b);
     caption(&b, result);

@@ -5,8 +5,9 @@
 #include "circlemap.h"
 
 /* The SVG of a UV layout (result's uv, tri, face_qc, boundary_loop and the
- * QC figures of its stats). unit_square: draw [0,1]^2 and its border (an
- * atlas) instead of the layout's bounding box. *buf is malloc'd. */
-cm_status cm_svg_write_layout(const cm_result *result, int unit_square,
+ * QC figures of its stats). unit_squares > 0: draw [0, unit_squares] x
+ * [0,1] with the border of each unit square (an atlas and its pages)
+ * instead of the layout's bounding box. *buf is malloc'd. */
+cm_status cm_svg_write_layout(const cm_result *result, int unit_squares,
                               char **buf, size_t *len, cm_error *err);
 #endif

@@ -27,3 +27,12 @@ cli_test_finish() {
     if [[ $fails -gt 0 ]]; then echo "$TEST_NAME: $fails check(s) failed"; exit 1; fi
     echo "$TEST_NAME: all checks passed"
 }
+
+# clients_ready: tests/clients installed (npm ci from the lock, once: see
+# tests/clients/setup.sh), in a subshell so that a missing node skips only
+# the part of a test that needs it (the caller decides: under CI=true that
+# part fails instead).
+clients_ready() {
+    command -v node >/dev/null && command -v npm >/dev/null || return 1
+    ( source "$ROOT/tests/clients/setup.sh"; CM_T="$TMP" clients_setup ) >/dev/null 2>&1
+}

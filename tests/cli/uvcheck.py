@@ -1,6 +1,7 @@
 """Check the UV map in an OBJ written by circlemap, independently of the C code.
 
 usage: uvcheck.py OUT.obj [--json] [--require-bounds] [--max-seam R]
+                   [--padding P [--resolution N] [--min-efficiency E]]
 
 Reads v, vt and f v/vt (or v/vt/vn) lines and reports, over the faces with
 a positive 3D area:
@@ -15,11 +16,19 @@ a positive 3D area:
   seam_ratio      3D length of the interior edges whose two faces use
                   different vt on an endpoint, over sqrt(3D area)
   charts          edge-connected groups of faces in UV (shared vt pairs)
+  mirrored        charts whose signed UV area is negative (turned over)
+  efficiency      UV area over the pages' area (page p is [p, p+1] x [0,1])
+  gap_texels      smallest distance between the outlines (vt edges of one
+                  face) of two charts, in texels of --resolution (default
+                  1024), exact up to 8 texels (larger gaps print as 8)
+  border_texels   smallest distance from a vt to its page's border, texels
 The orientation test is exact: float determinants are accepted only when
 their magnitude exceeds a bound on their rounding error, otherwise they are
 recomputed with fractions.Fraction. --require-bounds exits 1 unless flipped
 and overlaps are 0, qc_mean <= 1.05, qc_p99 <= 1.3 and area_p1 >= -2, and
-seam_ratio <= R (default 8, the charts issue's goal).
+seam_ratio <= R (default 8, the charts issue's goal); with --padding P
+also mirrored 0, every vt inside its page, gap_texels and border_texels
+>= P and efficiency >= E (default 0).
 """
 import json, math, sys
 from fractions import Fraction
@@ -253,12 +262,76 @@ def check(path):
                     tj = tuple(c[1] for c in faces[q])
                     if interiors_overlap(ti, tj, [uv[x] for x in ti], [uv[x] for x in tj]):
                         overlaps += 1
+    pack = packing(uv, faces, area3, find)
     return {
-        "faces": len(faces), "charts": charts, "flipped": flipped, "overlaps": overlaps,
+        "faces": len(faces), "charts": charts, **pack, "flipped": flipped, "overlaps": overlaps,
         "qc_mean": qc_mean, "qc_p99": wpct(qcs, 99) if qcs else 1.0,
         "area_p1": wpct(logs, 1) if logs else 0.0,
         "seam_ratio": seam / math.sqrt(tot3) if tot3 > 0 else 0.0,
     }
+
+
+def seg_dist(p, q, r, s):
+    if seg_cross(p, q, r, s):
+        return 0.0
+    def ps(x, a, b):
+        dx, dy = b[0] - a[0], b[1] - a[1]
+        l2 = dx * dx + dy * dy
+        t = 0.0 if l2 == 0 else max(0.0, min(1.0, ((x[0] - a[0]) * dx + (x[1] - a[1]) * dy) / l2))
+        return math.hypot(x[0] - a[0] - t * dx, x[1] - a[1] - t * dy)
+    return min(ps(p, r, s), ps(q, r, s), ps(r, p, q), ps(s, p, q))
+
+
+RES = [1024]
+
+
+def packing(uv, faces, area3, find):
+    res = RES[0]
+    signed = {}
+    tot = 0.0
+    for k, f in enumerate(faces):
+        t = [uv[c[1]] for c in f]
+        a2 = (t[1][0] - t[0][0]) * (t[2][1] - t[0][1]) - (t[1][1] - t[0][1]) * (t[2][0] - t[0][0])
+        signed[find(k)] = signed.get(find(k), 0.0) + 0.5 * a2
+        tot += abs(0.5 * a2)
+    mirrored = sum(1 for a in signed.values() if a < 0)
+    used = sorted({c[1] for f in faces for c in f})
+    pages = (int(math.floor(max(uv[t][0] for t in used))) + 1) if used else 1
+    inside = all(0 <= uv[t][1] <= 1 and 0 <= uv[t][0] <= pages for t in used)
+    border = min((min(uv[t][0] - math.floor(uv[t][0]), uv[t][1],
+                      1 - (uv[t][0] - math.floor(uv[t][0])), 1 - uv[t][1]) for t in used),
+                 default=0.0) * res
+    # outline segments: vt edges used by one face
+    count = {}
+    for k, f in enumerate(faces):
+        for i in range(3):
+            a, b = f[i][1], f[(i + 1) % 3][1]
+            key = (min(a, b), max(a, b))
+            if key in count:
+                count[key][0] += 1
+            else:
+                count[key] = [1, find(k)]
+    segs = [(uv[a], uv[b], c[1]) for (a, b), c in count.items() if c[0] % 2 == 1 and a != b]
+    horizon = 8.0 / res
+    grid = {}
+    for i, (p, q, ch) in enumerate(segs):
+        x0 = int(math.floor((min(p[0], q[0]) - horizon / 2) / horizon))
+        x1 = int(math.floor((max(p[0], q[0]) + horizon / 2) / horizon))
+        y0 = int(math.floor((min(p[1], q[1]) - horizon / 2) / horizon))
+        y1 = int(math.floor((max(p[1], q[1]) + horizon / 2) / horizon))
+        for gx in range(x0, x1 + 1):
+            for gy in range(y0, y1 + 1):
+                grid.setdefault((gx, gy), []).append(i)
+    gap = horizon
+    for cell in grid.values():
+        for ii in range(len(cell)):
+            for jj in range(ii + 1, len(cell)):
+                a, b = segs[cell[ii]], segs[cell[jj]]
+                if a[2] == b[2]:
+                    continue
+                gap = min(gap, seg_dist(a[0], a[1], b[0], b[1]))
+    return {"mirrored": mirrored, "pages": pages, "inside": inside,
+            "efficiency": tot / pages, "gap_texels": gap * res, "border_texels": border}
 
 
 def main():
@@ -266,6 +339,8 @@ def main():
     if not args:
         print(__doc__)
         return 2
+    if "--resolution" in args:
+        RES[0] = int(args[args.index("--resolution") + 1])
     r = check(args[0])
     if "--json" in args:
         print(json.dumps(r))
@@ -275,6 +350,11 @@ def main():
     if "--require-bounds" in args:
         ok = (r["flipped"] == 0 and r["overlaps"] == 0 and r["qc_mean"] <= 1.05 and
               r["qc_p99"] <= 1.3 and r["area_p1"] >= -2 and r["seam_ratio"] <= max_seam)
+        if "--padding" in args:
+            pad = float(args[args.index("--padding") + 1])
+            eff = float(args[args.index("--min-efficiency") + 1]) if "--min-efficiency" in args else 0.0
+            ok = ok and (r["mirrored"] == 0 and r["inside"] and r["gap_texels"] >= pad and
+                         r["border_texels"] >= pad and r["efficiency"] >= eff)
         return 0 if ok else 1
     return 0
 

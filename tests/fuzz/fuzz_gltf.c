@@ -1,6 +1,6 @@
-/* fuzz_gltf.c - libFuzzer harness for core/io/gltf.cc (cm_gltf_read and
- * cm_gltf_write). Any input must give a status, never a crash, hang or
- * leak. When a mesh is read, it is written back (GLB and .gltf, once with an
+/* fuzz_gltf.c - libFuzzer harness for core/io/gltf.cc (cm_gltf_read, also of
+ * whole scenes, and cm_gltf_write). Any input must give a status, never a
+ * crash, hang or leak; a scene read's parts must tile its mesh. When a mesh is read, it is written back (GLB and .gltf, once with an
  * ear split of its first triangle) with fake UVs, and each output must read
  * again with the expected counts: the writer's output is always valid input.
  * External buffers: the resolver hands out the input itself for every URI
@@ -88,7 +88,7 @@ static void write_back(const cm_gltf *doc, const cm_mesh *m, const cm_gltf_optio
     }
     /* .gltf with the buffer apart: the JSON names "b%20c.bin", the bytes come
      * back in bin and are what the re-read's resolver supplies. */
-    cm_gltf_write_options wo = {0, "b%20c.bin", "../p/"};
+    cm_gltf_write_options wo = {.buffer_uri = "b%20c.bin", .image_uri_prefix = "../p/"};
     char *out = NULL;
     size_t len = 0;
     uint8_t *bin = NULL;
@@ -143,6 +143,35 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             write_back(doc, m, &opts, 0);
             write_back(doc, m, &opts, 1);
         }
+    }
+    cm_gltf_free(doc);
+    cm_mesh_free(m);
+
+    /* The whole scene: the parts tile the mesh's vertices and triangles in
+     * order, and every triangle stays inside its part. */
+    cm_gltf_options all;
+    memset(&all, 0, sizeof all);
+    all.all_primitives = 1;
+    all.resolve = resolve_any;
+    all.resolve_user = &self;
+    doc = NULL;
+    m = NULL;
+    st = cm_gltf_read(data, size, &all, &doc, &m, &err);
+    check((st == CM_OK) == (doc != NULL && m != NULL));
+    if (st == CM_OK) {
+        size_t np = 0;
+        const cm_gltf_part *parts = cm_gltf_parts(doc, &np);
+        check(np >= 1 && parts != NULL);
+        int32_t v0 = 0, f0 = 0;
+        for (size_t i = 0; i < np; i++) {
+            check(parts[i].first_vertex == v0 && parts[i].first_triangle == f0);
+            check(parts[i].vertices > 0 && parts[i].triangles > 0);
+            for (int64_t c = 3 * (int64_t)f0; c < 3 * (int64_t)(f0 + parts[i].triangles); c++)
+                check(m->tri[c] >= v0 && m->tri[c] < v0 + parts[i].vertices);
+            v0 += parts[i].vertices;
+            f0 += parts[i].triangles;
+        }
+        check(v0 == m->nv && f0 == m->nf);
     }
     cm_gltf_free(doc);
     cm_mesh_free(m);

@@ -388,8 +388,21 @@ static void test_charts(void)
     CHECK(s && s->atlas.max_qc_mean == 1 && s->atlas.max_qc_p99 == 1 && s->atlas.min_area_log2 == -1e9 &&
           s->atlas.resolution == 16 && s->atlas.padding == 1e6);
     cm_spec_free(s);
-    s = parse("{\"atlas\":{\"resolution\":65536.0,\"padding\":1e-9}}", &err);
-    CHECK(s && s->atlas.resolution == 65536 && s->atlas.padding == 1e-9);
+    s = parse("{\"atlas\":{\"resolution\":8192.0,\"padding\":1e-9}}", &err);
+    CHECK(s && s->atlas.resolution == 8192 && s->atlas.padding == 1e-9);
+    cm_spec_free(s);
+    s = parse("{\"atlas\":{\"rotation\":\"quarter\",\"texel_density\":250.5,\"max_pages\":3}}", &err);
+    CHECK(s && s->atlas.rotation == CM_ATLAS_ROTATE_QUARTER && s->atlas.texel_density == 250.5 &&
+          s->atlas.max_pages == 3);
+    if (s) {
+        char *c = cm_spec_canonical_text(s);
+        CHECK(c && strstr(c, "\"max_pages\":3") && strstr(c, "\"rotation\":\"quarter\"") &&
+              strstr(c, "\"texel_density\":250.5"));
+        free(c);
+    }
+    cm_spec_free(s);
+    s = parse("{\"atlas\":{\"rotation\":\"none\"}}", &err);
+    CHECK(s && s->atlas.rotation == CM_ATLAS_ROTATE_NONE);
     cm_spec_free(s);
 
     /* defaults spelt out mean the same as nothing; each choice differs */
@@ -447,13 +460,13 @@ static void test_charts(void)
                  "$.chart_bounds.qc_max: unknown field (expected qc_mean, qc_p99, area_log2_p1)");
     EXPECT_ERROR("{\"atlas\": true}", CM_ERR_BAD_OPTION, "$.atlas: expected an object");
     EXPECT_ERROR("{\"atlas\": {\"resolution\": 15}}", CM_ERR_BAD_OPTION,
-                 "$.atlas.resolution: expected an integer in 16..65536, got 15");
-    EXPECT_ERROR("{\"atlas\": {\"resolution\": 65537}}", CM_ERR_BAD_OPTION,
-                 "$.atlas.resolution: expected an integer in 16..65536, got 65537");
+                 "$.atlas.resolution: expected an integer in 16..8192, got 15");
+    EXPECT_ERROR("{\"atlas\": {\"resolution\": 8193}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.resolution: expected an integer in 16..8192, got 8193");
     EXPECT_ERROR("{\"atlas\": {\"resolution\": -1024}}", CM_ERR_BAD_OPTION,
-                 "$.atlas.resolution: expected an integer in 16..65536, got -1024");
+                 "$.atlas.resolution: expected an integer in 16..8192, got -1024");
     EXPECT_ERROR("{\"atlas\": {\"resolution\": 9223372036854775807}}", CM_ERR_BAD_OPTION,
-                 "$.atlas.resolution: expected an integer in 16..65536");
+                 "$.atlas.resolution: expected an integer in 16..8192");
     EXPECT_ERROR("{\"atlas\": {\"resolution\": 1024.5}}", CM_ERR_BAD_OPTION,
                  "$.atlas.resolution: expected an integer, got 1024.5");
     EXPECT_ERROR("{\"atlas\": {\"resolution\": \"1024\"}}", CM_ERR_BAD_OPTION,
@@ -464,7 +477,18 @@ static void test_charts(void)
                  "$.atlas.padding: padding 1000000.5 is not in (0, 1e6]");
     EXPECT_ERROR("{\"atlas\": {\"padding\": null}}", CM_ERR_BAD_OPTION, "$.atlas.padding: expected a number, got null");
     EXPECT_ERROR("{\"atlas\": {\"size\": 3}}", CM_ERR_BAD_OPTION,
-                 "$.atlas.size: unknown field (expected resolution, padding)");
+                 "$.atlas.size: unknown field (expected resolution, padding, rotation, texel_density, "
+                 "max_pages)");
+    EXPECT_ERROR("{\"atlas\": {\"rotation\": \"any\"}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.rotation: unknown rotation (expected free, quarter or none)");
+    EXPECT_ERROR("{\"atlas\": {\"rotation\": 90}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.rotation: expected \"free\", \"quarter\" or \"none\", got an integer");
+    EXPECT_ERROR("{\"atlas\": {\"texel_density\": 0}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.texel_density: texel_density 0 is not a positive number");
+    EXPECT_ERROR("{\"atlas\": {\"max_pages\": 0, \"texel_density\": 5}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.max_pages: expected an integer in 1..1024, got 0");
+    EXPECT_ERROR("{\"atlas\": {\"max_pages\": 2}}", CM_ERR_BAD_OPTION,
+                 "$.atlas.max_pages: max_pages 2 needs texel_density");
     EXPECT_ERROR("{\"atlas\": {\"padding\": 2, \"padding\": 3}}", CM_ERR_PARSE, "$.atlas.padding: malformed JSON");
     EXPECT_ERROR("{\"resolution\": 1024}", CM_ERR_BAD_OPTION, "$.resolution: unknown field");
     EXPECT_ERROR("{\"max_qc\": 1.3}", CM_ERR_BAD_OPTION, "$.max_qc: unknown field");

@@ -232,7 +232,8 @@ int main(void)
     for (int k = 0; k < 3 * bt.nf; k++)
         if (bt.tri[k] == other) bt.tri[k] = corner;
     a = check_atlas("bowtie", &bt, 0, 2);
-    if (a) CHECK_EQ_INT(cm_atlas_statistics(a)->charts, 2);
+    /* two pieces; each may be halved again for packing (pack_split.h) */
+    if (a) CHECK(cm_atlas_statistics(a)->charts >= 2 && cm_atlas_statistics(a)->pieces == 2);
     if (a) {
         CHECK_EQ_INT(cm_atlas_statistics(a)->nonmanifold_vertices, 1);
         CHECK_EQ_INT(cm_atlas_statistics(a)->unreferenced_vertices, 1);

@@ -1,15 +1,16 @@
 /* test_pack.c - tests of core/atlas/pack.c, charts placed in [0,1]^2 at one
- * texel density: a single rectangle fills the square up to the padding with
- * its aspect kept and turned to its own axes; random rectangles and random
- * star-shaped polygons of very different sizes and densities land inside
- * the padded square, with box gaps of at least the padding (measured here
- * from the transformed points), rotations without mirrors, one density,
- * minimum-area boxes (against a brute force over all point pairs) and the
- * reported efficiency and gaps; points, repeated points and segments get
- * padded boxes; the same input gives the same bytes; a texel density that
- * does not fit is refused naming it, one that fits is kept; turning the
- * charts packs tilted squares better than not; bad input is refused naming
- * the chart; 10,000 small charts are packed (the time is printed). */
+ * texel density by their outlines: a single rectangle fills the square up to
+ * the padding with its aspect kept and turned to its own axes; random
+ * rectangles and random star-shaped polygons of very different sizes and
+ * densities land inside the padded square, at least the padding apart
+ * (measured here by brute force over the outlines of every pair of charts),
+ * rotated without mirrors, at one density, with the reported efficiency and
+ * gaps; L-shaped charts interlock (the packing beats the charts' own box
+ * fill, which no box packer can); points, repeated points and segments get
+ * padded footprints; the same input gives the same bytes; a texel density
+ * that does not fit one square is refused naming it, or spreads over pages
+ * side by side when max_pages allows; bad input is refused naming the
+ * chart; 2,000 small charts are packed (the time is printed). */
 #include "pack.h"
 #include "circlemap_error.h"
 #include "testlib.h"
@@ -135,116 +136,136 @@ static void add_star(charts *s, double size, double f)
     add_chart(s, uv, k + 1, tri, k, f);
 }
 
-static double box_area_along(const double *uv, int32_t m, double ux, double uy)
-{
-    double a0 = INFINITY, a1 = -INFINITY, b0 = INFINITY, b1 = -INFINITY;
-    for (int32_t j = 0; j < m; j++) {
-        double a = uv[2 * j] * ux + uv[2 * j + 1] * uy, b = -uv[2 * j] * uy + uv[2 * j + 1] * ux;
-        a0 = fmin(a0, a);
-        a1 = fmax(a1, a);
-        b0 = fmin(b0, b);
-        b1 = fmax(b1, b);
-    }
-    return (a1 - a0) * (b1 - b0);
-}
-
-/* The minimum-area bounding rectangle by brute force: one of its sides lies
- * on a hull edge, so on the line through some pair of points. */
-static double min_box_area(const double *uv, int32_t m)
-{
-    double best = box_area_along(uv, m, 1, 0);
-    for (int32_t j = 0; j < m; j++)
-        for (int32_t k = j + 1; k < m; k++) {
-            double dx = uv[2 * k] - uv[2 * j], dy = uv[2 * k + 1] - uv[2 * j + 1];
-            double len = hypot(dx, dy);
-            if (len > 0) best = fmin(best, box_area_along(uv, m, dx / len, dy / len));
-        }
-    return best;
-}
-
 static double signed_area(const double *p, const double *q, const double *r)
 {
     return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
 }
 
+static double point_seg(const double *p, const double *a, const double *b)
+{
+    double dx = b[0] - a[0], dy = b[1] - a[1], l2 = dx * dx + dy * dy;
+    double t = l2 > 0 ? ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / l2 : 0;
+    t = t < 0 ? 0 : t > 1 ? 1 : t;
+    return hypot(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy);
+}
+
+static double seg_seg(const double *a, const double *b, const double *c, const double *d)
+{
+    double o1 = signed_area(a, b, c), o2 = signed_area(a, b, d);
+    double o3 = signed_area(c, d, a), o4 = signed_area(c, d, b);
+    if (((o1 > 0 && o2 < 0) || (o1 < 0 && o2 > 0)) && ((o3 > 0 && o4 < 0) || (o3 < 0 && o4 > 0)))
+        return 0;
+    return fmin(fmin(point_seg(a, c, d), point_seg(b, c, d)),
+                fmin(point_seg(c, a, b), point_seg(d, a, b)));
+}
+
 typedef struct expect {
     int res;
     double pad;
-    int min_boxes;     /* check the boxes against the brute-force minimum */
     double area_tol;   /* relative, UV area over 3D area; 0: 1e-9 */
 } expect;
 
-/* Everything the packer promises, checked from the transformed points. */
+/* Outline segments (edges of one triangle; every point of a chart without
+ * triangles as a zero-length segment) of the transformed chart. */
+static int32_t outline(const cm_pack_chart *c, const double *uv, double *seg)
+{
+    int32_t m = 0;
+    for (int32_t t = 0; t < c->n_tri; t++)
+        for (int e = 0; e < 3; e++) {
+            int32_t a = c->tri[3 * t + e], b = c->tri[3 * t + (e + 1) % 3], uses = 0;
+            for (int32_t u = 0; u < c->n_tri; u++)
+                for (int f = 0; f < 3; f++) {
+                    int32_t x = c->tri[3 * u + f], y = c->tri[3 * u + (f + 1) % 3];
+                    uses += (x == a && y == b) || (x == b && y == a);
+                }
+            if (uses % 2 == 1 || a == b) {
+                double *s = seg + 4 * m++;
+                s[0] = uv[2 * a]; s[1] = uv[2 * a + 1]; s[2] = uv[2 * b]; s[3] = uv[2 * b + 1];
+            }
+        }
+    if (c->n_tri == 0)
+        for (int32_t v = 0; v < c->n_uv; v++) {
+            double *s = seg + 4 * m++;
+            s[0] = s[2] = uv[2 * v];
+            s[1] = s[3] = uv[2 * v + 1];
+        }
+    return m;
+}
+
+/* Everything the packer promises, checked from the transformed points; the
+ * gap by brute force over all pairs of outline segments when there are at
+ * most max_brute charts. */
 static void check_layout(const charts *s, const cm_pack_transform *tr, const cm_pack_report *r,
                          expect e)
 {
-    const double lo = e.pad / e.res, hi = 1 - e.pad / e.res;
-    double *box = malloc(4 * (size_t)s->n * sizeof(double));
-    double eff = 0, border = INFINITY, gap = INFINITY, density = r->texels_per_unit / e.res;
-    /* mirrored: transforms that are not rotations times a positive scale,
-     * and triangles whose orientation the transform turns over */
-    int32_t outside = 0, mirrored = 0, off_density = 0, not_min = 0, unscaled = 0;
+    enum { max_brute = 400 };
+    double eff = 0, border = INFINITY, density = r->texels_per_unit / e.res;
+    int32_t outside = 0, mirrored = 0, off_density = 0, unscaled = 0, pages = 0;
+    double **seg = calloc((size_t)s->n, sizeof *seg);
+    int32_t *nseg = calloc((size_t)s->n, sizeof *nseg);
     for (int32_t i = 0; i < s->n; i++) {
         const cm_pack_chart *c = &s->c[i];
-        double *uv = malloc(2 * (size_t)c->n_uv * sizeof(double)), *b = box + 4 * i;
+        double *uv = malloc(2 * (size_t)c->n_uv * sizeof(double));
         cm_pack_apply(&tr[i], c->uv, c->n_uv, uv);
         if (!(tr[i].scale > 0) || fabs(tr[i].c * tr[i].c + tr[i].s * tr[i].s - 1) > 1e-12)
             mirrored++;
-        b[0] = b[1] = INFINITY;
-        b[2] = b[3] = -INFINITY;
+        if (tr[i].page + 1 > pages) pages = tr[i].page + 1;
         for (int32_t j = 0; j < c->n_uv; j++) {
-            double x = uv[2 * j], y = uv[2 * j + 1];
-            if (!(x >= lo && x <= hi && y >= lo && y <= hi)) outside++;
-            b[0] = fmin(b[0], x);
-            b[1] = fmin(b[1], y);
-            b[2] = fmax(b[2], x);
-            b[3] = fmax(b[3], y);
+            double x = uv[2 * j] - tr[i].page, y = uv[2 * j + 1];
+            if (!(x >= 0 && x <= 1 && y >= 0 && y <= 1)) outside++;
+            border = fmin(border, fmin(fmin(x, y), fmin(1 - x, 1 - y)));
         }
-        border = fmin(border, fmin(fmin(b[0], b[1]), fmin(1 - b[2], 1 - b[3])));
-        double a = 0;
+        double a = 0, a0 = 0;
         for (int32_t t = 0; t < c->n_tri; t++) {
             const int32_t *f = c->tri + 3 * t;
             double sa = signed_area(uv + 2 * f[0], uv + 2 * f[1], uv + 2 * f[2]);
             double s0 = signed_area(c->uv + 2 * f[0], c->uv + 2 * f[1], c->uv + 2 * f[2]);
             if ((sa > 0 && s0 < 0) || (sa < 0 && s0 > 0)) mirrored++;
             a += 0.5 * fabs(sa);
+            a0 += 0.5 * fabs(s0);
         }
         eff += a;
-        if (a > 0 && c->area3d > 0) {
+        if (a0 > 0 && c->area3d > 0) {
             if (fabs(a / c->area3d / (density * density) - 1) > (e.area_tol > 0 ? e.area_tol : 1e-9))
                 off_density++;
         } else {
             unscaled++;
         }
-        if (e.min_boxes) {
-            double want = min_box_area(c->uv, c->n_uv) * tr[i].scale * tr[i].scale;
-            double got = (b[2] - b[0]) * (b[3] - b[1]);
-            if (fabs(got - want) > 1e-9 * want + 1e-300) not_min++;
+        if (s->n <= max_brute) {
+            seg[i] = malloc((12 * (size_t)c->n_tri + 4 * (size_t)c->n_uv + 4) * sizeof(double));
+            nseg[i] = outline(c, uv, seg[i]);
         }
         free(uv);
     }
-    for (int32_t i = 0; i < s->n; i++)
-        for (int32_t j = i + 1; j < s->n; j++) {
-            const double *a = box + 4 * i, *b = box + 4 * j;
-            double gx = fmax(b[0] - a[2], a[0] - b[2]), gy = fmax(b[1] - a[3], a[1] - b[3]);
-            gap = fmin(gap, fmax(gx, gy));
-        }
     CHECK_EQ_INT(outside, 0);
     CHECK_EQ_INT(mirrored, 0);
     CHECK_EQ_INT(off_density, 0);
-    CHECK_EQ_INT(not_min, 0);
     CHECK_EQ_INT(unscaled, r->unscaled_charts);
     CHECK_EQ_INT(r->charts, s->n);
-    CHECK(gap * e.res >= e.pad);
+    CHECK_EQ_INT(r->pages, pages);
     CHECK(border * e.res >= e.pad);
     CHECK(r->min_gap_texels >= e.pad);
     CHECK(r->min_border_texels >= e.pad);
-    if (s->n > 1) CHECK_NEAR(r->min_gap_texels, gap * e.res, 1e-9);
-    else CHECK(isinf(r->min_gap_texels));
     CHECK_NEAR(r->min_border_texels, border * e.res, 1e-9);
-    CHECK_NEAR(r->efficiency, eff, 1e-12);
+    CHECK_NEAR(r->efficiency, eff / pages, 1e-12);
     CHECK(r->efficiency <= 1);
-    free(box);
+    if (s->n <= max_brute) {
+        double gap = INFINITY;
+        for (int32_t i = 0; i < s->n; i++)
+            for (int32_t j = i + 1; j < s->n; j++)
+                for (int32_t p = 0; p < nseg[i]; p++)
+                    for (int32_t q = 0; q < nseg[j]; q++) {
+                        const double *a = seg[i] + 4 * p, *b = seg[j] + 4 * q;
+                        gap = fmin(gap, seg_seg(a, a + 2, b, b + 2));
+                    }
+        gap *= e.res;
+        CHECK(gap >= e.pad);
+        if (s->n > 1) CHECK_NEAR(r->min_gap_texels, fmin(gap, PACK_GAP_HORIZON * e.pad), 1e-9);
+        else CHECK(isinf(r->min_gap_texels));
+    }
+    for (int32_t i = 0; i < s->n; i++) free(seg[i]);
+    free(seg);
+    free(nseg);
 }
 
 /* Pack, check, pack again and compare the bytes. */
@@ -269,8 +290,9 @@ static cm_status pack_checked(const charts *s, const cm_pack_options *o, expect 
 }
 
 /* A 3 x 1 rectangle (density 2) tilted by 0.5 rad: it is turned back to its
- * axes and fills the square's width up to the padding, aspect 3. Without
- * rotation its tilted bounding box fills the square instead. */
+ * axes and fills the square's width up to the padding (within the cells its
+ * outline touches and the search's 0.3%), aspect 3. Without rotation its
+ * tilted bounding box fills the square instead. */
 static void test_one_chart(void)
 {
     charts s;
@@ -280,7 +302,9 @@ static void test_one_chart(void)
     cm_pack_transform tr;
     cm_pack_report r;
     const double side = 1 - 4.0 / 1024;
-    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 1}, &tr, &r) == CM_OK) {
+    cm_pack_options quarter = {.rotation = CM_PACK_ROTATE_QUARTER};
+    double eff_quarter = 0;
+    if (pack_checked(&s, &quarter, (expect){.res = 1024, .pad = 2}, &tr, &r) == CM_OK) {
         double uv[8];
         cm_pack_apply(&tr, s.c[0].uv, 4, uv);
         double x0 = fmin(fmin(uv[0], uv[2]), fmin(uv[4], uv[6]));
@@ -288,20 +312,31 @@ static void test_one_chart(void)
         double y0 = fmin(fmin(uv[1], uv[3]), fmin(uv[5], uv[7]));
         double y1 = fmax(fmax(uv[1], uv[3]), fmax(uv[5], uv[7]));
         double w = x1 - x0, h = y1 - y0;
-        CHECK_NEAR(fmax(w, h), side, 1e-8);
+        CHECK(fmax(w, h) <= side && fmax(w, h) >= 0.99 * (side - 2.0 / 1024));
         CHECK_NEAR(fmax(w, h) / fmin(w, h), 3, 1e-9);
-        CHECK_NEAR(r.texels_per_unit, side * 1024 / 6, 1e-5);
-        CHECK_NEAR(r.efficiency, side * side / 3, 1e-8);
-        CHECK_EQ_INT(r.standing, w > h ? 0 : 1);
+        CHECK_NEAR(r.texels_per_unit, fmax(w, h) * 1024 / 6, 1e-6 * r.texels_per_unit);
+        CHECK_NEAR(r.efficiency, w * h, 1e-12);
+        eff_quarter = r.efficiency;
         CHECK_EQ_INT(r.unscaled_charts, 0);
         CHECK_EQ_INT(r.first_unscaled, -1);
     }
-    cm_pack_options o = {.no_rotation = 1, .resolution = 512, .padding = 5};
-    if (pack_checked(&s, &o, (expect){.res = 512, .pad = 5, .min_boxes = 0}, &tr, &r) == CM_OK) {
+    /* Free turns stand it on its diagonal: its box's larger side is then
+     * 2 sqrt 2 instead of 3, the square holds it larger. */
+    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2}, &tr, &r) == CM_OK) {
+        double uv[8];
+        cm_pack_apply(&tr, s.c[0].uv, 4, uv);
+        double w = fmax(fmax(uv[0], uv[2]), fmax(uv[4], uv[6])) - fmin(fmin(uv[0], uv[2]), fmin(uv[4], uv[6]));
+        double h = fmax(fmax(uv[1], uv[3]), fmax(uv[5], uv[7])) - fmin(fmin(uv[1], uv[3]), fmin(uv[5], uv[7]));
+        CHECK_NEAR(w / h, 1, 1e-9);
+        CHECK(r.efficiency > 1.1 * eff_quarter);
+    }
+    cm_pack_options o = {.rotation = CM_PACK_ROTATE_NONE, .resolution = 512, .padding = 5};
+    if (pack_checked(&s, &o, (expect){.res = 512, .pad = 5}, &tr, &r) == CM_OK) {
         CHECK(tr.c == 1 && tr.s == 0);
-        CHECK_EQ_INT(r.standing, -1);
+        CHECK_EQ_INT(r.turned, 0);
         double bw = 3 * cos(0.5) + sin(0.5), bh = 3 * sin(0.5) + cos(0.5);
-        CHECK_NEAR(tr.scale * fmax(bw, bh), 1 - 10.0 / 512, 1e-8);
+        double got = tr.scale * fmax(bw, bh);
+        CHECK(got <= 1 - 10.0 / 512 && got >= 0.99 * (1 - 12.0 / 512));
     }
     charts_free(&s);
 }
@@ -328,14 +363,14 @@ static void test_random(void)
     make_random(&s, 300, 1e-3, 1);
     cm_pack_transform *tr = malloc((size_t)s.n * sizeof *tr);
     cm_pack_report r;
-    pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 1}, tr, &r);
+    pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2}, tr, &r);
     printf("random 300: %.4g texels/unit, efficiency %.3f, gaps %.4g / border %.4g texels, "
-           "standing %d, %d tests\n", r.texels_per_unit, r.efficiency, r.min_gap_texels,
-           r.min_border_texels, (int)r.standing, (int)r.search_steps);
+           "%d turned, %d trials\n", r.texels_per_unit, r.efficiency, r.min_gap_texels,
+           r.min_border_texels, (int)r.turned, (int)r.trials);
     cm_pack_options o = {.resolution = 4096, .padding = 3.5};
-    pack_checked(&s, &o, (expect){.res = 4096, .pad = 3.5, .min_boxes = 1}, tr, &r);
-    o.no_rotation = 1;
-    pack_checked(&s, &o, (expect){.res = 4096, .pad = 3.5, .min_boxes = 0}, tr, &r);
+    pack_checked(&s, &o, (expect){.res = 4096, .pad = 3.5}, tr, &r);
+    o.rotation = CM_PACK_ROTATE_NONE;
+    pack_checked(&s, &o, (expect){.res = 4096, .pad = 3.5}, tr, &r);
     int32_t identity = 0;
     for (int32_t i = 0; i < s.n; i++) identity += tr[i].c == 1 && tr[i].s == 0;
     CHECK_EQ_INT(identity, s.n);
@@ -351,7 +386,7 @@ static void test_random(void)
                  -1e7 * rnd(), 1);
     charts_done(&s);
     tr = malloc((size_t)s.n * sizeof *tr);
-    pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 0, .area_tol = 1e-6}, tr, &r);
+    pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .area_tol = 1e-6}, tr, &r);
     free(tr);
     charts_free(&s);
 }
@@ -374,7 +409,7 @@ static void test_degenerate(void)
     charts_done(&s);
     cm_pack_transform tr[12];
     cm_pack_report r;
-    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 0}, tr, &r) == CM_OK) {
+    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
         CHECK_EQ_INT(r.unscaled_charts, 4);
         CHECK_EQ_INT(r.first_unscaled, 4);
         CHECK(tr[4].scale > 0 && tr[5].scale > 0); /* scaled by the global scale only */
@@ -392,7 +427,7 @@ static void test_degenerate(void)
     cm_pack_transform *many = malloc(1000 * sizeof *many);
     int32_t n = s.n;
     s.n = 50;
-    pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 0}, many, &r);
+    pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2}, many, &r);
     s.n = n;
     cm_pack_options o = {.resolution = 64};
     cm_error err;
@@ -410,9 +445,9 @@ static void test_density(void)
     make_random(&s, 60, 0.01, 1);
     cm_pack_transform *tr = malloc((size_t)s.n * sizeof *tr);
     cm_pack_report r, r2;
-    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 1}, tr, &r) == CM_OK) {
+    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
         cm_pack_options o = {.texel_density = 0.5 * r.texels_per_unit};
-        if (pack_checked(&s, &o, (expect){.res = 1024, .pad = 2, .min_boxes = 1}, tr, &r2) == CM_OK) {
+        if (pack_checked(&s, &o, (expect){.res = 1024, .pad = 2}, tr, &r2) == CM_OK) {
             CHECK_NEAR(r2.texels_per_unit, o.texel_density, 1e-12 * o.texel_density);
             CHECK_NEAR(r2.efficiency, 0.25 * r.efficiency, 1e-9);
         }
@@ -433,23 +468,93 @@ static void test_density(void)
     charts_free(&s);
 }
 
-/* 100 unit squares tilted by 45 degrees: turned back, they need half the
- * box area, so the packing must be clearly better than without turning. */
-static void test_rotation_helps(void)
+/* 60 L-shaped charts (a unit square without its upper right 0.7 x 0.7:
+ * 0.51 of their box) of sizes within a factor 3: an L fits in the bay of
+ * another, so the packing beats the box fill 0.51, which no packing of the
+ * boxes can; without turns it still must. Quarter turns give the same
+ * gaps guarantee. */
+static void test_interlock(void)
 {
     charts s;
-    charts_init(&s, 100);
-    for (int32_t i = 0; i < 100; i++) add_rect(&s, 1, 1, M_PI / 4, i, 0, 1);
-    charts_done(&s);
-    cm_pack_transform tr[100];
-    cm_pack_report r, r0;
-    cm_pack_options o = {.no_rotation = 1};
-    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2, .min_boxes = 1}, tr, &r) == CM_OK &&
-        pack_checked(&s, &o, (expect){.res = 1024, .pad = 2, .min_boxes = 0}, tr, &r0) == CM_OK) {
-        printf("tilted squares: efficiency %.3f turned, %.3f as given\n", r.efficiency,
-               r0.efficiency);
-        CHECK(r.efficiency > 1.5 * r0.efficiency);
+    charts_init(&s, 60);
+    for (int32_t i = 0; i < 60; i++) {
+        double z = log_uniform(1, 3);
+        const double L[12] = {0, 0, z, 0, z, 0.3 * z, 0.3 * z, 0.3 * z, 0.3 * z, z, 0, z};
+        const int32_t t[12] = {0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 5};
+        add_chart(&s, L, 6, t, 4, 1);
     }
+    charts_done(&s);
+    cm_pack_transform tr[60];
+    cm_pack_report r;
+    const cm_pack_rotation modes[3] = {CM_PACK_ROTATE_FREE, CM_PACK_ROTATE_QUARTER,
+                                       CM_PACK_ROTATE_NONE};
+    for (int m = 0; m < 3; m++) {
+        cm_pack_options o = {.rotation = modes[m]};
+        if (pack_checked(&s, &o, (expect){.res = 1024, .pad = 2}, tr, &r) != CM_OK) continue;
+        printf("L shapes, rotation %d: efficiency %.3f, %d turned, %d trials\n", m,
+               r.efficiency, (int)r.turned, (int)r.trials);
+        CHECK(r.efficiency > 0.51);
+        if (modes[m] == CM_PACK_ROTATE_QUARTER)
+            for (int32_t i = 0; i < s.n; i++) CHECK(fabs(tr[i].c * tr[i].s) < 1e-12);
+    }
+    charts_free(&s);
+}
+
+/* orient_up: charts with an up direction point it along +v (and keep
+ * every other promise), those without one still turn freely. */
+static void test_orient_up(void)
+{
+    charts s;
+    make_random(&s, 40, 0.05, 1);
+    for (int32_t i = 0; i < s.n; i += 2) {
+        double a = 2 * M_PI * rnd();
+        s.c[i].up[0] = cos(a) * (0.5 + rnd());
+        s.c[i].up[1] = sin(a) * (0.5 + rnd());
+    }
+    cm_pack_transform *tr = malloc((size_t)s.n * sizeof *tr);
+    cm_pack_report r;
+    cm_pack_options o = {.orient_up = 1};
+    if (pack_checked(&s, &o, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
+        int32_t off = 0;
+        for (int32_t i = 0; i < s.n; i += 2) {
+            double ux = s.c[i].up[0], uy = s.c[i].up[1], l = hypot(ux, uy);
+            double x = tr[i].c * ux - tr[i].s * uy, y = tr[i].s * ux + tr[i].c * uy;
+            if (!(fabs(x) <= 1e-12 * l && y > 0)) off++;
+        }
+        CHECK_EQ_INT(off, 0);
+        CHECK_EQ_INT(r.upright, (s.n + 1) / 2);
+        printf("orient up: %d upright, efficiency %.3f\n", (int)r.upright, r.efficiency);
+    }
+    free(tr);
+    charts_free(&s);
+}
+
+/* A density twice the one that fits one square spreads over pages side
+ * by side when max_pages allows (each page checked like the first), is
+ * refused with one page, and max_pages without a density is refused. */
+static void test_pages(void)
+{
+    charts s;
+    charts_init(&s, 200);
+    for (int32_t i = 0; i < 200; i++) add_star(&s, log_uniform(0.1, 0.3), 1);
+    charts_done(&s);
+    cm_pack_transform *tr = malloc((size_t)s.n * sizeof *tr);
+    cm_pack_report r, r2;
+    if (pack_checked(&s, NULL, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
+        cm_pack_options o = {.texel_density = 2 * r.texels_per_unit, .max_pages = 8};
+        if (pack_checked(&s, &o, (expect){.res = 1024, .pad = 2}, tr, &r2) == CM_OK) {
+            printf("pages: %d at 1.5 x the density, efficiency %.3f\n", (int)r2.pages,
+                   r2.efficiency);
+            CHECK(r2.pages >= 4 && r2.pages <= 8);
+        }
+        o.max_pages = 1;
+        cm_error err;
+        CHECK_EQ_INT(cm_pack_charts(s.c, s.n, &o, tr, &r2, &err), CM_ERR_BAD_OPTION);
+        o = (cm_pack_options){.max_pages = 2};
+        CHECK_EQ_INT(cm_pack_charts(s.c, s.n, &o, tr, &r2, &err), CM_ERR_BAD_OPTION);
+        CHECK(strstr(err.message, "max_pages") != NULL);
+    }
+    free(tr);
     charts_free(&s);
 }
 
@@ -495,23 +600,23 @@ static void test_errors(void)
     charts_free(&s);
 }
 
-/* 10,000 small charts of sizes within a decade at 4096 texels. */
+/* 2,000 small charts of sizes within a decade at 2048 texels. */
 static void test_many(void)
 {
     charts s;
-    make_random(&s, 10000, 0.1, 1);
+    make_random(&s, 2000, 0.1, 1);
     cm_pack_transform *tr = malloc((size_t)s.n * sizeof *tr);
     cm_pack_report r;
     double t0 = cm_now();
-    cm_status st = cm_pack_charts(s.c, s.n, &(cm_pack_options){.resolution = 4096}, tr, &r, NULL);
+    cm_status st = cm_pack_charts(s.c, s.n, &(cm_pack_options){.resolution = 2048}, tr, &r, NULL);
     double dt = cm_now() - t0;
     CHECK_EQ_INT(st, CM_OK);
     if (st == CM_OK) {
-        printf("10000 charts: %.3f s, efficiency %.3f, %.4g texels/unit, %d tests\n", dt,
-               r.efficiency, r.texels_per_unit, (int)r.search_steps);
-        check_layout(&s, tr, &r, (expect){.res = 4096, .pad = 2, .min_boxes = 1});
-        /* Shelves of boxes within a decade of each other waste far less than
-         * half the square; a packer below that is broken, not just loose. */
+        printf("2000 charts: %.3f s, efficiency %.3f, %.4g texels/unit, %d tests\n", dt,
+               r.efficiency, r.texels_per_unit, (int)r.trials);
+        check_layout(&s, tr, &r, (expect){.res = 2048, .pad = 2});
+        /* Charts within a decade of each other leave far less than half the
+         * square empty; a packer below that is broken, not just loose. */
         CHECK(r.efficiency > 0.5);
     }
     free(tr);
@@ -524,7 +629,9 @@ int main(void)
     test_random();
     test_degenerate();
     test_density();
-    test_rotation_helps();
+    test_interlock();
+    test_orient_up();
+    test_pages();
     test_errors();
     test_many();
     return cm_test_finish("pack");

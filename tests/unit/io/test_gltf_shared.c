@@ -101,7 +101,7 @@ static void roundtrip(const char *name, const cm_gltf *doc, const cm_mesh *m)
         uint8_t *bin = NULL;
         size_t bin_len = 0;
         cm_error err;
-        cm_gltf_write_options wo = {binary, form == 2 ? "out.bin" : NULL, NULL};
+        cm_gltf_write_options wo = {.binary = binary, .buffer_uri = form == 2 ? "out.bin" : NULL};
         cm_status st = cm_gltf_write_ex(doc, m, r, &wo, &out, &len, &bin, &bin_len, &err);
         CHECK_EQ_INT(st, CM_OK);
         if (st) { fprintf(stderr, "%s: write: %s\n", name, err.message); continue; }
