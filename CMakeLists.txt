@@ -78,14 +78,20 @@ endif()
 add_executable(circlemap cli/main.c)
 target_link_libraries(circlemap PRIVATE circlemap_api circlemap_core circlemap_progs)
 
-# circlemapd: the HTTP job service (libmicrohttpd), every server/*.c.
+# circlemapd: the HTTP job service (libmicrohttpd), every server/*.c; the
+# Redis store and queue (server/redis_conn.c, store_redis.c) use hiredis.
 find_path(MHD_INCLUDE_DIR microhttpd.h)
 find_library(MHD_LIBRARY microhttpd)
+find_path(HIREDIS_INCLUDE_DIR hiredis/hiredis.h)
+find_library(HIREDIS_LIBRARY hiredis)
 file(GLOB CM_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/server/*.c)
-if(CM_SERVER_SOURCES AND MHD_LIBRARY)
+if(CM_SERVER_SOURCES AND MHD_LIBRARY AND NOT HIREDIS_LIBRARY)
+  message(WARNING "libhiredis not found (scripts/install-deps.sh installs libhiredis-dev): circlemapd is not built")
+endif()
+if(CM_SERVER_SOURCES AND MHD_LIBRARY AND HIREDIS_LIBRARY)
   add_executable(circlemapd ${CM_SERVER_SOURCES})
-  target_include_directories(circlemapd PRIVATE ${CMAKE_SOURCE_DIR}/server ${MHD_INCLUDE_DIR})
-  target_link_libraries(circlemapd PRIVATE circlemap_api circlemap_core circlemap_progs ${MHD_LIBRARY} Threads::Threads)
+  target_include_directories(circlemapd PRIVATE ${CMAKE_SOURCE_DIR}/server ${MHD_INCLUDE_DIR} ${HIREDIS_INCLUDE_DIR})
+  target_link_libraries(circlemapd PRIVATE circlemap_api circlemap_core circlemap_progs ${MHD_LIBRARY} ${HIREDIS_LIBRARY} Threads::Threads)
 endif()
 
 add_executable(make_sample tools/make_sample.c)
@@ -133,6 +139,33 @@ foreach(src ${CM_INTEGRATION_TESTS})
     ENVIRONMENT "CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_DAEMON=$<TARGET_FILE_DIR:circlemap>/circlemapd;CM_CLI=$<TARGET_FILE:circlemap>;CM_MAKE_SAMPLE=$<TARGET_FILE:make_sample>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR};CM_SANITIZED=$<BOOL:${CM_SANITIZE}>")
 endforeach()
 
+# The same integration tests against the Redis store (CM_TEST_STORE=redis:
+# lib.sh starts a redis-server of the test's own), but those about the
+# HTTP front alone, whose code paths do not touch the store (connections,
+# strict parsing, slow clients, TLS, the soak, uploads in memory), those
+# that look into the data directory or fill its disk (crash_restart,
+# full_disk: test_redis_store.sh does the first against Redis), the daemon's
+# flags (config), the deploy files (test_deploy_scaled runs its own Redis),
+# and the memory-budget and npm-client
+# runs, whose stored results are the same bytes in either store.
+# test_cancel, test_drain, test_idempotency and test_ttl each have a check
+# that reads the data directory's files; test_redis_store.sh makes those
+# checks on the Redis keys.
+set(CM_REDIS_SKIP test_connections test_http_strict test_multipart_strict test_slow_clients test_tls
+    test_soak test_upload_memory test_crash_restart test_full_disk test_config test_deploy_files
+    test_memory_budget test_memory_return test_gltf_clients test_cancel test_drain test_idempotency test_ttl
+    test_deploy_scaled)
+if(HIREDIS_LIBRARY)
+  foreach(src ${CM_INTEGRATION_TESTS})
+    get_filename_component(name ${src} NAME_WE)
+    if(NOT name IN_LIST CM_REDIS_SKIP AND NOT name MATCHES "^test_redis_")
+      add_test(NAME integration_redis_${name} COMMAND bash ${src})
+      set_tests_properties(integration_redis_${name} PROPERTIES SKIP_RETURN_CODE 77 RUN_SERIAL TRUE
+        ENVIRONMENT "CM_TEST_STORE=redis;CM_SHARED_MESHES=${CM_SHARED_MESHES};CM_DAEMON=$<TARGET_FILE_DIR:circlemap>/circlemapd;CM_CLI=$<TARGET_FILE:circlemap>;CM_MAKE_SAMPLE=$<TARGET_FILE:make_sample>;CM_SOURCE_DIR=${CMAKE_SOURCE_DIR};CM_SANITIZED=$<BOOL:${CM_SANITIZE}>")
+    endif()
+  endforeach()
+endif()
+
 # CLI-level tests (shell scripts driving the real binary).
 file(GLOB CM_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/cli/test_*.sh)
 foreach(src ${CM_CLI_TESTS})
@@ -163,8 +196,8 @@ if(CM_FUZZ)
       file(GLOB fuzz_server_sources ${CMAKE_SOURCE_DIR}/server/*.c)
       list(REMOVE_ITEM fuzz_server_sources ${CMAKE_SOURCE_DIR}/server/main.c ${CMAKE_SOURCE_DIR}/server/http.c)
       target_sources(${name} PRIVATE ${fuzz_server_sources})
-      target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/server)
-      target_link_libraries(${name} PRIVATE Threads::Threads)
+      target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR}/server ${HIREDIS_INCLUDE_DIR})
+      target_link_libraries(${name} PRIVATE ${HIREDIS_LIBRARY} Threads::Threads)
     endif()
   endforeach()
 endif()

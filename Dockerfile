@@ -6,7 +6,8 @@
 #   build    the -dev packages, then a Release build of circlemapd,
 #            circlemap (the CLI) and make_sample with scripts/build.sh.
 #   runtime  only the runtime libraries (libmicrohttpd12 + GnuTLS,
-#            libjansson4, CHOLMOD from SuiteSparse, OpenBLAS, libstdc++6),
+#            libjansson4, CHOLMOD from SuiteSparse, OpenBLAS, libstdc++6,
+#            libhiredis0.14 for --store redis://),
 #            curl for the HEALTHCHECK, a non-root user and /data.
 #
 #   docker build -t circlemapd .
@@ -58,7 +59,7 @@ FROM ${DEBIAN_IMAGE} AS build
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
         build-essential cmake pkg-config \
-        libsuitesparse-dev libjansson-dev libmicrohttpd-dev \
+        libsuitesparse-dev libjansson-dev libmicrohttpd-dev libhiredis-dev \
         libtinygltf-dev nlohmann-json3-dev \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
@@ -81,7 +82,7 @@ LABEL org.opencontainers.image.title="circlemapd" \
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
         libmicrohttpd12 libjansson4 libcholmod3 libopenblas0-pthread libstdc++6 \
-        curl \
+        libhiredis0.14 curl \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 circlemap \
  && useradd --system --uid 10001 --gid 10001 --home-dir /data --no-create-home \

@@ -19,6 +19,9 @@
 #   python3-yaml                       reading deploy/k8s/*.yaml in test_deploy_files
 #   curl                               the daemon's integration tests
 #   openssl                            a self-signed certificate for the TLS integration test
+#   libhiredis-dev                     the Redis client of circlemapd's shared store (--store redis://)
+#   redis-server                       the tests' own Redis (started on a free loopback port by
+#                                      the tests; the Debian service is never started by the project)
 #   nodejs npm                         the npm clients of tests/clients/ (Khronos glTF validator,
 #                                      three.js, Redocly's OpenAPI linter) that
 #                                      tests/integration/test_gltf_clients.sh runs on the daemon's output
@@ -35,6 +38,7 @@ PACKAGES=(
     libsuitesparse-dev libopenblas0-pthread
     libjansson-dev libmicrohttpd-dev libtinygltf-dev nlohmann-json3-dev
     python3 python3-yaml curl openssl
+    libhiredis-dev redis-server
     nodejs npm
 )
 
@@ -87,11 +91,36 @@ if [[ "$(id -u)" -ne 0 ]]; then
     fi
 fi
 
+# Debian's redis-server package enables and starts the system service when
+# it is installed; the tests start their own (tests/integration/
+# redis_lib.sh), and a Redis listening on 6379 is not the project's to
+# leave behind. So, when the machine has no policy-rc.d of its own (a
+# container's usually does, and says no to every service), one is put
+# there for the length of the install that refuses redis-server alone,
+# and the unit is disabled afterwards.
+POLICY=/usr/sbin/policy-rc.d
+made_policy=0
+if [[ " ${missing[*]} " == *" redis-server "* && ! -e "$POLICY" ]]; then
+    printf '#!/bin/sh\n# circlemap scripts/install-deps.sh, during apt-get install only\ncase "$1" in redis|redis-server) exit 101 ;; esac\nexit 0\n' |
+        "${SUDO[@]}" tee "$POLICY" >/dev/null
+    "${SUDO[@]}" chmod 755 "$POLICY"
+    made_policy=1
+    trap '"${SUDO[@]}" rm -f "$POLICY"' EXIT
+fi
+
 export DEBIAN_FRONTEND=noninteractive
 log "running: apt-get update"
 "${SUDO[@]}" apt-get update
 log "running: apt-get install -y --no-install-recommends ${missing[*]}"
 "${SUDO[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+if [[ "$made_policy" == 1 ]]; then
+    "${SUDO[@]}" rm -f "$POLICY"
+    trap - EXIT
+    if [[ -d /run/systemd/system ]] && command -v systemctl >/dev/null 2>&1; then
+        "${SUDO[@]}" systemctl disable --now redis-server >/dev/null 2>&1 || true
+        log "redis-server: the system service is disabled (the tests start their own)"
+    fi
+fi
 
 # Check again, so that a package apt silently skipped is reported here
 # rather than as a confusing CMake error later.

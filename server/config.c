@@ -29,7 +29,11 @@ typedef struct option_row {
 
 static const option_row ROWS[] = {
     {"listen", STR(listen), "127.0.0.1:8080", "address to listen on, HOST:PORT or [IPv6]:PORT (port 0: any free port)"},
-    {"data-dir", STR(data_dir), "./data", "directory for jobs and results (created if missing)"},
+    {"data-dir", STR(data_dir), "./data", "directory for jobs and results (created if missing); with --store redis://, only the spool of uploads being received"},
+    {"store", STR(store), "", "where jobs live: dir:PATH (the same as --data-dir PATH) or redis://HOST:PORT[/DB], shared by any number of daemons (no TLS: rediss:// is refused; see docs/scale-out.md) (default: --data-dir)"},
+    {"redis-password-file", STR(redis_password_file), "", "file whose first line is the Redis password (AUTH); never give it on the command line"},
+    {"lease-seconds", NUM(K_SECONDS, lease_seconds, 0), "15", "with --store redis://: a running job's lease, renewed every third of it; a daemon that stops renewing (killed, paused, cut off) loses the job to another daemon this long after its last renewal"},
+    {"redis-timeout", NUM(K_SECONDS, redis_timeout, 0), "5", "connecting to Redis and each command may take this long before the store counts as unavailable (503 store_unavailable)"},
     {"workers", NUM(K_COUNT, workers, 1), NULL, "jobs run at once (default: the number of cores)"},
     {"queue-length", NUM(K_COUNT, queue_length, 1), "64", "jobs that may wait; more are refused with 429"},
     {"max-upload", NUM(K_SIZE, max_upload, 1), "256M", "largest request body, bytes (K/M/G suffixes); 413 beyond"},
@@ -222,6 +226,28 @@ int srv_config_load(srv_config *c, int argc, char **argv, FILE *out, char *msg, 
     }
     if ((c->tls_cert[0] != 0) != (c->tls_key[0] != 0)) {
         snprintf(msg, msg_len, "--tls-cert and --tls-key go together");
+        return -1;
+    }
+    if (!strncmp(c->store, "dir:", 4)) {
+        if (!c->store[4] || strlen(c->store + 4) >= sizeof c->data_dir) {
+            snprintf(msg, msg_len, "--store dir:PATH needs a path (of at most %zu bytes)", sizeof c->data_dir - 1);
+            return -1;
+        }
+        memmove(c->data_dir, c->store + 4, strlen(c->store + 4) + 1);
+    } else if (c->store[0] && strncmp(c->store, "redis://", 8) && strncmp(c->store, "rediss://", 9)) {
+        snprintf(msg, msg_len, "--store '%.200s': give dir:PATH or redis://HOST:PORT[/DB]", c->store);
+        return -1;
+    }
+    if (c->redis_password_file[0] && strncmp(c->store, "redis", 5)) {
+        snprintf(msg, msg_len, "--redis-password-file goes with --store redis://...");
+        return -1;
+    }
+    if (!(c->lease_seconds >= 0.3)) {
+        snprintf(msg, msg_len, "--lease-seconds must be at least 0.3 s");
+        return -1;
+    }
+    if (!(c->redis_timeout > 0)) {
+        snprintf(msg, msg_len, "--redis-timeout must be more than 0 s");
         return -1;
     }
     if (!c->data_dir[0]) {

@@ -14,7 +14,11 @@
 
 typedef struct srv_config {
     char listen[256];            /* HOST:PORT, [IPv6]:PORT; port 0 = any free port */
-    char data_dir[1024];
+    char data_dir[1024];         /* the local store, or with --store redis:// the upload spool only */
+    char store[1024];            /* "" or "dir:PATH" (the local directory), "redis://HOST:PORT[/DB]" */
+    char redis_password_file[1024]; /* "" = no AUTH */
+    double redis_timeout;        /* seconds to connect to Redis and for each command */
+    double lease_seconds;        /* a claimed job's lease in the shared queue */
     int64_t max_upload;          /* bytes of a request body */
     int64_t max_faces;           /* triangles of a mesh */
     int64_t max_memory;          /* bytes the running jobs' estimates may add up to; 0 = the default

@@ -240,6 +240,33 @@ srv_job *srv_jobs_find(srv_jobs *x, const char *id, const char *owner)
     return j;
 }
 
+srv_job *srv_jobs_find_any(srv_jobs *x, const char *id)
+{
+    pthread_mutex_lock(&x->mu);
+    srv_job *j = x->byid[id_hash(id) % x->nbuckets];
+    while (j && strcmp(j->id, id) != 0) j = j->hnext;
+    if (j) j->refs++;
+    pthread_mutex_unlock(&x->mu);
+    return j;
+}
+
+static void reset_run_locked(srv_job *j)
+{
+    j->started_us = 0;
+    j->finished_us = 0;
+    j->stage = -1;
+    j->progress = 0;
+    j->cancel = SRV_CANCEL_NONE;
+}
+
+void srv_jobs_queued_again(srv_jobs *x, srv_job *j)
+{
+    pthread_mutex_lock(&x->mu);
+    reset_run_locked(j);
+    j->state = SRV_QUEUED; /* not in the index: no counts to keep */
+    pthread_mutex_unlock(&x->mu);
+}
+
 srv_key_match srv_jobs_claim_key(srv_jobs *x, srv_job *cand, srv_job **existing)
 {
     *existing = NULL;
@@ -487,6 +514,14 @@ int srv_jobs_end_run(srv_jobs *x, srv_job *j)
     return d;
 }
 
+int srv_jobs_is_busy(srv_jobs *x, srv_job *j)
+{
+    pthread_mutex_lock(&x->mu);
+    int b = j->busy;
+    pthread_mutex_unlock(&x->mu);
+    return b;
+}
+
 int srv_jobs_is_deleted(srv_jobs *x, srv_job *j)
 {
     pthread_mutex_lock(&x->mu);
@@ -501,6 +536,75 @@ srv_cancel srv_jobs_cancel_reason(srv_jobs *x, srv_job *j)
     srv_cancel c = j->cancel;
     pthread_mutex_unlock(&x->mu);
     return c;
+}
+
+void srv_jobs_cancel_job(srv_jobs *x, srv_job *j, srv_cancel why)
+{
+    pthread_mutex_lock(&x->mu);
+    if (j->cancel == SRV_CANCEL_NONE) j->cancel = why;
+    pthread_cond_broadcast(&x->changed);
+    pthread_mutex_unlock(&x->mu);
+}
+
+void srv_jobs_refresh(srv_jobs *x, srv_job *j, const srv_job *from)
+{
+    pthread_mutex_lock(&x->mu);
+    if (!j->busy && !j->deleted) {
+        j->stage = from->stage;
+        j->progress = from->progress;
+        j->started_us = from->started_us;
+        j->finished_us = from->finished_us;
+        j->attempts = from->attempts;
+        json_decref(j->error);
+        j->error = from->error ? json_incref(from->error) : NULL;
+        json_decref(j->stats);
+        j->stats = from->stats ? json_incref(from->stats) : NULL;
+        if (j->state != from->state) set_state(x, j, from->state);
+    }
+    pthread_mutex_unlock(&x->mu);
+}
+
+int srv_jobs_not_final_elsewhere(srv_jobs *x, srv_job *j)
+{
+    pthread_mutex_lock(&x->mu);
+    int r = !srv_state_final(j->state) && !j->busy;
+    pthread_mutex_unlock(&x->mu);
+    return r;
+}
+
+static int cmp_id(const void *a, const void *b) { return strcmp(*(const char *const *)a, *(const char *const *)b); }
+
+void srv_jobs_keep_only(srv_jobs *x, const char *const *ids, size_t n)
+{
+    const char **sorted = malloc((n ? n : 1) * sizeof *sorted);
+    if (!sorted) return; /* keep everything: a later listing tries again */
+    memcpy(sorted, ids, n * sizeof *sorted);
+    qsort(sorted, n, sizeof *sorted, cmp_id);
+    for (;;) {
+        srv_job *victim = NULL;
+        pthread_mutex_lock(&x->mu);
+        for (srv_job *j = x->newest; j && !victim; j = j->older) {
+            const char *id = j->id;
+            if (!j->pending && !j->busy && !bsearch(&id, sorted, n, sizeof *sorted, cmp_id)) {
+                victim = j;
+                j->refs++;
+            }
+        }
+        pthread_mutex_unlock(&x->mu);
+        if (!victim) break;
+        srv_jobs_remove(x, victim, SRV_CANCEL_DELETE);
+        srv_jobs_release(x, victim);
+    }
+    free(sorted);
+}
+
+void srv_jobs_adopt(srv_jobs *x, srv_job *j, const srv_job *from)
+{
+    pthread_mutex_lock(&x->mu);
+    reset_run_locked(j);
+    j->attempts = from->attempts;
+    if (!j->deleted && j->state != SRV_QUEUED) set_state(x, j, SRV_QUEUED);
+    pthread_mutex_unlock(&x->mu);
 }
 
 int srv_jobs_cancel_running(srv_jobs *x, srv_cancel why)

@@ -29,6 +29,7 @@
 #ifndef SRV_JOBS_H
 #define SRV_JOBS_H
 #include "circlemap.h"
+#include "job_queue.h"
 #include "util.h"
 #include <jansson.h>
 #include <pthread.h>
@@ -50,7 +51,8 @@ typedef enum srv_cancel {
     SRV_CANCEL_NONE = 0,
     SRV_CANCEL_DELETE,    /* DELETE /v1/jobs/{id} */
     SRV_CANCEL_TIMEOUT,   /* --job-timeout */
-    SRV_CANCEL_SHUTDOWN   /* drain deadline: queue it again */
+    SRV_CANCEL_SHUTDOWN,  /* drain deadline: queue it again */
+    SRV_CANCEL_LEASE_LOST /* a shared queue's lease ran out: another daemon has the job */
 } srv_cancel;
 
 typedef struct srv_job {
@@ -85,6 +87,8 @@ typedef struct srv_job {
     int pending;             /* being created: only idempotency lookups see it */
     int busy;                /* a worker holds it */
     int64_t deadline_mono;   /* run time limit (monotonic us), 0 = none */
+    srv_claim claim;         /* from a shared queue (job_queue.h): set by the feeder before the job
+                                enters the pool, read by its worker; fence 0 = not claimed */
     struct srv_job *newer, *older, *hnext, *knext;
 } srv_job;
 
@@ -111,6 +115,27 @@ void srv_jobs_publish(srv_jobs *x, srv_job *j);
 
 /* A listed, unexpired job with this id and owner (a new reference), or NULL. */
 srv_job *srv_jobs_find(srv_jobs *x, const char *id, const char *owner);
+/* The job with this id in the index, whatever its owner, expiry or
+ * pending state (a new reference), or NULL: the feeder's lookup. */
+srv_job *srv_jobs_find_any(srv_jobs *x, const char *id);
+/* A job (not yet in the index) read from a record that said running or
+ * queued, made queued to run again (its attempts kept). */
+void srv_jobs_queued_again(srv_jobs *x, srv_job *j);
+/* The indexed copy j takes what the store's record (from, read by the
+ * feeder) says of the runs: queued, with from's attempts. */
+void srv_jobs_adopt(srv_jobs *x, srv_job *j, const srv_job *from);
+/* The cached copy j takes the record's view of the job (from, read from
+ * the store): state, stage, progress, times, attempts, error, statistics;
+ * nothing when this daemon runs j (its copy is the newer) or j was removed. */
+void srv_jobs_refresh(srv_jobs *x, srv_job *j, const srv_job *from);
+/* Nonzero when j is not final and no worker of this daemon holds it: its
+ * state may have moved on elsewhere. */
+int srv_jobs_not_final_elsewhere(srv_jobs *x, srv_job *j);
+/* Remove the listed jobs whose id is not among ids (n of them), but those
+ * being created or run here. */
+void srv_jobs_keep_only(srv_jobs *x, const char *const *ids, size_t n);
+/* Ask this job's run to stop with `why` (if it was not asked already). */
+void srv_jobs_cancel_job(srv_jobs *x, srv_job *j, srv_cancel why);
 
 typedef enum srv_key_match { SRV_KEY_NONE = 0, SRV_KEY_SAME, SRV_KEY_CONFLICT } srv_key_match;
 
@@ -161,6 +186,8 @@ int srv_jobs_wait_interrupted(srv_jobs *x, srv_job *j, int64_t deadline_mono);
 int64_t srv_jobs_retry_at(srv_jobs *x, srv_job *j);
 /* The worker lets go of the job; returns nonzero if it was deleted meanwhile. */
 int srv_jobs_end_run(srv_jobs *x, srv_job *j);
+/* Nonzero while a worker of this daemon holds the job. */
+int srv_jobs_is_busy(srv_jobs *x, srv_job *j);
 /* Nonzero once the job was removed from the index. */
 int srv_jobs_is_deleted(srv_jobs *x, srv_job *j);
 /* Why the job's run was asked to stop (NONE if it was not). */

@@ -22,6 +22,12 @@
  * the process exits 0. A second signal during the drain stops the running
  * jobs at once.
  *
+ * With --store redis:// the jobs wait in a queue that every daemon on the
+ * same Redis shares (job_queue.h, queue_feed.c): recovery only reads the
+ * records into the index, a feeder claims jobs as workers come free, and
+ * a drain hands the claimed jobs back to that queue (those not started at
+ * once, the running ones when the drain stops them).
+ *
  * Expiry: the janitor removes finished jobs --result-ttl after they ended
  * (GET then gives 404, as for a job that never existed); a lookup treats an
  * expired job as gone even before the janitor's next round.
@@ -32,9 +38,13 @@
 #include "memory_budget.h"
 #include "circlemap_error.h"
 #include "problem.h"
+#include "queue_feed.h"
+#include "shared_jobs.h"
+#include "redis_conn.h"
 #include <errno.h>
 #include <signal.h>
 #include <stdio.h>
+#include <sys/stat.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -58,6 +68,7 @@ static void expire_round(srv_ctx *ctx)
             if (srv_store_delete_job(ctx->store, batch[i]->id, &err) != CM_OK)
                 srv_log_emit(ctx->log, "error", "store.error",
                              json_pack("{s:s,s:s}", "job_id", batch[i]->id, "message", err.message));
+            if (ctx->shared && batch[i]->idem_key) srv_shared_forget_key(ctx, batch[i]);
             srv_job_event(ctx, "job.expired", batch[i], json_pack("{s:s}", "state", srv_state_name(batch[i]->state)));
             srv_jobs_release(ctx->jobs, batch[i]);
         }
@@ -141,6 +152,16 @@ static cm_status recover(srv_ctx *ctx, srv_job ***todo, size_t *ntodo, cm_error 
     for (size_t i = 0; i < m; i++) {
         srv_job *j = all[i];
         int was_running = j->state == SRV_RUNNING;
+        if (ctx->shared) {
+            /* the shared queue says what runs where: the index is a cache
+             * of the records, and the jobs waiting or running elsewhere are
+             * left to the queue (a dead daemon's are taken over after
+             * their lease) */
+            srv_jobs_insert(ctx->jobs, j, 0);
+            srv_jobs_release(ctx->jobs, j);
+            finished += srv_state_final(j->state) != 0;
+            continue;
+        }
         if (was_running && j->attempts >= ctx->cfg.max_attempts) {
             cm_error e;
             cm_fail(&e, CM_ERR_INTERNAL, 0, -1,
@@ -179,6 +200,57 @@ static cm_status recover(srv_ctx *ctx, srv_job ***todo, size_t *ntodo, cm_error 
                            "failed", (json_int_t)failed));
     *todo = run; /* each holds the reference from srv_job_from_record: the queue's */
     *ntodo = r;
+    return CM_OK;
+}
+
+/* "<host name>-<8 hex digits>": the pod's or machine's name, for people,
+ * and random digits, since one machine may run several daemons (and a pod
+ * keeps its name across restarts). 0 ok. */
+static int make_daemon_id(char *out, size_t n)
+{
+    char host[64] = "circlemapd";
+    if (gethostname(host, sizeof host) != 0 || !host[0]) snprintf(host, sizeof host, "circlemapd");
+    host[sizeof host - 1] = 0;
+    uint8_t r[4];
+    char hex[9];
+    if (srv_random_bytes(r, sizeof r) != 0) return -1;
+    srv_hex(r, sizeof r, hex);
+    snprintf(out, n, "%.60s-%s", host, hex);
+    return 0;
+}
+
+/* The store --store names: the data directory, or Redis (whose password
+ * file is read here and wiped from memory once the pool has its copy). */
+static cm_status open_store(srv_ctx *ctx, cm_error *err)
+{
+    if (strncmp(ctx->cfg.store, "redis", 5) != 0) return srv_store_fs_open(ctx->cfg.data_dir, &ctx->store, err);
+    /* the data directory still holds the spool of uploads being received */
+    char dir[sizeof ctx->cfg.data_dir];
+    snprintf(dir, sizeof dir, "%s", ctx->cfg.data_dir);
+    for (char *p = dir + 1;; p++) {
+        if (*p == '/' || *p == 0) {
+            char c = *p;
+            *p = 0;
+            if (mkdir(dir, 0755) != 0 && errno != EEXIST)
+                return cm_fail(err, CM_ERR_IO, 0, -1, "cannot create the data directory %s (the upload spool): %s",
+                               ctx->cfg.data_dir, strerror(errno));
+            *p = c;
+            if (!c) break;
+        }
+    }
+    char *pw = NULL;
+    if (ctx->cfg.redis_password_file[0] && srv_redis_read_password(ctx->cfg.redis_password_file, &pw, err) != CM_OK)
+        return err->status;
+    srv_store_redis_options o = {ctx->cfg.store, pw, ctx->cfg.redis_timeout, ctx->cfg.workers + 8, 0, NULL};
+    char durability[256];
+    cm_status s = srv_store_redis_open(&o, &ctx->store, durability, sizeof durability, err);
+    if (pw) {
+        memset(pw, 0, strlen(pw));
+        free(pw);
+    }
+    if (s) return s;
+    srv_log_emit(ctx->log, strstr(durability, "appendfsync always") ? "info" : "warn", "store.durability",
+                 json_pack("{s:s,s:s}", "store", ctx->cfg.store, "durability", durability));
     return CM_OK;
 }
 
@@ -237,7 +309,15 @@ int main(int argc, char **argv)
     size_t ntodo = 0;
 
     if (ctx.cfg.token_file[0] && srv_tokens_load(ctx.cfg.token_file, &ctx.tokens, &err) != CM_OK) goto fatal;
-    if (srv_store_fs_open(ctx.cfg.data_dir, &ctx.store, &err) != CM_OK) goto fatal;
+    if (make_daemon_id(ctx.daemon_id, sizeof ctx.daemon_id) != 0) {
+        cm_fail(&err, CM_ERR_IO, 0, -1, "no randomness for the daemon's id");
+        goto fatal;
+    }
+    if (open_store(&ctx, &err) != CM_OK) goto fatal;
+    if (!strcmp(ctx.store->ops->name, "redis") &&
+        srv_shared_queue_redis_open(ctx.store, ctx.daemon_id, (int64_t)(ctx.cfg.lease_seconds * 1000), &ctx.shared,
+                                    &err) != CM_OK)
+        goto fatal;
     ctx.jobs = srv_jobs_create((int64_t)(ctx.cfg.result_ttl * 1e6));
     ctx.metrics = srv_metrics_create();
     if (!ctx.jobs || !ctx.metrics) {
@@ -255,6 +335,7 @@ int main(int argc, char **argv)
     srv_memory_budget_start(&ctx); /* --max-memory (or its default) into the queue, before any push */
     for (size_t i = 0; i < ntodo; i++) srv_queue_push_recovered(ctx.queue, todo[i]);
     free(todo);
+    if (ctx.shared && srv_feed_start(&ctx, ctx.shared, ctx.cfg.lease_seconds, &ctx.feed, &err) != CM_OK) goto fatal;
 
     jn.ctx = &ctx;
     pthread_mutex_init(&jn.mu, NULL);
@@ -275,8 +356,9 @@ int main(int argc, char **argv)
 
     if (srv_http_start(&ctx, &http, &err) != CM_OK) goto fatal;
     srv_log_emit(ctx.log, "info", "listening",
-                 json_pack("{s:s,s:i,s:s,s:s,s:i,s:i,s:I,s:I,s:I,s:f,s:f,s:b,s:b}", "version", CM_VERSION, "port",
-                           srv_http_port(http), "listen", ctx.cfg.listen, "data_dir", ctx.cfg.data_dir, "workers",
+                 json_pack("{s:s,s:i,s:s,s:s,s:s,s:s,s:i,s:i,s:I,s:I,s:I,s:f,s:f,s:b,s:b}", "version", CM_VERSION, "port",
+                           srv_http_port(http), "listen", ctx.cfg.listen, "data_dir", ctx.cfg.data_dir, "store",
+                           ctx.store->ops->name, "daemon_id", ctx.daemon_id, "workers",
                            ctx.cfg.workers, "queue_length", ctx.cfg.queue_length, "max_upload",
                            (json_int_t)ctx.cfg.max_upload, "max_inflight", (json_int_t)srv_http_inflight_cap(http),
                            "max_faces", (json_int_t)ctx.cfg.max_faces,
@@ -290,6 +372,8 @@ int main(int argc, char **argv)
                            ctx.cfg.drain_seconds));
     atomic_store(&ctx.draining, 1);
     srv_queue_stop(ctx.queue);
+    /* a shared queue gets the claimed jobs that had not started back at once */
+    int handed_back = srv_feed_stop(ctx.feed);
     int64_t deadline = srv_mono_us() + (int64_t)(ctx.cfg.drain_seconds * 1e6);
     /* wait for running jobs, in short steps so a second signal is seen */
     sigset_t pending;
@@ -310,7 +394,8 @@ int main(int argc, char **argv)
     srv_queue_stats qs;
     srv_queue_stats_get(ctx.queue, &qs);
     srv_log_emit(ctx.log, "info", "drain.done",
-                 json_pack("{s:i,s:I}", "requeued_running", stopped, "left_queued", (json_int_t)qs.depth));
+                 json_pack("{s:i,s:I,s:i}", "requeued_running", stopped, "left_queued", (json_int_t)qs.depth,
+                           "handed_back", handed_back));
     exit_code = 0;
     goto done;
 
@@ -331,7 +416,9 @@ done:
         pthread_cond_destroy(&jn.cv);
         pthread_mutex_destroy(&jn.mu);
     }
+    srv_feed_free(ctx.feed);
     srv_queue_free(ctx.queue, release_queued);
+    srv_shared_queue_close(ctx.shared);
     srv_jobs_free(ctx.jobs);
     srv_metrics_free(ctx.metrics);
     srv_store_close(ctx.store);

@@ -20,7 +20,9 @@
  *   7. store the upload, then the record (both durable: fsync) -> only
  *      then the job is listed, queued, and answered 202 with Location; a
  *      full disk -> 507 insufficient_storage with Retry-After (what was
- *      written is removed again), any other store error -> 500 io.
+ *      written is removed again), a store that cannot be reached or
+ *      refuses writes for now (Redis: store.h) -> 503 store_unavailable
+ *      with Retry-After, any other store error -> 500 io.
  * Reading needs no space, so the results, statistics and previews of
  * finished jobs are served on a full disk as ever.
  * Prefer: wait=N then holds the answer until the job ends (condition
@@ -36,10 +38,14 @@
 #include "sha256.h"
 #include "spec.h"
 #include "gltf_files.h"
+#include "queue_feed.h"
+#include "shared_jobs.h"
 #include "upload.h"
+#include "circlemap_error.h"
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #define MAX_KEY_LEN 255
 #define MAX_PARTS 72 /* mesh, spec and up to 70 files */
@@ -67,7 +73,7 @@ static int retry_after_job(srv_ctx *ctx, srv_job *job, srv_state st)
 static int retry_after_full(srv_ctx *ctx)
 {
     srv_queue_stats qs;
-    srv_queue_stats_get(ctx->queue, &qs);
+    srv_queue_view(ctx, &qs);
     double mean = srv_metrics_mean_run_seconds(ctx->metrics);
     if (mean <= 0) return 5;
     double s = mean / (double)(qs.workers > 0 ? qs.workers : 1);
@@ -116,10 +122,35 @@ static void respond_status(srv_req *q, srv_resp *r, srv_job *job, int status, in
     }
 }
 
-/* A job of this owner, or a 404 in r. */
+/* A store error as the response: 503 store_unavailable while it may pass. */
+static void store_error(srv_req *q, srv_resp *r, const cm_error *err)
+{
+    if (srv_store_unavailable(err)) {
+        srv_resp_problem(r, q, 503, "store_unavailable", "the job store cannot be read now: %s", err->message);
+        srv_resp_header(r, "Retry-After", "%d", SRV_RETRY_AFTER_STORE);
+    } else {
+        srv_resp_problem(r, q, err->status == CM_ERR_NOMEM ? 503 : 500, err->status == CM_ERR_NOMEM ? "out_of_memory" : "io",
+                         "%s", err->message);
+    }
+}
+
+/* A job of this owner, or a 404 in r (with a shared queue, read from the
+ * store: shared_jobs.h; a store that cannot be read is 503). */
 static srv_job *find_job(srv_req *q, srv_resp *r)
 {
-    srv_job *job = srv_valid_job_id(q->job_id) ? srv_jobs_find(q->ctx->jobs, q->job_id, q->owner) : NULL;
+    srv_job *job = NULL;
+    if (srv_valid_job_id(q->job_id)) {
+        if (q->ctx->shared) {
+            cm_error err;
+            job = srv_shared_find(q->ctx, q->job_id, q->owner, &err);
+            if (!job && err.status != CM_OK) {
+                store_error(q, r, &err);
+                return NULL;
+            }
+        } else {
+            job = srv_jobs_find(q->ctx->jobs, q->job_id, q->owner);
+        }
+    }
     if (!job) srv_resp_problem(r, q, 404, "not_found", "no job %s", q->job_id);
     else snprintf(q->log_job_id, sizeof q->log_job_id, "%s", job->id);
     return job;
@@ -147,7 +178,10 @@ static void respond_created(srv_req *q, srv_resp *r, srv_job *job)
     double applied = wait;
     if (wait > ctx->cfg.max_wait) applied = ctx->cfg.max_wait;
     int final = 0;
-    if (applied > 0) final = srv_jobs_wait_final(ctx->jobs, job, srv_mono_us() + (int64_t)(applied * 1e6));
+    if (applied > 0) {
+        int64_t until = srv_mono_us() + (int64_t)(applied * 1e6);
+        final = ctx->shared ? srv_shared_wait_final(ctx, job, until) : srv_jobs_wait_final(ctx->jobs, job, until);
+    }
     respond_status(q, r, job, final ? 200 : 202, 0);
     if (wait >= 0) srv_resp_header(r, "Preference-Applied", "wait=%g", applied); /* the wait as applied: 0.5 stays 0.5 */
 }
@@ -173,7 +207,7 @@ int srv_h_jobs_precheck(srv_req *q, srv_resp *r)
         return -1;
     }
     srv_queue_stats qs;
-    srv_queue_stats_get(ctx->queue, &qs);
+    srv_queue_view(ctx, &qs); /* with a shared queue, the cluster's */
     if (qs.depth >= qs.capacity && !q->header(q, "Idempotency-Key")) {
         /* a keyed request may be a replay, which needs no place: decided later */
         srv_resp_problem(r, q, 429, "queue_full", "the job queue is full (%lld waiting); try again later",
@@ -338,6 +372,50 @@ static void payload_hash(const upload *u, const char *canon, char hex[65])
     srv_sha256_hex(d, hex);
 }
 
+/* The cluster's side of an Idempotency-Key (a shared queue): 0 when the
+ * key is this job's now; else the answer is in r (the replay of the job
+ * that has the key, 409 for another payload, or a store error). */
+static int shared_key(srv_req *q, srv_resp *r, srv_job *job, const char *key)
+{
+    srv_ctx *ctx = q->ctx;
+    char fp[65], other[40];
+    int taken = 0;
+    cm_error err;
+    srv_shared_key_fingerprint(job->owner, key, fp);
+    if (ctx->shared->ops->claim_key(ctx->shared->impl, fp, job->id, other, &taken, &err) != CM_OK) {
+        store_error(q, r, &err);
+        return 1;
+    }
+    if (!taken) return 0;
+    /* the job that has the key may still be being stored by another daemon */
+    srv_job *existing = NULL;
+    for (int i = 0; i < 100 && !existing; i++) {
+        existing = srv_shared_find(ctx, other, q->owner, &err);
+        if (!existing && err.status != CM_OK) {
+            store_error(q, r, &err);
+            return 1;
+        }
+        if (!existing) usleep(100000);
+    }
+    if (!existing) { /* its submission failed without forgetting the key */
+        if (ctx->shared->ops->forget_key(ctx->shared->impl, fp, other, &err) != CM_OK) {}
+        srv_resp_problem(r, q, 503, "store_unavailable",
+                         "a request with Idempotency-Key \"%s\" did not complete; try again", key);
+        srv_resp_header(r, "Retry-After", "1");
+        return 1;
+    }
+    if (strcmp(existing->payload_hash, job->payload_hash) != 0) {
+        srv_resp_problem(r, q, 409, "idempotency_conflict",
+                         "Idempotency-Key \"%s\" was used before with a different mesh or spec", key);
+    } else {
+        snprintf(q->log_job_id, sizeof q->log_job_id, "%s", existing->id);
+        respond_created(q, r, existing);
+        srv_resp_header(r, "Idempotent-Replayed", "true");
+    }
+    srv_jobs_release(ctx->jobs, existing);
+    return 1;
+}
+
 /* Steps 6 and 7 of the submission for a job that holds a queue place. */
 static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *spec, srv_job *job)
 {
@@ -370,7 +448,23 @@ static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *s
         return -1;
     }
     s = srv_store_put_blob(ctx->store, job->id, SRV_BLOB_MESH, u->mesh, u->mesh_len, &err);
-    if (!s) s = srv_job_persist(ctx, job, &err);
+    int full = 0;
+    if (!s && ctx->shared) { /* the record and the place in the shared queue in one step */
+        char *text = srv_job_record_text(ctx->jobs, job);
+        s = text ? ctx->shared->ops->submit(ctx->shared->impl, job->id, text, strlen(text), ctx->cfg.queue_length,
+                                            &full, &err)
+                 : cm_fail(&err, CM_ERR_NOMEM, 0, -1, "out of memory writing the record of job %s", job->id);
+        free(text);
+    } else if (!s) {
+        s = srv_job_persist(ctx, job, &err);
+    }
+    if (!s && full) { /* the cluster's queue filled up meanwhile */
+        cm_error derr;
+        srv_store_delete_job(ctx->store, job->id, &derr);
+        srv_resp_problem(r, q, 429, "queue_full", "the job queue is full; try again later");
+        srv_resp_header(r, "Retry-After", "%d", retry_after_full(ctx));
+        return -1;
+    }
     if (s) {
         cm_error derr;
         srv_store_delete_job(ctx->store, job->id, &derr);
@@ -379,6 +473,11 @@ static int accept_job(srv_req *q, srv_resp *r, const upload *u, const cm_spec *s
             srv_resp_problem(r, q, 507, "insufficient_storage",
                              "the upload could not be stored, the server's data directory is full: %s", err.message);
             srv_resp_header(r, "Retry-After", "%d", SRV_RETRY_AFTER_NO_SPACE);
+            return -1;
+        }
+        if (srv_store_unavailable(&err)) { /* Redis down or refusing writes: may pass */
+            srv_resp_problem(r, q, 503, "store_unavailable", "the job store cannot take the job now: %s", err.message);
+            srv_resp_header(r, "Retry-After", "%d", SRV_RETRY_AFTER_STORE);
             return -1;
         }
         srv_resp_problem(r, q, s == CM_ERR_NOMEM ? 503 : 500, s == CM_ERR_NOMEM ? "out_of_memory" : "io",
@@ -452,7 +551,14 @@ void srv_h_jobs_create(srv_req *q, srv_resp *r)
             return;
         }
     }
-    int rc = srv_queue_reserve(ctx->queue);
+    if (key && ctx->shared && shared_key(q, r, job, key) != 0) { /* answered: a replay, 409, 503 */
+        srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_NONE);
+        srv_jobs_release(ctx->jobs, job);
+        cm_spec_free(spec);
+        return;
+    }
+    /* a shared queue decides in submit's own step (accept_job) */
+    int rc = ctx->shared ? (atomic_load(&ctx->draining) ? -2 : 0) : srv_queue_reserve(ctx->queue);
     if (rc != 0) {
         if (key) srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_NONE);
         srv_jobs_release(ctx->jobs, job);
@@ -466,18 +572,24 @@ void srv_h_jobs_create(srv_req *q, srv_resp *r)
         }
         return;
     }
+    /* with a shared queue, any daemon's feeder may take the job as soon as
+     * it is submitted: it must find this copy in the index (pending) */
+    if (ctx->shared && !key) srv_jobs_insert(ctx->jobs, job, 1);
     if (accept_job(q, r, &u, spec, job) != 0) {
-        srv_queue_unreserve(ctx->queue);
-        if (key) srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_NONE);
+        if (!ctx->shared) srv_queue_unreserve(ctx->queue);
+        if (key && ctx->shared) srv_shared_forget_key(ctx, job);
+        if (key || ctx->shared) srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_NONE);
         srv_jobs_release(ctx->jobs, job);
         cm_spec_free(spec);
         return;
     }
     cm_spec_free(spec);
-    if (key) srv_jobs_publish(ctx->jobs, job);
+    if (key || ctx->shared) srv_jobs_publish(ctx->jobs, job);
     else srv_jobs_insert(ctx->jobs, job, 0);
-    srv_jobs_retain(ctx->jobs, job); /* the queue's reference */
-    srv_queue_push_reserved(ctx->queue, job);
+    if (!ctx->shared) { /* a shared queue's feeders take it from there */
+        srv_jobs_retain(ctx->jobs, job); /* the queue's reference */
+        srv_queue_push_reserved(ctx->queue, job);
+    }
     srv_metrics_job_submitted(ctx->metrics);
     snprintf(q->log_job_id, sizeof q->log_job_id, "%s", job->id);
     srv_job_event(ctx, "job.created", job,
@@ -501,6 +613,11 @@ void srv_h_jobs_list(srv_req *q, srv_resp *r)
         limit = (int)v;
     }
     int bad = 0;
+    cm_error err;
+    if (q->ctx->shared && srv_shared_sync(q->ctx, &err) != CM_OK) { /* the cache in line with the store */
+        store_error(q, r, &err);
+        return;
+    }
     json_t *page = srv_jobs_page(q->ctx->jobs, q->owner, cursor, limit, &bad);
     if (bad) {
         srv_resp_problem(r, q, 400, "bad_request", "cursor \"%s\" is not one this server gave out", cursor);
@@ -524,13 +641,26 @@ void srv_h_job_delete(srv_req *q, srv_resp *r)
     srv_job *job = find_job(q, r);
     if (!job) return;
     srv_state was = srv_jobs_remove(ctx->jobs, job, SRV_CANCEL_DELETE);
-    if (was == SRV_QUEUED && srv_queue_remove(ctx->queue, job)) srv_jobs_release(ctx->jobs, job);
+    if (was == SRV_QUEUED && srv_queue_remove(ctx->queue, job)) {
+        if (job->claim.fence > 0) { /* claimed here, not started: its entry goes too */
+            cm_error qerr;
+            if (ctx->shared->ops->drop(ctx->shared->impl, &job->claim, &qerr) != CM_OK)
+                srv_log_emit(ctx->log, "error", "queue.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", qerr.message));
+            srv_feed_unhold(ctx->feed, job);
+        }
+        srv_jobs_release(ctx->jobs, job);
+    }
+    /* waiting in a shared queue: the entry is dropped by the daemon that
+     * claims it and finds no record */
     /* a running job stops at its next progress report; wait (bounded) so
      * that its files are gone when the client gets its 204 */
     int idle = srv_jobs_wait_idle(ctx->jobs, job, srv_mono_us() + 10 * 1000000);
     cm_error err;
-    if (idle && srv_store_delete_job(ctx->store, job->id, &err) != CM_OK)
+    /* with a shared queue the job may run on another daemon: removing its
+     * record and fence there stops it at its next progress write */
+    if ((idle || ctx->shared) && srv_store_delete_job(ctx->store, job->id, &err) != CM_OK)
         srv_log_emit(ctx->log, "error", "store.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", err.message));
+    if (ctx->shared && job->idem_key) srv_shared_forget_key(ctx, job);
     if (!srv_state_final(was)) {
         double run = job->started_us ? (double)(srv_now_us() - job->started_us) / 1e6 : 0;
         srv_metrics_job_finished(ctx->metrics, "canceled", run, 0, NULL);
@@ -573,6 +703,11 @@ static void send_blob(srv_req *q, srv_resp *r, srv_job *job, const char *name, c
     size_t len = 0;
     cm_error err;
     cm_status s = srv_store_get_blob(q->ctx->store, job->id, name, &data, &len, &err);
+    if (s && srv_store_unavailable(&err)) {
+        srv_resp_problem(r, q, 503, "store_unavailable", "the job store cannot be read now: %s", err.message);
+        srv_resp_header(r, "Retry-After", "%d", SRV_RETRY_AFTER_STORE);
+        return;
+    }
     if (s) {
         srv_resp_problem(r, q, s == CM_ERR_NOMEM ? 503 : 500, s == CM_ERR_NOMEM ? "out_of_memory" : "io", "%s",
                          err.message);

@@ -7,6 +7,7 @@
 #define SRV_SERVER_H
 #include "auth.h"
 #include "config.h"
+#include "job_queue.h"
 #include "jobs.h"
 #include "log.h"
 #include "metrics.h"
@@ -30,6 +31,11 @@
  * which can be predicted; half a minute. */
 #define SRV_RETRY_AFTER_NO_SPACE 30
 
+/* Retry-After of a 503 store_unavailable (Redis down, refusing writes):
+ * the connection pool tries again within its backoff (at most 5 s), and an
+ * outage usually lasts a failover or a restart; a few seconds. */
+#define SRV_RETRY_AFTER_STORE 5
+
 typedef struct srv_ctx {
     srv_config cfg;
     srv_log *log;
@@ -38,13 +44,22 @@ typedef struct srv_ctx {
     srv_queue *queue;
     srv_metrics *metrics;
     srv_tokens *tokens;       /* NULL: no authentication */
+    srv_shared_queue *shared; /* the queue shared with other daemons (--store redis://), or NULL */
+    struct srv_feed *feed;    /* its feeder and heartbeat (queue_feed.h), or NULL */
     atomic_int draining;      /* SIGTERM seen: no new jobs */
+    char daemon_id[80];       /* "<host>-<8 hex>", this process among those sharing a store */
     /* readiness: the store's writability, checked at most once a second */
     pthread_mutex_t ready_mu;
     int64_t ready_checked_mono;
     int ready_store_ok;
+    int ready_store_unavailable; /* not ok for a reason that may pass (store.h) */
     char ready_msg[256];
 } srv_ctx;
+
+/* queue_feed.c: the queue's figures as clients see them: the local pool's,
+ * with a shared queue its depth (the jobs waiting in the whole cluster)
+ * and capacity (--queue-length) instead. */
+void srv_queue_view(srv_ctx *ctx, srv_queue_stats *qs);
 
 /* worker.c: run one job taken from the queue (the srv_run_fn). */
 void srv_worker_run(void *user, srv_job *job);

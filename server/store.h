@@ -27,7 +27,12 @@
  * a write refused for lack of space (ENOSPC, EDQUOT: the disk or a quota is
  * full) is CM_ERR_NO_SPACE instead, so that the daemon can tell a client to
  * come back later (507) and run a job's write again once space is freed,
- * where any other I/O error is final.
+ * where any other I/O error is final. A backend on a service (Redis) that
+ * cannot be reached, answers too late or refuses writes for a while (out of
+ * memory, a read-only replica) fails with CM_ERR_IO marked unavailable
+ * (srv_store_mark_unavailable): the daemon answers 503 store_unavailable
+ * with Retry-After, and a worker keeps its results and writes them again
+ * once the service is back, instead of failing the job.
  *
  * Ids are what util.h makes (32 hex digits); blob names are 1-64 bytes of
  * [a-z0-9._-], not starting with '.'.
@@ -36,9 +41,10 @@
 #define SRV_STORE_H
 #include "circlemap.h"
 #include <stddef.h>
+#include <stdint.h>
 
 typedef struct srv_store_ops {
-    const char *name; /* "fs", ... for logs */
+    const char *name; /* the store's kind: "dir", "redis" (logs, /v1/info) */
     cm_status (*put_record)(void *impl, const char *id, const char *data, size_t len, cm_error *err);
     /* *data malloc'd (NUL-terminated, caller frees) or NULL when absent. */
     cm_status (*get_record)(void *impl, const char *id, char **data, size_t *len, cm_error *err);
@@ -53,6 +59,14 @@ typedef struct srv_store_ops {
     /* CM_OK when a write would succeed now (the readiness probe). */
     cm_status (*check_writable)(void *impl, cm_error *err);
     void (*close)(void *impl);
+    /* put_record and put_blob that only write while `fence` is still the
+     * job's latest fencing token (job_queue.h); else nothing is written and
+     * the error is marked fenced (srv_store_fenced). NULL in a backend
+     * without a shared queue: the wrappers below then write unfenced. */
+    cm_status (*put_record_fenced)(void *impl, const char *id, const char *data, size_t len, int64_t fence,
+                                   cm_error *err);
+    cm_status (*put_blob_fenced)(void *impl, const char *id, const char *name, const void *data, size_t len,
+                                 int64_t fence, cm_error *err);
 } srv_store_ops;
 
 typedef struct srv_store {
@@ -81,9 +95,34 @@ static inline cm_status srv_store_delete_job(srv_store *s, const char *id, cm_er
 { return s->ops->delete_job(s->impl, id, err); }
 static inline cm_status srv_store_check_writable(srv_store *s, cm_error *err)
 { return s->ops->check_writable(s->impl, err); }
+/* fence 0: no fencing (a job not claimed from a shared queue). */
+static inline cm_status srv_store_put_record_fenced(srv_store *s, const char *id, const char *data, size_t len,
+                                                    int64_t fence, cm_error *err)
+{
+    return fence > 0 && s->ops->put_record_fenced ? s->ops->put_record_fenced(s->impl, id, data, len, fence, err)
+                                                  : s->ops->put_record(s->impl, id, data, len, err);
+}
+static inline cm_status srv_store_put_blob_fenced(srv_store *s, const char *id, const char *name, const void *data,
+                                                  size_t len, int64_t fence, cm_error *err)
+{
+    return fence > 0 && s->ops->put_blob_fenced ? s->ops->put_blob_fenced(s->impl, id, name, data, len, fence, err)
+                                                : s->ops->put_blob(s->impl, id, name, data, len, err);
+}
 
 /* Close and free (accepts NULL). */
 void srv_store_close(srv_store *s);
+
+/* The mark of an unavailable service (see above): err->line, which has no
+ * other meaning for a store error. */
+#define SRV_STORE_UNAVAILABLE_LINE (-503)
+static inline void srv_store_mark_unavailable(cm_error *err)
+{ if (err) err->line = SRV_STORE_UNAVAILABLE_LINE; }
+static inline int srv_store_unavailable(const cm_error *err)
+{ return err && err->status == CM_ERR_IO && err->line == SRV_STORE_UNAVAILABLE_LINE; }
+/* The mark of a fenced write refused because a newer claim of the job exists. */
+#define SRV_STORE_FENCED_LINE (-409)
+static inline int srv_store_fenced(const cm_error *err)
+{ return err && err->status == CM_ERR_IO && err->line == SRV_STORE_FENCED_LINE; }
 
 /* The local data-directory backend (store_fs.c): dir/jobs/<id>/record.json
  * and dir/jobs/<id>/<blob>, written as a temporary file, fsync, rename,
@@ -92,4 +131,21 @@ void srv_store_close(srv_store *s);
  * CM_ERR_IO), removes half-written files and jobs without a record.
  * Caller closes with srv_store_close. */
 cm_status srv_store_fs_open(const char *dir, srv_store **out, cm_error *err);
+
+/* The Redis backend (store_redis.c; keys, chunks and scripts described
+ * there), shared by any number of daemons. */
+typedef struct srv_store_redis_options {
+    const char *url;       /* redis://HOST[:PORT][/DB] (redis_conn.h) */
+    const char *password;  /* NULL: none (AUTH is not sent) */
+    double timeout_s;      /* connect and command timeout; 0: 5 s */
+    int pool;              /* connections; 0: 8 */
+    size_t chunk_bytes;    /* largest value of one key; 0: 4 MiB */
+    const char *prefix;    /* of every key; NULL: "cm:" */
+} srv_store_redis_options;
+/* Connects (PING) and fills durability (may be NULL with len 0) with what
+ * the server's persistence settings keep of acknowledged writes. A Redis
+ * that cannot be reached is CM_ERR_IO marked unavailable. Caller closes
+ * with srv_store_close. */
+cm_status srv_store_redis_open(const srv_store_redis_options *o, srv_store **out, char *durability,
+                               size_t durability_len, cm_error *err);
 #endif

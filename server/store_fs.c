@@ -371,8 +371,9 @@ static void fs_close(void *impl)
 }
 
 static const srv_store_ops FS_OPS = {
-    "fs", fs_put_record, fs_get_record, fs_list_records, fs_put_blob,
+    "dir", fs_put_record, fs_get_record, fs_list_records, fs_put_blob,
     fs_get_blob, fs_delete_blob, fs_delete_job, fs_check_writable, fs_close,
+    NULL, NULL, /* one daemon per directory: nothing to fence */
 };
 
 void srv_store_close(srv_store *s)

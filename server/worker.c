@@ -37,6 +37,21 @@
  * woken early by DELETE or a drain, then puts the job at the back of the
  * queue, behind the jobs that waited meanwhile.
  *
+ * A store that is unavailable (Redis down or refusing writes: store.h) is
+ * waited for, not held against the job: reading the upload, writing the
+ * results and the final record are tried again (0.5 s doubling to 5 s)
+ * until they succeed, with the results kept in memory meanwhile; a drain
+ * or DELETE ends the wait (the job then runs again wherever the store says
+ * it stands). A job whose run fails is recorded as failed the same way.
+ *
+ * With a shared queue (--store redis://, job_queue.h) every write of the
+ * run carries the job's fencing token, so a daemon that lost its lease
+ * (paused, cut off) writes nothing once another daemon has the job; the
+ * final record goes with the removal of the queue entry (finish), a run
+ * stopped by a drain goes back to the shared queue at once (hand_back),
+ * and a DELETE drops the entry. A lost lease (the heartbeat's renew or a
+ * refused write tells) ends the run without a write.
+ *
  * Memory after a job: glibc's malloc keeps what a job freed for the next
  * allocations of the same arena (one per worker thread, roughly). Its
  * default mmap threshold is dynamic: each large block freed raises it (up
@@ -67,6 +82,7 @@
 #include "circlemap_error.h"
 #include "problem.h"
 #include "stats_json.h"
+#include "queue_feed.h"
 #include "upload.h"
 #include <malloc.h>
 #include <pthread.h>
@@ -91,15 +107,36 @@ static void malloc_setup(void)
 #define RETRY_BASE_S 5.0
 #define RETRY_MAX_S 300.0
 
+/* While the store is unavailable (store.h), the next try after this long, doubling to at most STORE_WAIT_MAX_S. */
+#define STORE_WAIT_BASE_S 0.5
+#define STORE_WAIT_MAX_S 5.0
+
 typedef struct run_state {
     srv_ctx *ctx;
     srv_job *job;
+    int64_t written_mono; /* the record's last write from here (a shared queue's job) */
 } run_state;
+
+/* How often a job of a shared queue writes its record while it runs, so
+ * that the other daemons show its stage and progress (shared_jobs.c). */
+#define PROGRESS_WRITE_US 1000000
 
 static int on_progress(void *user, cm_stage stage, double fraction)
 {
     run_state *r = user;
-    return srv_jobs_progress(r->ctx->jobs, r->job, (int)stage, fraction, srv_mono_us()) != SRV_CANCEL_NONE;
+    int64_t now = srv_mono_us();
+    srv_cancel c = srv_jobs_progress(r->ctx->jobs, r->job, (int)stage, fraction, now);
+    if (c == SRV_CANCEL_NONE && r->job->claim.fence > 0 && now - r->written_mono >= PROGRESS_WRITE_US) {
+        r->written_mono = now;
+        cm_error e;
+        /* refused: a newer claim, or the job deleted on another daemon
+         * (which removes its fence): either way the run is not ours now */
+        if (srv_job_persist(r->ctx, r->job, &e) != CM_OK && srv_store_fenced(&e)) {
+            srv_jobs_cancel_job(r->ctx->jobs, r->job, SRV_CANCEL_LEASE_LOST);
+            c = SRV_CANCEL_LEASE_LOST;
+        }
+    }
+    return c != SRV_CANCEL_NONE;
 }
 
 void srv_job_event(srv_ctx *ctx, const char *event, srv_job *job, json_t *extra)
@@ -115,7 +152,7 @@ cm_status srv_job_persist(srv_ctx *ctx, srv_job *job, cm_error *err)
     if (srv_jobs_is_deleted(ctx->jobs, job)) return CM_OK; /* never bring a deleted job back */
     char *text = srv_job_record_text(ctx->jobs, job);
     if (!text) return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory writing the record of job %s", job->id);
-    cm_status s = srv_store_put_record(ctx->store, job->id, text, strlen(text), err);
+    cm_status s = srv_store_put_record_fenced(ctx->store, job->id, text, strlen(text), job->claim.fence, err);
     free(text);
     if (s) srv_log_emit(ctx->log, "error", "store.error",
                         json_pack("{s:s,s:s}", "job_id", job->id, "message", err ? err->message : ""));
@@ -125,7 +162,7 @@ cm_status srv_job_persist(srv_ctx *ctx, srv_job *job, cm_error *err)
 static cm_status put_blob(srv_ctx *ctx, srv_job *job, const char *name, const char *data, size_t len,
                           cm_error *err)
 {
-    return srv_store_put_blob(ctx->store, job->id, name, data, len, err);
+    return srv_store_put_blob_fenced(ctx->store, job->id, name, data, len, job->claim.fence, err);
 }
 
 /* Every output of a succeeded run into the store; *stats_doc gets the
@@ -250,6 +287,62 @@ static int wait_retry(srv_ctx *ctx, srv_job *job, int64_t until_mono)
     }
 }
 
+/* Wait before the next try of a store that is unavailable (store.h:
+ * Redis down or refusing writes): 0.5 s doubling to 5 s with *tries; 0
+ * when the time has passed, -1 when a drain, DELETE or shutdown cut it
+ * short (then the caller gives up, and the job's record in the store is
+ * whatever was last written: a drain or a restart runs it again). */
+static int wait_store(srv_ctx *ctx, srv_job *job, int *tries, const cm_error *err)
+{
+    double d = STORE_WAIT_BASE_S;
+    for (int i = 0; i < *tries && d < STORE_WAIT_MAX_S; i++) d *= 2;
+    if (d > STORE_WAIT_MAX_S) d = STORE_WAIT_MAX_S;
+    if (*tries == 0)
+        srv_log_emit(ctx->log, "warn", "store.waiting",
+                     json_pack("{s:s,s:s}", "job_id", job->id, "message", err->message));
+    (*tries)++;
+    return wait_retry(ctx, job, srv_mono_us() + (int64_t)(d * 1e6));
+}
+
+/* srv_job_persist, tried again while the store is unavailable (the
+ * results are written already: the record is what makes them count). */
+static void persist_until_stored(srv_ctx *ctx, srv_job *job)
+{
+    cm_error err;
+    int tries = 0;
+    while (srv_job_persist(ctx, job, &err) != CM_OK && srv_store_unavailable(&err) &&
+           wait_store(ctx, job, &tries, &err) == 0) {}
+}
+
+/* The end of a run of a job claimed from the shared queue (job_queue.h):
+ * its record, final or (back) queued again, and its queue entry in one
+ * step, tried again while the store is unavailable. A newer claim (the
+ * lease was lost) leaves everything to the daemon that has the job. */
+static void commit_shared(srv_ctx *ctx, srv_job *job, int back)
+{
+    cm_error err;
+    int tries = 0, lost = 0;
+    for (;;) {
+        char *text = srv_job_record_text(ctx->jobs, job);
+        if (!text) {
+            srv_log_emit(ctx->log, "error", "queue.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", "out of memory"));
+            return;
+        }
+        const srv_shared_queue_ops *o = ctx->shared->ops;
+        cm_status s = back ? o->hand_back(ctx->shared->impl, &job->claim, text, strlen(text), &lost, &err)
+                           : o->finish(ctx->shared->impl, &job->claim, text, strlen(text), &lost, &err);
+        free(text);
+        if (!s) break;
+        if (!srv_store_unavailable(&err) || wait_store(ctx, job, &tries, &err) != 0) {
+            srv_log_emit(ctx->log, "error", "queue.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", err.message));
+            return;
+        }
+    }
+    if (lost)
+        srv_job_event(ctx, "job.lease_lost", job, json_pack("{s:I,s:s}", "fence", (json_int_t)job->claim.fence,
+                                                            "noticed_by", back ? "hand-back" : "finish"));
+}
+
 /* Read, parse and run; fills *atlas (or err). */
 static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_gltf **doc,
                               cm_atlas **atlas, cm_error *err)
@@ -257,13 +350,16 @@ static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_glt
     char *bytes = NULL;
     size_t len = 0;
     cm_spec *spec = NULL;
-    cm_status s = srv_store_get_blob(ctx->store, job->id, SRV_BLOB_MESH, &bytes, &len, err);
+    cm_status s;
+    int tries = 0;
+    while ((s = srv_store_get_blob(ctx->store, job->id, SRV_BLOB_MESH, &bytes, &len, err)) != CM_OK &&
+           srv_store_unavailable(err) && wait_store(ctx, job, &tries, err) == 0) {}
     if (!s && !bytes) s = cm_fail(err, CM_ERR_IO, 0, -1, "the stored upload of job %s is missing", job->id);
     if (!s) s = cm_spec_parse(job->spec_text, strlen(job->spec_text), &spec, err);
     if (!s) s = srv_mesh_read(srv_format_from_name(job->format), bytes, len, spec, mesh, doc, err);
     free(bytes); /* the parsed mesh is all the run needs */
     if (!s) {
-        run_state rs = {ctx, job};
+        run_state rs = {ctx, job, srv_mono_us()};
         cm_atlas_options o = spec->atlas;
         o.map.progress = on_progress;
         o.map.progress_user = &rs;
@@ -290,14 +386,35 @@ void srv_worker_run(void *user, srv_job *job)
     int64_t t0 = srv_mono_us(), now = srv_now_us();
     int64_t deadline = ctx->cfg.job_timeout > 0 ? t0 + (int64_t)(ctx->cfg.job_timeout * 1e6) : 0;
     if (srv_jobs_start_run(jobs, job, now, deadline) != 0) { /* deleted while it waited */
+        if (job->claim.fence > 0) {
+            cm_error qerr;
+            if (ctx->shared->ops->drop(ctx->shared->impl, &job->claim, &qerr) != CM_OK)
+                srv_log_emit(ctx->log, "error", "queue.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", qerr.message));
+            srv_feed_unhold(ctx->feed, job);
+        }
         srv_jobs_release(jobs, job);
         return;
     }
     double waited = (double)(now - job->created_us) / 1e6;
     cm_error perr;
-    srv_job_persist(ctx, job, &perr);
-    srv_job_event(ctx, "job.started", job, json_pack("{s:i,s:f}", "attempt", job->attempts, "queued_s", waited));
+    int shared = job->claim.fence > 0; /* claimed from the shared queue */
+    if (srv_job_persist(ctx, job, &perr) != CM_OK && srv_store_fenced(&perr)) {
+        /* a newer claim exists already: the job is another daemon's */
+        srv_job_event(ctx, "job.lease_lost", job, json_pack("{s:I,s:s}", "fence", (json_int_t)job->claim.fence,
+                                                            "noticed_by", "start"));
+        srv_jobs_requeue(jobs, job);
+        srv_jobs_end_run(jobs, job);
+        srv_feed_unhold(ctx->feed, job);
+        srv_jobs_release(jobs, job);
+        return;
+    }
+    srv_job_event(ctx, "job.started", job, json_pack("{s:i,s:f,s:s}", "attempt", job->attempts, "queued_s", waited,
+                                                     "daemon_id", ctx->daemon_id));
     if (srv_memory_fail_too_large(ctx, job)) { /* alone more than --max-memory: memory_budget.h */
+        if (shared) {
+            commit_shared(ctx, job, 0);
+            srv_feed_unhold(ctx->feed, job);
+        }
         srv_jobs_end_run(jobs, job);
         srv_jobs_release(jobs, job);
         return;
@@ -312,10 +429,27 @@ void srv_worker_run(void *user, srv_job *job)
     cm_status s = run_pipeline(ctx, job, &mesh, &doc, &atlas, &err);
     const cm_result *res = atlas ? cm_atlas_single(atlas) : NULL; /* owned by atlas */
     json_t *stats = NULL;
-    if (!s && res) s = write_outputs(ctx, job, mesh, doc, res, &stats, &err);
-    else if (!s) s = write_atlas_outputs(ctx, job, mesh, doc, atlas, &stats, &err);
+    if (!s) {
+        /* a store that is unavailable keeps the results here until it is back */
+        int tries = 0;
+        do {
+            json_decref(stats);
+            stats = NULL;
+            s = res ? write_outputs(ctx, job, mesh, doc, res, &stats, &err)
+                    : write_atlas_outputs(ctx, job, mesh, doc, atlas, &stats, &err);
+        } while (s && srv_store_unavailable(&err) && wait_store(ctx, job, &tries, &err) == 0);
+    }
     double run_s = (double)(srv_mono_us() - t0) / 1e6;
     srv_cancel why = srv_jobs_cancel_reason(jobs, job);
+    if (s && srv_store_unavailable(&err) && atomic_load(&ctx->draining)) {
+        /* a drain ended the wait for the store: the job goes back as queued */
+        s = CM_ERR_CANCELED;
+        why = SRV_CANCEL_SHUTDOWN;
+    }
+    if (s && srv_store_fenced(&err)) { /* a write refused: the lease was lost */
+        s = CM_ERR_CANCELED;
+        why = SRV_CANCEL_LEASE_LOST;
+    }
 
     if (s == CM_OK) {
         /* a multi-chart atlas has no one-chart statistics: its stage
@@ -324,7 +458,8 @@ void srv_worker_run(void *user, srv_job *job)
         const cm_atlas_stats *as = cm_atlas_statistics(atlas);
         srv_jobs_finish(jobs, job, SRV_SUCCEEDED, stats, NULL, srv_now_us());
         stats = NULL;
-        srv_job_persist(ctx, job, &perr);
+        if (shared) commit_shared(ctx, job, 0);
+        else persist_until_stored(ctx, job);
         srv_metrics_job_finished(ctx->metrics, "succeeded", run_s, waited, st);
         if (st)
             srv_job_event(ctx, "job.succeeded", job,
@@ -336,13 +471,24 @@ void srv_worker_run(void *user, srv_job *job)
                                     (json_int_t)as->triangles, "charts", as->charts, "flipped_faces",
                                     (json_int_t)as->flipped_faces, "overlapping_pairs",
                                     (json_int_t)as->overlapping_pairs));
+    } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_LEASE_LOST) {
+        /* another daemon has the job: nothing of this run is written */
+        srv_jobs_requeue(jobs, job);
+        srv_job_event(ctx, "job.lease_lost", job, json_pack("{s:f,s:I,s:s}", "run_s", run_s, "fence",
+                                                            (json_int_t)job->claim.fence, "noticed_by", "run"));
     } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_SHUTDOWN) {
         srv_jobs_requeue(jobs, job);
-        srv_job_persist(ctx, job, &perr);
+        if (shared) commit_shared(ctx, job, 1); /* back at once: any daemon takes it */
+        else srv_job_persist(ctx, job, &perr);
         srv_metrics_job_requeued(ctx->metrics);
         srv_job_event(ctx, "job.requeued", job, json_pack("{s:f,s:s}", "run_s", run_s, "reason", "shutdown"));
     } else if (s == CM_ERR_CANCELED && why == SRV_CANCEL_DELETE) {
         /* the DELETE handler counted and logged the cancellation */
+        if (shared) {
+            cm_error qerr;
+            if (ctx->shared->ops->drop(ctx->shared->impl, &job->claim, &qerr) != CM_OK)
+                srv_log_emit(ctx->log, "error", "queue.error", json_pack("{s:s,s:s}", "job_id", job->id, "message", qerr.message));
+        }
         srv_job_event(ctx, "job.run_stopped", job, json_pack("{s:f}", "run_s", run_s));
     } else if (s == CM_ERR_NO_SPACE && job->attempts < ctx->cfg.max_attempts) {
         remove_outputs(ctx, job);
@@ -377,7 +523,8 @@ void srv_worker_run(void *user, srv_job *job)
         }
         json_t *problem = job_problem(job, &err);
         srv_jobs_finish(jobs, job, SRV_FAILED, NULL, problem, srv_now_us());
-        srv_job_persist(ctx, job, &perr);
+        if (shared) commit_shared(ctx, job, 0);
+        else persist_until_stored(ctx, job);
         srv_metrics_job_finished(ctx->metrics, "failed", run_s, waited, NULL);
         srv_job_event(ctx, "job.failed", job,
                       json_pack("{s:f,s:s,s:s}", "run_s", run_s, "code", cm_status_name(err.status),
@@ -391,6 +538,7 @@ void srv_worker_run(void *user, srv_job *job)
     /* a retry waits out its delay first (a drain or DELETE cuts it short:
      * on disk the job is queued, so it runs at the next start) */
     int again = requeue_after && wait_retry(ctx, job, requeue_after) == 0;
+    if (shared) srv_feed_unhold(ctx->feed, job); /* the run's end, whichever it was: no more renewals */
     int deleted = srv_jobs_end_run(jobs, job);
     if (again && !deleted) {
         /* the reference passes to the queue; a DELETE from now on finds the

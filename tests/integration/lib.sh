@@ -10,6 +10,14 @@
 # Environment (set by ctest): CM_DAEMON, CM_CLI, CM_MAKE_SAMPLE,
 # CM_SHARED_MESHES, CM_SOURCE_DIR (whose tests/cli/uvcheck.py and
 # gltfcheck.py atlas_check and gltf_atlas_check use).
+#
+# CM_TEST_STORE=redis (the integration_redis_* entries of ctest) runs the
+# same test against the Redis store: start_daemon then starts one
+# redis-server for the test (redis_lib.sh) and gives each distinct data
+# directory a Redis database of its own (the first 0, the next 1, ...), so a
+# daemon restarted on the same directory finds its jobs again and one
+# started on a new directory starts empty, as with the local directory;
+# the directory itself still holds the upload spool.
 
 set -uo pipefail
 
@@ -32,6 +40,8 @@ cm_cleanup() {
     fi
 }
 trap cm_cleanup EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/redis_lib.sh"
+declare -A CM_REDIS_DB=()
 
 fail() {
     echo "FAIL ($CM_TEST_NAME): $*" >&2
@@ -79,7 +89,13 @@ start_daemon() {
     # created here, so that the wait below never reads a file the daemon's
     # redirection has not opened yet ("sed: can't read ...")
     : >"$DAEMON_LOG"
-    "$CM_DAEMON" --listen 127.0.0.1:0 --data-dir "$dir" "$@" 2>"$DAEMON_LOG" &
+    local -a store=()
+    if [[ "${CM_TEST_STORE:-dir}" == redis ]]; then
+        [[ -n "${REDIS_PID:-}" ]] || redis_start
+        [[ -n "${CM_REDIS_DB[$dir]:-}" ]] || CM_REDIS_DB[$dir]=${#CM_REDIS_DB[@]}
+        store=(--store "redis://127.0.0.1:$REDIS_PORT/${CM_REDIS_DB[$dir]}")
+    fi
+    "$CM_DAEMON" --listen 127.0.0.1:0 --data-dir "$dir" "${store[@]}" "$@" 2>"$DAEMON_LOG" &
     DAEMON_PID=$!
     CM_PIDS+=("$DAEMON_PID")
     PORT=""
