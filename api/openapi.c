@@ -353,10 +353,43 @@ static const member AT_TIMES[] = {
     {"total", 'n', "seconds, the whole run"},
 };
 
+static const member AT_GLTF_PART[] = {
+    {"mesh", 'c', "its glTF mesh"},
+    {"primitive", 'c', "its index in the mesh's primitives"},
+    {"triangles", 'c', "its triangles"},
+    {"vertices", 'c', "its vertices as read"},
+    {"first_vertex", 'c', "where its vertices start in the mesh's numbering (gltf_vertex_origin's)"},
+    {"first_triangle", 'c', "where its triangles start in the mesh's numbering"},
+};
+static const member AT_GLTF[] = {
+    {"untouched_primitives", 'c', "primitives that are not triangles (or have none), written back as read"},
+    {"instanced_meshes", 'c', "meshes referenced by several nodes: mapped once, their instances share the UVs"},
+    {"tangents_recomputed", 'c', "primitives whose TANGENT was recomputed by MikkTSpace from the new UVs "
+                                 "(their normal map samples the set the UVs went to)"},
+    {"tangents_kept", 'c', "primitives whose TANGENT was kept (their normal map samples another set, or "
+                           "they have no normal map or NORMAL)"},
+    {"tangent_vertices_inexact", 'c', "vertices whose corners want different tangents (a mirrored UV seam "
+                                      "inside one vertex): the first corner's is written"},
+};
+
+/* The "gltf" member of a scene atlas's statistics (api/gltf_json.c). */
+static json_t *atlas_gltf_schema(doc *d)
+{
+    json_t *g = GROUP(d, "glTF uploads: the primitives mapped into the atlas, those left untouched, "
+                         "instancing and tangents", AT_GLTF);
+    json_t *props = json_object_get(g, "properties"), *req = json_object_get(g, "required");
+    put(d, props, "primitives", json_pack("{s:s,s:s,s:o}", "type", "array", "description",
+                                          "the triangle primitives mapped, in the mesh's order",
+                                          "items", GROUP(d, "one primitive", AT_GLTF_PART)));
+    if (!req || json_array_append_new(req, str("primitives"))) d->fail = 1;
+    return g;
+}
+
 static json_t *atlas_stats_schema(doc *d)
 {
     json_t *chart = GROUP(d, "one chart", AT_CHART);
-    return json_pack("{s:s,s:s,s:s,s:{s:o,s:o,s:o,s:o,s:{s:s,s:s,s:o},s:o,s:{s:s,s:{s:s,s:i},s:s}},"
+    json_t *gltf = atlas_gltf_schema(d);
+    return json_pack("{s:s,s:s,s:s,s:{s:o,s:o,s:o,s:o,s:{s:s,s:s,s:o},s:o,s:{s:s,s:{s:s,s:i},s:s},s:o},"
                      "s:[s,s,s,s,s,s]}",
         "title", "AtlasStats", "type", "object",
         "description", "The statistics document of a run that made several charts (spec charts auto, "
@@ -374,6 +407,7 @@ static json_t *atlas_stats_schema(doc *d)
                            "for each vertex of the written primitive, in order, the element of the input "
                            "primitive's POSITION accessor it copies (a seam vertex is written once per chart "
                            "side), so that per-vertex data of the client's own can follow",
+        "gltf", gltf,
         "required", "atlas", "input", "quality", "packing", "charts", "times");
 }
 

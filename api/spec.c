@@ -39,6 +39,7 @@
 /* Same tolerance as core/disk/boundary.c for the sums (radians). */
 #define SPEC_SUM_TOL 1e-9
 #define SPEC_MAX_INDEX 2147483647LL /* vertex and glTF indices are int32 */
+#define SPEC_MAX_TEXCOORD 31        /* the CLI's --texcoord range */
 #define SPEC_PATH_MAX 256           /* longer paths stop at an ancestor */
 #define SPEC_KEY_MAX 64             /* longer member names stop the path too */
 /* The margins core/solve/angles.c accepts (it refuses others with
@@ -477,11 +478,19 @@ static cm_status parse_list(const json_t *v, spec_path *p, ref_value kind, cm_sp
     return CM_OK;
 }
 
+/* "gltf": {"mesh": M, "primitive": P, "group": G, "texcoord": N}: the
+ * CLI's --mesh and --primitive (one primitive, for one chart or a
+ * prescribed boundary), --group (how a whole scene's primitives share
+ * squares: scene, mesh or material) and --texcoord (the set the UVs go
+ * to). "primitive" needs "mesh"; "group" is for a whole scene, so not with
+ * "mesh". */
+static const char *const GROUP_NAMES[] = {"scene", "mesh", "material"};
+
 static cm_status parse_gltf(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
 {
     if (!json_is_object(v))
         return bad(err, p, -1, "expected an object {\"mesh\": M, \"primitive\": P}, got %s", type_name(v));
-    int has_mesh = 0;
+    int has_mesh = 0, has_primitive = 0, has_group = 0;
     const char *key;
     size_t klen;
     json_t *x;
@@ -489,22 +498,41 @@ static cm_status parse_gltf(const json_t *v, spec_path *p, cm_spec *s, cm_error 
         path_mark m = path_save(p);
         path_push_key(p, key, klen);
         int64_t idx = 0;
+        int k = 0;
         cm_status st;
         if (klen == 4 && !memcmp(key, "mesh", 4)) {
             has_mesh = 1;
             st = get_index(x, p, -1, &idx, err);
             s->mesh_index = (int)idx;
         } else if (klen == 9 && !memcmp(key, "primitive", 9)) {
+            has_primitive = 1;
             st = get_index(x, p, -1, &idx, err);
             s->primitive_index = (int)idx;
+        } else if (klen == 5 && !memcmp(key, "group", 5)) {
+            has_group = 1;
+            st = get_enum(x, p, GROUP_NAMES, 3, &k, err);
+            s->gltf_group = k;
+        } else if (klen == 8 && !memcmp(key, "texcoord", 8)) {
+            st = get_index(x, p, -1, &idx, err);
+            if (st == CM_OK && idx > SPEC_MAX_TEXCOORD)
+                st = bad(err, p, -1, "texcoord %lld is not a set index in [0, %d]", (long long)idx, SPEC_MAX_TEXCOORD);
+            s->texcoord = (int)idx;
         } else {
-            st = bad(err, p, -1, "unknown field (expected mesh, primitive)");
+            st = bad(err, p, -1, "unknown field (expected mesh, primitive, group, texcoord)");
         }
         if (st != CM_OK) return st;
         path_restore(p, m);
     }
-    if (!has_mesh) return bad(err, p, -1, "needs \"mesh\" (the glTF mesh index)");
-    s->has_primitive = 1;
+    if (has_primitive && !has_mesh) return bad(err, p, -1, "\"primitive\" needs \"mesh\" (the glTF mesh index)");
+    if (has_group && has_mesh) {
+        path_mark m = path_save(p);
+        path_push_key(p, "group", 5);
+        cm_status st = bad(err, p, -1, "\"group\" shares squares among a whole scene's primitives; "
+                                       "with \"mesh\" one primitive is mapped");
+        path_restore(p, m);
+        return st;
+    }
+    s->has_primitive = has_mesh;
     return CM_OK;
 }
 
@@ -606,12 +634,16 @@ static cm_status parse_chart_bounds(const json_t *v, spec_path *p, cm_spec *s, c
     return CM_OK;
 }
 
-/* "atlas": {"resolution": n, "padding": t, "rotation": r, "texel_density":
- * d, "max_pages": p}, the CLI's --resolution, --padding, --rotation,
- * --texel-density and --max-pages: the square's texels per side, the
- * texels between charts and from its border, the turns a chart may take,
- * texels per 3D unit instead of fitting one square, and the squares a
- * density may fill (only with texel_density). */
+/* "atlas": {"resolution": n, "padding": t, "rotation": r, "orient": o,
+ * "texel_density": d, "max_pages": p}, the CLI's --resolution, --padding,
+ * --rotation, --orient, --texel-density and --max-pages: the square's
+ * texels per side, the texels between charts and from its border, the
+ * turns a chart may take, whether charts are turned so that 3D +y runs up
+ * (where that costs little packing), texels per 3D unit instead of fitting
+ * one square, and the squares a density may fill (only with
+ * texel_density). */
+static const char *const ORIENT_NAMES[] = {"free", "up"};
+
 static cm_status parse_atlas(const json_t *v, spec_path *p, cm_spec *s, cm_error *err)
 {
     if (!json_is_object(v))
@@ -646,12 +678,16 @@ static cm_status parse_atlas(const json_t *v, spec_path *p, cm_spec *s, cm_error
             if (st == CM_OK && !(d > 0 && isfinite(d)))
                 st = bad(err, p, -1, "texel_density %.17g is not a positive number of texels per unit", d);
             if (st == CM_OK) s->atlas.texel_density = d;
+        } else if (klen == 6 && !memcmp(key, "orient", 6)) {
+            int k = 0;
+            st = get_enum(x, p, ORIENT_NAMES, 2, &k, err);
+            if (st == CM_OK) s->atlas.orient_up = k;
         } else if (klen == 9 && !memcmp(key, "max_pages", 9)) {
             int64_t r = 0;
             st = get_int_range(x, p, 1, SPEC_MAX_PAGES, &r, err);
             if (st == CM_OK) s->atlas.max_pages = (int)r;
         } else {
-            st = bad(err, p, -1, "unknown field (expected resolution, padding, rotation, "
+            st = bad(err, p, -1, "unknown field (expected resolution, padding, rotation, orient, "
                                  "texel_density, max_pages)");
         }
         if (st != CM_OK) return st;
@@ -898,12 +934,13 @@ json_t *cm_spec_to_json(const cm_spec *s)
     int fail = 0;
     /* the atlas members as keep_folded below: only when not the default */
     if (a->resolution > 0 || a->padding > 0 || a->rotation != CM_ATLAS_ROTATE_FREE ||
-        a->texel_density > 0 || a->max_pages > 0) {
+        a->texel_density > 0 || a->max_pages > 0 || a->orient_up) {
         static const char *const rotation[] = {"free", "quarter", "none"};
         json_t *at = json_object();
         if (!at) fail = 1;
         else {
             if (a->max_pages > 0) fail |= json_object_set_new(at, "max_pages", json_integer(a->max_pages));
+            if (a->orient_up) fail |= json_object_set_new(at, "orient", json_string("up"));
             if (a->padding > 0) fail |= json_object_set_new(at, "padding", json_real(a->padding));
             if (a->resolution > 0) fail |= json_object_set_new(at, "resolution", json_integer(a->resolution));
             if (a->rotation != CM_ATLAS_ROTATE_FREE)
@@ -938,9 +975,20 @@ json_t *cm_spec_to_json(const cm_spec *s)
                 fail = 1;
         if (!curv) fail |= json_object_set_new(j, "corners", list);
     }
-    if (s->has_primitive)
-        fail |= json_object_set_new(j, "gltf", json_pack("{s:i,s:i}", "mesh", s->mesh_index,
-                                                         "primitive", s->primitive_index));
+    /* "gltf" as the atlas members: group and texcoord only when asked */
+    if (s->has_primitive || s->gltf_group || s->texcoord) {
+        json_t *g = json_object();
+        if (!g) fail = 1;
+        else {
+            if (s->gltf_group) fail |= json_object_set_new(g, "group", json_string(GROUP_NAMES[s->gltf_group]));
+            if (s->has_primitive) {
+                fail |= json_object_set_new(g, "mesh", json_integer(s->mesh_index));
+                fail |= json_object_set_new(g, "primitive", json_integer(s->primitive_index));
+            }
+            if (s->texcoord) fail |= json_object_set_new(g, "texcoord", json_integer(s->texcoord));
+            fail |= json_object_set_new(j, "gltf", g);
+        }
+    }
     if (curv) fail |= json_object_set_new(j, "kappa", list);
     /* keep_folded, crowding and solver only when they differ from the
      * defaults: a spec written before they existed keeps its canonical text,
@@ -1137,6 +1185,37 @@ json_t *cm_spec_schema(void)
             "max_pages", "type", "integer", "minimum", 1, "maximum", SPEC_MAX_PAGES, "default", 1,
                 "description", "with texel_density only: squares to fill, side by side in u (page p is "
                                "[p, p+1] x [0, 1], UDIM-style)"));
+    }
+    if (props) {
+        /* members added after the tables above, each beside its own */
+        json_t *atlas_props = json_object_get(json_object_get(props, "atlas"), "properties");
+        if (atlas_props)
+            json_object_set_new(atlas_props, "orient", json_pack("{s:s,s:[s,s],s:s,s:s}",
+                "type", "string", "enum", "free", "up", "default", "free",
+                "description", "up: a chart is turned so that the 3D +y axis runs up (+v) in it where that "
+                               "costs little packing (the statistics count the charts kept upright); "
+                               "free: the turn that packs best"));
+        json_object_set_new(props, "gltf", json_pack(
+            "{s:s,s:b,s:s,s:{s:{s:s,s:i,s:I,s:s},s:{s:s,s:i,s:I,s:i,s:s},"
+            "s:{s:s,s:[s,s,s],s:s,s:s},s:{s:s,s:i,s:i,s:i,s:s}},s:{s:[s]},s:{s:[s]},s:{s:{s:[s]}}}",
+            "type", "object", "additionalProperties", 0,
+            "description", "glTF input only. Without mesh, every triangle primitive of the scene is "
+                           "mapped into one atlas (charts auto, natural boundary); with mesh (and "
+                           "primitive) that one primitive",
+            "properties",
+            "mesh", "type", "integer", "minimum", 0, "maximum", (json_int_t)SPEC_MAX_INDEX,
+                "description", "the glTF mesh whose primitive is mapped alone",
+            "primitive", "type", "integer", "minimum", 0, "maximum", (json_int_t)SPEC_MAX_INDEX, "default", 0,
+                "description", "which primitive of that mesh (default: its only triangle primitive)",
+            "group", "type", "string", "enum", "scene", "mesh", "material", "default", "scene",
+                "description", "a whole scene: one atlas square for all primitives, one per glTF mesh, "
+                               "or one per material (primitives without one share a square)",
+            "texcoord", "type", "integer", "minimum", 0, "maximum", SPEC_MAX_TEXCOORD, "default", 0,
+                "description", "the set the UVs are written to: 0 puts them in TEXCOORD_0 and moves the "
+                               "existing sets up (materials remapped); N > 0 replaces TEXCOORD_N and "
+                               "leaves the other sets alone (422 when a primitive has fewer than N sets)",
+            "dependentRequired", "primitive", "mesh",
+            "if", "required", "mesh", "then", "not", "required", "group"));
     }
     /* chart_bounds and atlas shape charts, which only auto with the
      * natural boundary makes: refused otherwise, as the parser does */

@@ -52,6 +52,8 @@ typedef struct cm_spec {
     int weld;                /* -1 default for the format, 0 no, 1 yes */
     int has_primitive;
     int mesh_index, primitive_index;
+    int gltf_group;          /* cm_gltf_grouping: how a scene's primitives share squares */
+    int texcoord;            /* the glTF set the UVs go to (0: TEXCOORD_0, older sets move up) */
     char output[8];          /* "" default, or "glb", "gltf", "obj" */
 } cm_spec;
 

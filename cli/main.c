@@ -25,6 +25,7 @@
 #include "circlemap_memory.h"
 #include "stats_json.h"
 #include "atlas_json.h"
+#include "gltf_json.h"
 #include "circlemap_atlas.h"
 #include <errno.h>
 #include <math.h>
@@ -585,29 +586,6 @@ static void print_estimate(const cm_mesh *mesh, const cm_options *opts, size_t f
            (double)(job + CM_MEMORY_PROCESS_BASE) / (1024.0 * 1024.0), (long long)job);
 }
 
-/* The primitives mapped (mesh, primitive, triangles, vertices and their
- * place in the mesh's numbering, which gltf_vertex_origin uses), the
- * primitives left untouched, the meshes instanced by several nodes
- * (mapped once, their instances share the UVs) and what the write did to
- * tangents (rep). */
-static json_t *gltf_scene_json(const cm_gltf *doc, const cm_gltf_write_report *rep)
-{
-    size_t n = 0;
-    const cm_gltf_part *parts = cm_gltf_parts(doc, &n);
-    int32_t untouched = 0, instanced = 0;
-    cm_gltf_scene_counts(doc, &untouched, &instanced);
-    json_t *arr = json_array();
-    for (size_t i = 0; arr && i < n; i++)
-        json_array_append_new(arr, json_pack("{s:i,s:i,s:i,s:i,s:i,s:i}", "mesh", parts[i].mesh,
-                                             "primitive", parts[i].primitive, "triangles", parts[i].triangles,
-                                             "vertices", parts[i].vertices, "first_vertex", parts[i].first_vertex,
-                                             "first_triangle", parts[i].first_triangle));
-    return json_pack("{s:o,s:i,s:i,s:i,s:i,s:I}", "primitives", arr ? arr : json_array(),
-                     "untouched_primitives", untouched, "instanced_meshes", instanced,
-                     "tangents_recomputed", rep->tangents_recomputed, "tangents_kept", rep->tangents_kept,
-                     "tangent_vertices_inexact", (json_int_t)rep->tangent_vertices_inexact);
-}
-
 /* A multi-chart atlas: OBJ with a vt per chart corner, or the input glTF
  * with the mapped primitive split along the seams (the statistics then
  * list each written vertex's input vertex, "gltf_vertex_origin"); the
@@ -651,7 +629,7 @@ static int write_atlas(const cm_mesh *mesh, const cm_gltf *doc, const cm_atlas *
             for (size_t i = 0; arr && i < n_origin; i++) json_array_append_new(arr, json_integer(origin[i]));
             json_object_set_new(j, "gltf_vertex_origin", arr);
         }
-        if (j && doc) json_object_set_new(j, "gltf", gltf_scene_json(doc, &trep));
+        if (j && doc) json_object_set_new(j, "gltf", cm_gltf_scene_to_json(doc, &trep));
         char *txt = cm_json_document_text(j);
         if (!txt || !write_file(stats_path, txt, strlen(txt))) {
             fprintf(stderr, "circlemap: cannot write %s\n", stats_path);
@@ -924,26 +902,12 @@ int main(int argc, char **argv)
     }
     ao.map = opts;
     if (doc && group) {
-        /* one square per glTF mesh or material: dense ids in first-use order */
-        size_t np = 0;
-        const cm_gltf_part *parts = cm_gltf_parts(doc, &np);
-        face_group = malloc(((size_t)cm_mesh_triangle_count(mesh) + 1) * sizeof *face_group);
-        int *keys = malloc((np + 1) * sizeof *keys);
-        if (!face_group || !keys) {
-            free(keys);
-            fprintf(stderr, "circlemap: out of memory\n");
-            code = EXIT_SOLVER;
+        /* one square per glTF mesh or material */
+        if ((s = cm_gltf_face_groups(doc, mesh, (cm_gltf_grouping)group, &face_group, &err)) != CM_OK) {
+            fprintf(stderr, "circlemap: %s: %s\n", cm_status_name(s), err.message);
+            code = exit_code_for(s);
             goto done;
         }
-        int32_t nkeys = 0;
-        for (size_t i = 0; i < np; i++) {
-            int key = group == 1 ? parts[i].mesh : parts[i].material;
-            int32_t id = 0;
-            while (id < nkeys && keys[id] != key) id++;
-            if (id == nkeys) keys[nkeys++] = key;
-            for (int32_t f = 0; f < parts[i].triangles; f++) face_group[parts[i].first_triangle + f] = id;
-        }
-        free(keys);
         ao.face_group = face_group;
     }
     s = cm_atlas_build(mesh, &ao, &atlas, &err);

@@ -55,6 +55,9 @@ cm_status srv_mesh_read(srv_format f, const char *data, size_t len, const cm_spe
     *mesh = NULL;
     *doc = NULL;
     if (f == SRV_FMT_OBJ) {
+        if (spec && (spec->gltf_group || spec->texcoord))
+            return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "the upload is OBJ: gltf.%s is for glTF input",
+                           spec->gltf_group ? "group" : "texcoord");
         cm_obj_options o = {0};
         o.weld = spec && spec->weld == 1;
         return cm_obj_read(data, len, &o, mesh, err);
@@ -67,7 +70,21 @@ cm_status srv_mesh_read(srv_format f, const char *data, size_t len, const cm_spe
             g.mesh_index = spec->mesh_index;
             g.primitive_index = spec->primitive_index;
         }
-        return cm_gltf_read(data, len, &g, doc, mesh, err);
+        /* A whole scene makes one atlas (as the CLI): one chart, or another
+         * boundary than natural, needs one primitive. */
+        g.all_primitives = !spec || (spec->atlas.charts == CM_CHARTS_AUTO &&
+                                     spec->options.boundary == CM_BOUNDARY_NATURAL);
+        cm_status s = cm_gltf_read(data, len, &g, doc, mesh, err);
+        /* a set the document cannot take is refused before the work */
+        if (!s && spec && spec->texcoord > 0 && spec->output[0] != 'o')
+            s = cm_gltf_check_texcoord(*doc, spec->texcoord, err);
+        if (s) {
+            cm_mesh_free(*mesh);
+            cm_gltf_free(*doc);
+            *mesh = NULL;
+            *doc = NULL;
+        }
+        return s;
     }
     return cm_fail(err, CM_ERR_UNSUPPORTED, 0, -1, "unknown mesh format");
 }

@@ -78,6 +78,7 @@
 #include "server.h"
 #include "memory_budget.h"
 #include "atlas_json.h"
+#include "gltf_json.h"
 #include "circlemap_atlas.h"
 #include "circlemap_error.h"
 #include "problem.h"
@@ -165,10 +166,15 @@ static cm_status put_blob(srv_ctx *ctx, srv_job *job, const char *name, const ch
     return srv_store_put_blob_fenced(ctx->store, job->id, name, data, len, job->claim.fence, err);
 }
 
+/* What the writes need of the spec, which run_pipeline frees. */
+typedef struct write_choice {
+    int texcoord; /* the glTF set the UVs go to (cm_gltf_write_options.texcoord) */
+} write_choice;
+
 /* Every output of a succeeded run into the store; *stats_doc gets the
  * statistics document. */
 static cm_status write_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, const cm_gltf *doc,
-                               const cm_result *res, json_t **stats_doc, cm_error *err)
+                               const cm_result *res, const write_choice *wc, json_t **stats_doc, cm_error *err)
 {
     char *buf = NULL;
     size_t len = 0;
@@ -176,8 +182,11 @@ static cm_status write_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, 
     if (!s) s = put_blob(ctx, job, SRV_BLOB_RESULT_PREFIX "obj", buf, len, err);
     free(buf);
     for (int binary = 1; !s && doc && binary >= 0; binary--) {
+        cm_gltf_write_options wo = {0};
+        wo.binary = binary;
+        wo.texcoord = wc->texcoord;
         buf = NULL;
-        s = cm_gltf_write(doc, mesh, res, binary, &buf, &len, err);
+        s = cm_gltf_write_ex(doc, mesh, res, &wo, &buf, &len, NULL, NULL, err);
         if (!s) s = put_blob(ctx, job, binary ? SRV_BLOB_RESULT_PREFIX "glb" : SRV_BLOB_RESULT_PREFIX "gltf",
                              buf, len, err);
         free(buf);
@@ -207,18 +216,22 @@ static cm_status write_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, 
  * that array out, since it holds one number per vertex and the status
  * document is polled and kept in the job's record. */
 static cm_status write_atlas_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *mesh, const cm_gltf *doc,
-                                     const cm_atlas *atlas, json_t **stats_doc, cm_error *err)
+                                     const cm_atlas *atlas, const write_choice *wc, json_t **stats_doc,
+                                     cm_error *err)
 {
     char *buf = NULL;
     size_t len = 0;
     int32_t *origin = NULL;
     size_t n_origin = 0;
+    cm_gltf_write_report rep = {0};
     cm_status s = cm_atlas_obj_write(mesh, atlas, &buf, &len, err);
     if (!s) s = put_blob(ctx, job, SRV_BLOB_RESULT_PREFIX "obj", buf, len, err);
     free(buf);
     for (int binary = 1; !s && doc && binary >= 0; binary--) {
         cm_gltf_write_options wo = {0};
         wo.binary = binary;
+        wo.texcoord = wc->texcoord;
+        wo.report = &rep; /* the same for both files */
         buf = NULL;
         /* both files have the same vertices: the origin of the first serves */
         s = cm_gltf_write_atlas(doc, mesh, atlas, &wo, &buf, &len, NULL, NULL, binary ? &origin : NULL,
@@ -236,6 +249,15 @@ static cm_status write_atlas_outputs(srv_ctx *ctx, srv_job *job, const cm_mesh *
     if (!s) {
         *stats_doc = cm_atlas_stats_to_json(atlas);
         json_t *file = cm_atlas_stats_to_json(atlas);
+        if (doc) { /* the scene's primitives, instances and tangents, in both */
+            json_t *g = cm_gltf_scene_to_json(doc, &rep);
+            if (!g || !*stats_doc || !file || json_object_set(*stats_doc, "gltf", g) ||
+                json_object_set(file, "gltf", g)) {
+                json_decref(*stats_doc);
+                *stats_doc = NULL;
+            }
+            json_decref(g);
+        }
         if (file && origin) {
             json_t *arr = json_array();
             for (size_t i = 0; arr && i < n_origin; i++)
@@ -343,13 +365,14 @@ static void commit_shared(srv_ctx *ctx, srv_job *job, int back)
                                                             "noticed_by", back ? "hand-back" : "finish"));
 }
 
-/* Read, parse and run; fills *atlas (or err). */
+/* Read, parse and run; fills *atlas (or err) and *wc. */
 static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_gltf **doc,
-                              cm_atlas **atlas, cm_error *err)
+                              cm_atlas **atlas, write_choice *wc, cm_error *err)
 {
     char *bytes = NULL;
     size_t len = 0;
     cm_spec *spec = NULL;
+    int32_t *face_group = NULL;
     cm_status s;
     int tries = 0;
     while ((s = srv_store_get_blob(ctx->store, job->id, SRV_BLOB_MESH, &bytes, &len, err)) != CM_OK &&
@@ -358,13 +381,17 @@ static cm_status run_pipeline(srv_ctx *ctx, srv_job *job, cm_mesh **mesh, cm_glt
     if (!s) s = cm_spec_parse(job->spec_text, strlen(job->spec_text), &spec, err);
     if (!s) s = srv_mesh_read(srv_format_from_name(job->format), bytes, len, spec, mesh, doc, err);
     free(bytes); /* the parsed mesh is all the run needs */
+    if (!s) s = cm_gltf_face_groups(*doc, *mesh, (cm_gltf_grouping)spec->gltf_group, &face_group, err);
     if (!s) {
         run_state rs = {ctx, job, srv_mono_us()};
         cm_atlas_options o = spec->atlas;
         o.map.progress = on_progress;
         o.map.progress_user = &rs;
+        o.face_group = face_group;
+        wc->texcoord = spec->texcoord;
         s = cm_atlas_build(*mesh, &o, atlas, err);
     }
+    free(face_group);
     cm_spec_free(spec);
     return s;
 }
@@ -426,7 +453,8 @@ void srv_worker_run(void *user, srv_job *job)
     int64_t requeue_after = 0; /* nonzero: back into the queue at this time (monotonic us) */
     cm_error err;
     cm_error_clear(&err);
-    cm_status s = run_pipeline(ctx, job, &mesh, &doc, &atlas, &err);
+    write_choice wc = {0};
+    cm_status s = run_pipeline(ctx, job, &mesh, &doc, &atlas, &wc, &err);
     const cm_result *res = atlas ? cm_atlas_single(atlas) : NULL; /* owned by atlas */
     json_t *stats = NULL;
     if (!s) {
@@ -435,8 +463,8 @@ void srv_worker_run(void *user, srv_job *job)
         do {
             json_decref(stats);
             stats = NULL;
-            s = res ? write_outputs(ctx, job, mesh, doc, res, &stats, &err)
-                    : write_atlas_outputs(ctx, job, mesh, doc, atlas, &stats, &err);
+            s = res ? write_outputs(ctx, job, mesh, doc, res, &wc, &stats, &err)
+                    : write_atlas_outputs(ctx, job, mesh, doc, atlas, &wc, &stats, &err);
         } while (s && srv_store_unavailable(&err) && wait_store(ctx, job, &tries, &err) == 0);
     }
     double run_s = (double)(srv_mono_us() - t0) / 1e6;

@@ -255,6 +255,24 @@ const cm_gltf_part *cm_gltf_parts(const cm_gltf *doc, size_t *n);
 /* Primitives that are not triangles or have none (written back untouched),
  * and meshes referenced by two or more nodes (mapped once). */
 void cm_gltf_scene_counts(const cm_gltf *doc, int32_t *untouched_primitives, int32_t *instanced_meshes);
+
+/* How a scene's primitives share atlas squares: all in one (the default),
+ * one square per glTF mesh, or one per material (primitives without a
+ * material share one). */
+typedef enum cm_gltf_grouping {
+    CM_GLTF_GROUP_SCENE = 0,
+    CM_GLTF_GROUP_MESH = 1,
+    CM_GLTF_GROUP_MATERIAL = 2
+} cm_gltf_grouping;
+
+/* The atlas group of every triangle of mesh (read from doc), for
+ * cm_atlas_options.face_group: dense ids 0, 1, ... in the order the parts
+ * first use a mesh or material. *out is malloc'd (the caller frees it) and
+ * has cm_mesh_triangle_count(mesh) entries; NULL for CM_GLTF_GROUP_SCENE
+ * (one group needs no array) or a NULL doc. CM_ERR_NOMEM, or
+ * CM_ERR_INTERNAL when the parts do not cover the mesh's triangles. */
+cm_status cm_gltf_face_groups(const cm_gltf *doc, const cm_mesh *mesh, cm_gltf_grouping grouping,
+                              int32_t **out, cm_error *err);
 #ifdef __cplusplus
 }
 #endif

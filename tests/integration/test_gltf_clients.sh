@@ -75,9 +75,11 @@ submit sample.gltf "$IN/sample.gltf" ""
 
 check "make_test_gltf.py (.gltf)" python3 "$CLIENTS_DIR/make_test_gltf.py" "$IN/sample.obj" "$IN/rich.gltf"
 check "make_test_gltf.py (.glb)" python3 "$CLIENTS_DIR/make_test_gltf.py" "$IN/sample.obj" "$IN/rich.glb"
-# several triangle primitives and no choice: 422 naming each of them
-req POST /v1/jobs -F "mesh=@$IN/rich.gltf"
-expect_eq "several primitives, none chosen" "$CODE" 422
+# several triangle primitives, one chart asked for and no primitive chosen:
+# 422 naming each of them (by default the whole scene is one atlas:
+# test_atlas_scene.sh)
+req POST /v1/jobs -F "mesh=@$IN/rich.gltf" -F 'spec={"charts":"single"}'
+expect_eq "several primitives, none chosen, one chart" "$CODE" 422
 expect_eq "its code" "$(body_get code)" bad_option
 for p in "mesh 0 primitive 0" "mesh 1 primitive 0" "mesh 1 primitive 1"; do
     CM_CHECKS=$((CM_CHECKS + 1))

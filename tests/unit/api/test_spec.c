@@ -1,6 +1,7 @@
 /* test_spec.c - tests of api/spec.c: the boundary spec parser, its
  * canonical form and its schema. */
 #include "spec.h"
+#include "circlemap_gltf.h"
 #include "testlib.h"
 #include <math.h>
 #include <string.h>
@@ -477,8 +478,8 @@ static void test_charts(void)
                  "$.atlas.padding: padding 1000000.5 is not in (0, 1e6]");
     EXPECT_ERROR("{\"atlas\": {\"padding\": null}}", CM_ERR_BAD_OPTION, "$.atlas.padding: expected a number, got null");
     EXPECT_ERROR("{\"atlas\": {\"size\": 3}}", CM_ERR_BAD_OPTION,
-                 "$.atlas.size: unknown field (expected resolution, padding, rotation, texel_density, "
-                 "max_pages)");
+                 "$.atlas.size: unknown field (expected resolution, padding, rotation, orient, "
+                 "texel_density, max_pages)");
     EXPECT_ERROR("{\"atlas\": {\"rotation\": \"any\"}}", CM_ERR_BAD_OPTION,
                  "$.atlas.rotation: unknown rotation (expected free, quarter or none)");
     EXPECT_ERROR("{\"atlas\": {\"rotation\": 90}}", CM_ERR_BAD_OPTION,
@@ -515,6 +516,42 @@ static void test_charts(void)
  * 01c1727, the last without them): job records and Idempotency-Key hashes
  * made then must keep matching, so each spec must still give exactly the
  * text it gave then. */
+/* The whole-scene choices: gltf.group and gltf.texcoord, atlas.orient;
+ * written into the canonical text only when asked, so that older specs
+ * keep their text. */
+static void test_scene_options(void)
+{
+    cm_error err;
+    cm_spec *s = parse("{\"gltf\":{\"group\":\"material\",\"texcoord\":2},\"atlas\":{\"orient\":\"up\"}}", &err);
+    CHECK(s && !s->has_primitive && s->gltf_group == CM_GLTF_GROUP_MATERIAL && s->texcoord == 2 &&
+          s->atlas.orient_up == 1);
+    if (s) {
+        char *c = cm_spec_canonical_text(s);
+        CHECK(c && strstr(c, "\"gltf\":{\"group\":\"material\",\"texcoord\":2}") &&
+              strstr(c, "\"orient\":\"up\""));
+        /* the canonical text parses back to the same choices */
+        cm_spec *b = c ? parse(c, &err) : NULL;
+        CHECK(b && b->gltf_group == CM_GLTF_GROUP_MATERIAL && b->texcoord == 2 && b->atlas.orient_up == 1);
+        cm_spec_free(b);
+        free(c);
+    }
+    cm_spec_free(s);
+    s = parse("{\"gltf\":{\"mesh\":1,\"texcoord\":1}}", &err);
+    CHECK(s && s->has_primitive && s->mesh_index == 1 && s->texcoord == 1 && s->gltf_group == 0);
+    cm_spec_free(s);
+    /* the defaults spelt out are the empty spec's text */
+    char *none = canon("{}");
+    const char *same[] = {"{\"gltf\":{}}", "{\"gltf\":{\"group\":\"scene\"}}", "{\"gltf\":{\"texcoord\":0}}",
+                          "{\"atlas\":{\"orient\":\"free\"}}"};
+    for (size_t i = 0; i < sizeof same / sizeof same[0]; i++) {
+        char *c = canon(same[i]);
+        CHECK(c && none && !strcmp(c, none));
+        if (c && none && strcmp(c, none)) fprintf(stderr, "  %s -> %s, {} -> %s\n", same[i], c, none);
+        free(c);
+    }
+    free(none);
+}
+
 static void test_old_canonical(void)
 {
     static const char *const old[][2] = {
@@ -603,7 +640,12 @@ static void test_errors(void)
     EXPECT_ERROR("{\"output\": \"stl\"}", CM_ERR_BAD_OPTION, "$.output: expected one of glb, gltf, obj, got \"stl\"");
     EXPECT_ERROR("{\"output\": null}", CM_ERR_BAD_OPTION, "$.output: expected one of glb, gltf, obj, got null");
     EXPECT_ERROR("{\"gltf\": 0}", CM_ERR_BAD_OPTION, "$.gltf: expected an object");
-    EXPECT_ERROR("{\"gltf\": {\"primitive\": 0}}", CM_ERR_BAD_OPTION, "$.gltf: needs \"mesh\"");
+    EXPECT_ERROR("{\"gltf\": {\"primitive\": 0}}", CM_ERR_BAD_OPTION, "$.gltf: \"primitive\" needs \"mesh\"");
+    EXPECT_ERROR("{\"gltf\": {\"group\": \"node\"}}", CM_ERR_BAD_OPTION, "$.gltf.group: expected one of scene, mesh, material, got \"node\"");
+    EXPECT_ERROR("{\"gltf\": {\"group\": \"mesh\", \"mesh\": 0}}", CM_ERR_BAD_OPTION, "$.gltf.group: \"group\" shares squares");
+    EXPECT_ERROR("{\"gltf\": {\"texcoord\": 32}}", CM_ERR_BAD_OPTION, "$.gltf.texcoord: texcoord 32 is not a set index in [0, 31]");
+    EXPECT_ERROR("{\"gltf\": {\"texcoord\": -1}}", CM_ERR_BAD_OPTION, "$.gltf.texcoord: expected an integer in 0..2147483647, got -1");
+    EXPECT_ERROR("{\"atlas\": {\"orient\": \"down\"}}", CM_ERR_BAD_OPTION, "$.atlas.orient: expected one of free, up, got \"down\"");
     EXPECT_ERROR("{\"gltf\": {\"mesh\": -1}}", CM_ERR_BAD_OPTION, "$.gltf.mesh: expected an integer in 0..2147483647, got -1");
     EXPECT_ERROR("{\"gltf\": {\"mesh\": 0, \"primitive\": 0.5}}", CM_ERR_BAD_OPTION, "$.gltf.primitive: expected an integer, got 0.5");
     EXPECT_ERROR("{\"boundary\":\"polygon\",\"corners\":{}}", CM_ERR_BAD_OPTION, "$.corners: expected an array, got an object");
@@ -837,6 +879,7 @@ int main(void)
     test_canonical();
     test_solver();
     test_charts();
+    test_scene_options();
     test_old_canonical();
     test_errors();
     test_schema();
