@@ -10,6 +10,7 @@
  * Skipped (77) without the shared data. */
 #include "circlemap.h"
 #include "testlib.h"
+#include <math.h>
 #include <string.h>
 
 static const char *disk_meshes[] = {
@@ -21,7 +22,8 @@ static const char *disk_meshes[] = {
  * 99th percentile (2 decimals; it matches our p99 by face count, not the
  * area-weighted one: bunny-bottomcut 1.587 / 1.584, spot-ballcut 1.416 /
  * 1.450). A figure passes when it is at most the peer's rounded up, i.e.
- * + half a unit of its last digit. */
+ * + half a unit of its last digit. check_pinned_quality below holds the
+ * figures as they are now, to four digits. */
 static const struct { const char *mesh; double mean, p99; } bff[] = {
     {"camelhead.obj", 1.074, 1.29}, {"bunny-bottomcut.obj", 1.120, 1.59},
     {"spot-ballcut.obj", 1.141, 1.42}, {"lilium.obj", 1.012, 1.02},
@@ -40,6 +42,36 @@ static void check_peer_quality(const char *name, const cm_stats *st)
             fprintf(stderr, "%s: QC mean %.4f p99 (faces) %.4f against BFF %.3f / %.2f\n", name,
                     st->qc_mean, st->qc_p99_faces, bff[i].mean, bff[i].p99);
     }
+}
+
+/* The natural map's quality as it stands, to four digits: QC mean, p99
+ * (area-weighted) and p99 by face count. Speed work (issue 16) must leave
+ * each within half a unit of the fourth decimal; a change that moves one
+ * is a change of method and updates this table on purpose. */
+static const struct { const char *mesh; double mean, p99, p99_faces; } pinned[] = {
+    {"2triangles.obj", 1.0000, 1.0000, 1.0000},    {"grid.obj", 1.0000, 1.0000, 1.0000},
+    {"snail.obj", 1.0186, 1.0467, 1.0413},         {"inspired_mesh.obj", 1.0020, 1.0087, 1.0090},
+    {"alligator.obj", 1.0000, 1.0000, 1.0000},     {"spot-ballcut.obj", 1.1399, 1.4497, 1.4164},
+    {"lilium.obj", 1.0117, 1.0248, 1.0244},        {"bunny-bottomcut.obj", 1.1196, 1.5836, 1.5872},
+    {"bump-domain.obj", 1.0000, 1.0000, 1.0000},   {"camelhead.obj", 1.0735, 1.2268, 1.2910},
+};
+
+static void check_pinned_quality(const char *name, const cm_stats *st)
+{
+    for (size_t i = 0; i < sizeof pinned / sizeof *pinned; i++) {
+        if (strcmp(pinned[i].mesh, name) != 0) continue;
+        const double tol = 0.5e-4 + 1e-12;
+        int ok = fabs(st->qc_mean - pinned[i].mean) <= tol && fabs(st->qc_p99 - pinned[i].p99) <= tol &&
+                 fabs(st->qc_p99_faces - pinned[i].p99_faces) <= tol && st->flipped_faces == 0;
+        CHECK(ok);
+        if (!ok)
+            fprintf(stderr, "%s: QC mean %.6f p99 %.6f p99 (faces) %.6f flips %lld, pinned %.4f / %.4f / %.4f / 0\n",
+                    name, st->qc_mean, st->qc_p99, st->qc_p99_faces, (long long)st->flipped_faces,
+                    pinned[i].mean, pinned[i].p99, pinned[i].p99_faces);
+        return;
+    }
+    CHECK(0); /* every disk mesh has its pinned figures */
+    fprintf(stderr, "%s: no pinned quality figures\n", name);
 }
 
 /* The shared mesh dir/name, or NULL (a failed check, the reason printed). */
@@ -129,7 +161,10 @@ static void run_one(const char *dir, const char *name, cm_boundary_kind kind)
                 CHECK(st->spread_lambda == 0);
                 CHECK_EQ_INT(st->spread_bad_before, -1);
             }
-            if (kind == CM_BOUNDARY_NATURAL) check_peer_quality(name, st);
+            if (kind == CM_BOUNDARY_NATURAL) {
+                check_peer_quality(name, st);
+                check_pinned_quality(name, st);
+            }
             CHECK(st->min_uv_angle > 0);
             CHECK(st->theta_min > 0 && st->theta_max < M_PI);
             CHECK_LE(st->qp_primal_residual, 1e-9);
