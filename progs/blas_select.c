@@ -70,6 +70,15 @@ void cm_openmp_serialize(void)
     if (!getenv("OPENBLAS_NUM_THREADS") && !getenv("GOTO_NUM_THREADS") && !getenv("OMP_NUM_THREADS")) {
         void (*set_threads)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
         if (set_threads) set_threads(1);
+        /* One thread asked for, the pool that OpenBLAS's pthread build
+         * started when it was loaded (cores - 1 threads) still spins in
+         * sched_yield until its timeout: 19 % of all samples of a camelhead
+         * run under perf, on the core that Newton's second half of edges
+         * (cm_run_halves) wants. blas_thread_shutdown_ (exported; OpenBLAS
+         * calls it before fork) ends those threads; with one thread no
+         * call starts them again. */
+        void (*shutdown)(void) = (void (*)(void))dlsym(RTLD_DEFAULT, "blas_thread_shutdown_");
+        if (set_threads && shutdown) shutdown();
     }
     if (getenv("OMP_MAX_ACTIVE_LEVELS") || getenv("OMP_THREAD_LIMIT") || getenv("OMP_NUM_THREADS")) return;
     void (*set_levels)(int) = (void (*)(int))dlsym(RTLD_DEFAULT, "omp_set_max_active_levels");

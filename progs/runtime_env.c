@@ -49,15 +49,6 @@ void cm_runtime_reexec(char **argv)
     char *tunables = cm_runtime_tunables(getenv("GLIBC_TUNABLES"), read_line(THP_ENABLED_FILE, thp, sizeof thp));
     if (tunables && setenv("GLIBC_TUNABLES", tunables, 1) == 0) changed = 1;
     free(tunables);
-    /* OpenBLAS (the pthread build) starts its pool of cores - 1 threads when
-     * it is loaded, and each spins in sched_yield for a while after every
-     * call it could have shared, even when cm_openmp_serialize later asks
-     * for one thread: on camelhead, 19 % of the process's samples were that
-     * thread's yields, on the core that cm_run_halves's second half wants.
-     * Read at load time only, so set here; a user's thread count stays. */
-    if (!getenv("CM_BLAS_KEEP") && !getenv("OPENBLAS_NUM_THREADS") && !getenv("GOTO_NUM_THREADS") &&
-        !getenv("OMP_NUM_THREADS") && setenv("OPENBLAS_NUM_THREADS", "1", 1) == 0)
-        changed = 1;
     if (!changed) return;
     execv("/proc/self/exe", argv);
     /* exec failed: keep running as we are; the variables stay set, which

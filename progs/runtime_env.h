@@ -2,7 +2,7 @@
  * by re-executing them once (internal; for main(), not for the library's
  * callers: it may replace the running process).
  *
- * Three settings are read by libraries only when they are loaded, before
+ * Two settings are read by libraries only when they are loaded, before
  * main(), so the only way to change them from inside the program is to
  * set them and exec the same program again:
  *  - OPENBLAS_CORETYPE, OpenBLAS's CPU kernels (blas_select.c decides);
@@ -17,10 +17,7 @@
  *    14.0 s -> 10.5 / 9.1 s, inspired_mesh x256 (1.10M) 12.7 -> 7.6 s,
  *    camelhead x64 (1.45M) 26.6 -> 17.0 s, camelhead 0.224 -> 0.186 s,
  *    peak memory the same (1434 MiB at 1M); perf before: 15 % of the
- *    samples in memset and its page faults;
- *  - OPENBLAS_NUM_THREADS=1 when no thread count is set (blas_select.c
- *    asks OpenBLAS for one thread anyway; set before loading, it starts no
- *    pool thread to spin beside the program).
+ *    samples in memset and its page faults.
  */
 #ifndef CM_RUNTIME_ENV_H
 #define CM_RUNTIME_ENV_H
