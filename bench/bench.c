@@ -8,8 +8,11 @@
  * peak resident memory, the iteration counts of the angle QP (stage 1) and
  * of Newton (stage 2), the distortion (QC = sigma_max / sigma_min, area
  * weighted mean, 99th percentile, max) and the number of flipped UV faces.
- * Beside them stand the figures PEERS.md gives for Boundary First Flattening
- * on the same mesh, so a reader sees at once where circlemap stands.
+ * Beside them stand BFF's quality figures from PEERS.md (QC is a property of
+ * the map, the same on any machine). Its times are not: PEERS.md's were
+ * measured on another machine on another day, so no time of BFF's is
+ * printed here; bench/bff_side_by_side.py runs both programs alternately
+ * in one run for the ratio.
  *
  * Each mesh runs in its own forked child: the peak RSS that wait4() reports
  * for the child is then that mesh's alone (a process's high-water mark never
@@ -50,26 +53,24 @@
 
 /* Boundary First Flattening (default mode) on the shared meshes, copied from
  * ../shared/data/meshes/PEERS.md ("What other parameterizers achieve on these
- * meshes"): faces, whole-run time in seconds (read, solve, write; noisy, so
- * compare ratios, not absolutes) and QC mean / p99 / max. For the planar
- * meshes PEERS.md gives a single "1.000" for QC, entered here as all three. */
+ * meshes"): faces and QC mean / p99 / max. For the planar meshes PEERS.md
+ * gives a single "1.000" for QC, entered here as all three. */
 typedef struct peer_row {
     const char *mesh;
     long faces;
-    double bff_time;
     double bff_qc_mean, bff_qc_p99, bff_qc_max;
 } peer_row;
 
 static const peer_row PEERS[] = {
-    {"camelhead", 22704, 0.34, 1.074, 1.29, 5.98},
-    {"bunny-bottomcut", 6548, 0.14, 1.120, 1.59, 2.16},
-    {"spot-ballcut", 5388, 0.12, 1.141, 1.42, 1.56},
-    {"lilium", 6590, 0.15, 1.012, 1.02, 1.03},
-    {"inspired_mesh", 4288, 0.10, 1.002, 1.01, 1.01},
-    {"snail", 1653, 0.05, 1.019, 1.04, 1.04},
-    {"alligator", 5981, 0.11, 1.000, 1.000, 1.000},
-    {"bump-domain", 8058, 0.14, 1.000, 1.000, 1.000},
-    {"grid", 256, 0.03, 1.000, 1.000, 1.000},
+    {"camelhead", 22704, 1.074, 1.29, 5.98},
+    {"bunny-bottomcut", 6548, 1.120, 1.59, 2.16},
+    {"spot-ballcut", 5388, 1.141, 1.42, 1.56},
+    {"lilium", 6590, 1.012, 1.02, 1.03},
+    {"inspired_mesh", 4288, 1.002, 1.01, 1.01},
+    {"snail", 1653, 1.019, 1.04, 1.04},
+    {"alligator", 5981, 1.000, 1.000, 1.000},
+    {"bump-domain", 8058, 1.000, 1.000, 1.000},
+    {"grid", 256, 1.000, 1.000, 1.000},
 };
 
 static const char *const DEFAULT_MESHES[] = {
@@ -298,31 +299,26 @@ static void print_header(FILE *f, const bench_config *cfg, size_t n)
 {
     fprintf(f, "circlemap %s benchmark: %zu mesh(es), boundary %s, BLAS kernels %s, "
                "%d BLAS thread(s), malloc huge pages %s. Times in seconds; "
-               "BFF columns are Boundary First Flattening's figures from PEERS.md "
-               "(another run: compare ratios, not absolutes).\n\n",
+               "BFF QC is Boundary First Flattening's from PEERS.md (speed: "
+               "bench/bff_side_by_side.py, both programs in one run).\n\n",
             CM_VERSION, n, cfg->boundary_name, cm_blas_core_name(), cm_blas_threads(),
             cm_runtime_huge_pages() ? "on" : "off");
     fprintf(f, "| mesh | faces | read s |");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %s s |", cm_stage_name((cm_stage)s));
     fprintf(f, " write s | total s | us/face | peak MiB | QP it | Newton it |"
-               " QC mean | QC p99 | QC p99 faces | QC max | flips | BFF s | BFF QC mean / p99 | time / BFF |\n");
+               " QC mean | QC p99 | QC p99 faces | QC max | flips | BFF QC mean / p99 |\n");
     fprintf(f, "|---|---:|---:|");
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, "---:|");
-    fprintf(f, "---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    fprintf(f, "---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
 }
 
 static void print_row(FILE *f, const bench_row *r)
 {
     const peer_row *peer = find_peer(r->name);
-    char bff_t[32] = "-", bff_qc[48] = "-", ratio[32] = "-";
-    if (peer) {
-        snprintf(bff_t, sizeof bff_t, "%.2f", peer->bff_time);
-        snprintf(bff_qc, sizeof bff_qc, "%.3f / %.2f", peer->bff_qc_mean, peer->bff_qc_p99);
-        if (r->ok && peer->bff_time > 0)
-            snprintf(ratio, sizeof ratio, "%.2f", r->t_total / peer->bff_time);
-    }
+    char bff_qc[48] = "-";
+    if (peer) snprintf(bff_qc, sizeof bff_qc, "%.3f / %.2f", peer->bff_qc_mean, peer->bff_qc_p99);
     if (!r->ok) { /* the row names the failing step; the notes below say why */
         char faces[32] = "-", peak[32] = "";
         if (r->faces)
@@ -333,16 +329,16 @@ static void print_row(FILE *f, const bench_row *r)
                 r->missing ? "not found" : (r->status_name[0] ? r->status_name : "-"));
         for (int s = 0; s < CM_STAGE_COUNT; s++)
             fprintf(f, " |");
-        fprintf(f, " | | | %s | | | | | | | | %s | %s | - |\n", peak, bff_t, bff_qc);
+        fprintf(f, " | | | %s | | | | | | | | %s |\n", peak, bff_qc);
         return;
     }
     fprintf(f, "| %s | %lld | %.3f |", r->name, (long long)r->faces, r->t_read);
     for (int s = 0; s < CM_STAGE_COUNT; s++)
         fprintf(f, " %.3f |", r->t_stage[s]);
-    fprintf(f, " %.3f | %.3f | %.1f | %.1f | %d | %d | %.4f | %.3f | %.3f | %.3g | %lld | %s | %s | %s |\n",
+    fprintf(f, " %.3f | %.3f | %.1f | %.1f | %d | %d | %.4f | %.3f | %.3f | %.3g | %lld | %s |\n",
             r->t_write, r->t_total, r->faces > 0 ? 1e6 * r->t_total / (double)r->faces : 0.0,
             r->peak_rss_mib, r->qp_iterations, r->newton_iterations, r->qc_mean, r->qc_p99,
-            r->qc_p99_faces, r->qc_max, (long long)r->flipped_faces, bff_t, bff_qc, ratio);
+            r->qc_p99_faces, r->qc_max, (long long)r->flipped_faces, bff_qc);
 }
 
 static void print_notes(FILE *f, const bench_row *rows, size_t n)
@@ -379,7 +375,7 @@ static void usage(FILE *f)
             "                       [--out DIR] [FILE|DIR]...\n"
             "  Times read -> cm_parameterize -> write on the shared disk meshes\n"
             "  (--dir, else $CM_SHARED_MESHES, else ../shared/data/meshes) and prints\n"
-            "  a Markdown table with BFF's figures from PEERS.md beside ours.\n"
+            "  a Markdown table with BFF's quality figures from PEERS.md beside ours.\n"
             "  --quick: grid and snail only. --mesh FILE: add a mesh. FILE arguments\n"
             "  replace the default list. --out DIR: keep the UV OBJs.\n");
 }
