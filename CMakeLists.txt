@@ -99,6 +99,11 @@ target_link_libraries(make_sample PRIVATE m)
 
 add_executable(circlemap_bench bench/bench.c)
 target_link_libraries(circlemap_bench PRIVATE circlemap_api circlemap_core circlemap_progs)
+# laplacian_floor: the pipeline against one factorization of the mesh's
+# cotan Laplacian (bench/laplacian_floor.c; uses core/disk/harmonic.h).
+add_executable(laplacian_floor bench/laplacian_floor.c)
+target_include_directories(laplacian_floor PRIVATE ${CM_CORE_INTERNAL_DIRS})
+target_link_libraries(laplacian_floor PRIVATE circlemap_core circlemap_progs)
 
 enable_testing()
 set(CM_SHARED_MESHES "${CMAKE_SOURCE_DIR}/../shared/data/meshes" CACHE PATH "shared mesh set")
