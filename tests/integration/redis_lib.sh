@@ -52,3 +52,19 @@ redis_stop() {
 
 # rcli ARGS...: redis-cli on the test's server (DB 0 unless -n is given).
 rcli() { redis-cli -p "$REDIS_PORT" "$@"; }
+
+# Several daemons on one Redis (test_redis_queue.sh, test_redis_cluster.sh):
+# the caller sets FLAGS (the flags every daemon gets) and starts them with
+# start_n; PIDS, BASES and LOGS hold each one's pid, base URL and log.
+PIDS=() BASES=() LOGS=()
+# start_n N [FLAGS...]: daemon number N (0-2), replacing an earlier one
+start_n() {
+    local n="$1"
+    shift
+    start_daemon "$CM_T/data$n" "${FLAGS[@]}" "$@"
+    PIDS[$n]=$DAEMON_PID BASES[$n]=$BASE LOGS[$n]=$DAEMON_LOG
+}
+# on N: make the next req go to daemon N
+on() { BASE=${BASES[$1]}; DAEMON_LOG=${LOGS[$1]}; }
+# events EVENT JOB: how many times the event was logged for the job, all daemons
+events() { cat "$CM_T"/daemon.*.log | grep -c "\"event\":\"$1\",\"job_id\":\"$2\"" ; }

@@ -32,15 +32,7 @@ TA=token-a-1111111111111111 TB=token-b-2222222222222222
 redis_start
 URL="redis://127.0.0.1:$REDIS_PORT/0"
 FLAGS=(--store "$URL" --workers 1 --lease-seconds 2 --queue-length 200 --token-file "$CM_T/tokens")
-PIDS=() BASES=() LOGS=()
-start_n() {
-    local n="$1"
-    shift
-    start_daemon "$CM_T/data$n" "${FLAGS[@]}" "$@"
-    PIDS[$n]=$DAEMON_PID BASES[$n]=$BASE LOGS[$n]=$DAEMON_LOG
-}
-on() { BASE=${BASES[$1]}; DAEMON_LOG=${LOGS[$1]}; }
-events() { cat "$CM_T"/daemon.*.log | grep -c "\"event\":\"$1\",\"job_id\":\"$2\"" ; }
+# start_n, on, events: redis_lib.sh
 runner() {
     local n best="" bt="" t
     for n in 0 1 2; do

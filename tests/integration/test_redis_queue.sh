@@ -31,18 +31,7 @@ redis_start
 URL="redis://127.0.0.1:$REDIS_PORT/0"
 FLAGS=(--store "$URL" --workers 1 --lease-seconds 2 --queue-length 2 --drain-seconds 0)
 
-PIDS=() BASES=() LOGS=()
-# start_n N [FLAGS...]: daemon number N (0-2), replacing an earlier one
-start_n() {
-    local n="$1"
-    shift
-    start_daemon "$CM_T/data$n" "${FLAGS[@]}" "$@"
-    PIDS[$n]=$DAEMON_PID BASES[$n]=$BASE LOGS[$n]=$DAEMON_LOG
-}
-# on N: make the next req go to daemon N
-on() { BASE=${BASES[$1]}; DAEMON_LOG=${LOGS[$1]}; }
-# events EVENT JOB: how many times the event was logged for the job, all daemons
-events() { cat "$CM_T"/daemon.*.log | grep -c "\"event\":\"$1\",\"job_id\":\"$2\"" ; }
+# start_n, on, events: redis_lib.sh
 # rec JOB MEMBER: a member of the job's record in Redis
 rec() {
     rcli GET "cm:job:$1:record" | python3 -c 'import json, sys
