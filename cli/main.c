@@ -34,6 +34,7 @@
 #include <stdlib.h>
 #include <stdint.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <strings.h>
 #include <unistd.h>
 
@@ -651,9 +652,18 @@ static int write_atlas(const cm_mesh *mesh, const cm_gltf *doc, const cm_atlas *
     return EXIT_OK;
 }
 
+/* The size of the input file when argv[1] names one (the usual
+ * `circlemap IN OUT ...`), else -1: the re-exec's choice (runtime_env.h). */
+static long long input_size(int argc, char **argv)
+{
+    struct stat sb;
+    if (argc < 2 || argv[1][0] == '-' || stat(argv[1], &sb) != 0 || !S_ISREG(sb.st_mode)) return -1;
+    return (long long)sb.st_size;
+}
+
 int main(int argc, char **argv)
 {
-    cm_runtime_reexec(argv); /* may re-exec; see progs/runtime_env.h */
+    cm_runtime_reexec_for_input(argv, input_size(argc, argv)); /* may re-exec; see progs/runtime_env.h */
     cm_openmp_serialize();
     const char *in = NULL, *outp = NULL, *stats_path = NULL, *preview_path = NULL;
     const char *corners_arg = NULL, *center_arg = NULL;

@@ -54,3 +54,9 @@ void cm_runtime_reexec(char **argv)
     /* exec failed: keep running as we are; the variables stay set, which
      * only matters to children, and they read them the same way */
 }
+
+void cm_runtime_reexec_for_input(char **argv, long long input_bytes)
+{
+    if (input_bytes >= 0 && input_bytes < CM_RUNTIME_REEXEC_MIN_BYTES) return;
+    cm_runtime_reexec(argv);
+}

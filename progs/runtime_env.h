@@ -41,6 +41,14 @@ char *cm_runtime_tunables(const char *current, const char *thp_enabled);
  * choice. */
 void cm_runtime_reexec(char **argv);
 
+/* cm_runtime_reexec for a run whose work is one mesh file of input_bytes
+ * (< 0: unknown, e.g. standard input): below CM_RUNTIME_REEXEC_MIN_BYTES
+ * the second exec (loading every library again, 7-12 ms measured) costs
+ * more than huge pages and the BLAS kernels save on a mesh that small,
+ * so the program runs as it is. */
+#define CM_RUNTIME_REEXEC_MIN_BYTES (512L * 1024L)
+void cm_runtime_reexec_for_input(char **argv, long long input_bytes);
+
 /* Whether this process runs with glibc.malloc.hugetlb=1 (for reports). */
 int cm_runtime_huge_pages(void);
 #endif

@@ -17,7 +17,7 @@
 #include <assert.h>
 #include <string.h>
 
-#define PREPARE_MIN_FACES 50000 /* Newton: below, the analysis costs less than a thread is worth */
+#define PREPARE_MIN_FACES 10000 /* Newton: below, the analysis costs less than a thread is worth */
 
 static void *prepare_main(void *arg)
 {
