@@ -2,7 +2,7 @@
 // in Node and check that a real client finds the UVs and everything else.
 //
 // Usage: node load_three.mjs --input IN --result OUT [--mesh M] [--primitive P]
-//                            [--normalized] [--flipped N]
+//                            [--normalized] [--flipped N] [--atlas]
 //
 // Why: the validator (validate_gltf.mjs) proves a result is valid glTF; this
 // proves that a widely used loader reads it as meant. Both the uploaded
@@ -26,6 +26,15 @@
 //     children, mesh materials, texture image bytes and
 //     the channel each texture reads (moved with the old TEXCOORD_0);
 //     animations keep their names and tracks.
+// With --atlas the result is a multi-chart atlas (circlemap_atlas.h), whose
+// primitives are split along the seams: the mapped primitives (mesh M
+// primitive P, or without --mesh every triangle primitive of the input: a
+// whole scene in one atlas) must then have a uv with one value per vertex,
+// all inside [0,1]^2, and every triangle counter-clockwise in uv (no
+// mirrored chart), and keep every attribute the input had (same item
+// size); their values and vertex order are not compared (the seams split
+// vertices, unused ones are dropped). Every other primitive and the scene
+// graph are checked as above.
 // Output: one summary line per file; problems on their own lines. Exit
 // status 0 when every check passes, 1 otherwise, 2 on a usage error.
 //
@@ -56,12 +65,12 @@ const MODE_TRIANGLES = new Set([4, 5, 6, undefined]);
 
 function usage(msg) {
     if (msg) console.error(`load_three: ${msg}`);
-    console.error('usage: node load_three.mjs --input IN --result OUT [--mesh M] [--primitive P] [--normalized] [--flipped N]');
+    console.error('usage: node load_three.mjs --input IN --result OUT [--mesh M] [--primitive P] [--normalized] [--flipped N] [--atlas]');
     process.exit(2);
 }
 
 function parseArgs(argv) {
-    const o = { mesh: null, primitive: 0, normalized: false, flipped: null };
+    const o = { mesh: null, primitive: 0, normalized: false, flipped: null, atlas: false };
     for (let i = 0; i < argv.length; i++) {
         const a = argv[i], v = argv[i + 1];
         if (a === '--input') { o.input = v; i++; }
@@ -70,6 +79,7 @@ function parseArgs(argv) {
         else if (a === '--primitive') { o.primitive = Number(v); i++; }
         else if (a === '--flipped') { o.flipped = Number(v); i++; }
         else if (a === '--normalized') o.normalized = true;
+        else if (a === '--atlas') o.atlas = true;
         else usage(`unknown argument ${a}`);
     }
     if (!o.input || !o.result) usage('--input and --result are needed');
@@ -207,6 +217,8 @@ function checkUvs(file, geom, opt) {
         if (ar > 0) pos_++; else if (ar < 0) neg++; else zero++;
     }
     const flipped = Math.min(pos_, neg);
+    if (opt.atlas && (neg > 0 || zero > 0))
+        problem(file, `${neg} clockwise and ${zero} zero-area triangles in uv (an atlas has every chart counter-clockwise)`);
     if (opt.flipped !== null && flipped !== opt.flipped)
         problem(file, `${flipped} triangles are flipped in uv, the server reported ${opt.flipped}`);
     return { count: uv.count, umin, umax, vmin, vmax, tris: pos_ + neg + zero, flipped, zero };
@@ -228,8 +240,12 @@ async function main() {
         problem(f, `GLTFLoader cannot load the result: ${e?.message ?? e}`);
         return 1;
     }
-    // which primitive was parameterized
-    if (opt.mesh === null) {
+    // which primitive was parameterized (an atlas without --mesh: all of them)
+    const scene = opt.atlas && opt.mesh === null;
+    if (opt.atlas) opt.normalized = true; // an atlas is inside [0,1]^2
+    if (scene) {
+        // every triangle primitive of the input
+    } else if (opt.mesh === null) {
         const tri = [];
         (inp.json.meshes ?? []).forEach((m, mi) =>
             m.primitives.forEach((p, pi) => MODE_TRIANGLES.has(p.mode) && tri.push([mi, pi])));
@@ -239,7 +255,9 @@ async function main() {
         }
         [opt.mesh, opt.primitive] = tri[0];
     }
-    const target = (a) => a.meshes === opt.mesh && a.primitives === opt.primitive;
+    const triangle = (a) => MODE_TRIANGLES.has(inp.json.meshes?.[a.meshes]?.primitives?.[a.primitives]?.mode);
+    const target = (a) => scene ? triangle(a) : a.meshes === opt.mesh && a.primitives === opt.primitive;
+    let uvTotal = 0;
 
     const io = objects(inp.gltf), ro = objects(res.gltf);
     if (io.length !== ro.length) problem(f, `the scene has ${ro.length} objects, the input's ${io.length}`);
@@ -267,6 +285,19 @@ async function main() {
         // attribute names of the input -> of the result (the old uv moves up)
         const rename = {};
         for (const name of Object.keys(ga.attributes)) rename[name] = name;
+        if (isTarget && opt.atlas) {
+            found++;
+            const info = checkUvs(f, gb, opt);
+            if (info) { uvInfo = info; uvTotal += info.count; }
+            for (const name of Object.keys(ga.attributes)) {
+                if (/^uv\d*$/.test(name)) continue; // moved up: checked by the validator and gltf_atlas_check
+                const y = gb.attributes[name];
+                if (!y) problem(f, `${where}: lost its ${name} attribute`);
+                else if (y.itemSize !== ga.attributes[name].itemSize) problem(f, `${where}: its ${name} changed its item size`);
+                else if (y.count !== gb.attributes.position.count) problem(f, `${where}: ${name} has ${y.count} values for ${gb.attributes.position.count} vertices`);
+            }
+            continue;
+        }
         if (isTarget) {
             found++;
             const info = checkUvs(f, gb, opt);
@@ -319,12 +350,12 @@ async function main() {
             if (got !== want) problem(f, `${where}: its ${key} reads ${got}, it should read ${want} (the input's ${from})`);
         }
     }
-    if (found === 0) problem(f, `no object shows mesh ${opt.mesh} primitive ${opt.primitive}`);
+    if (found === 0) problem(f, scene ? 'no object shows a triangle primitive' : `no object shows mesh ${opt.mesh} primitive ${opt.primitive}`);
     const an = inp.gltf.animations, bn = res.gltf.animations;
     if (an.length !== bn.length || an.some((x, i) => x.name !== bn[i].name || x.tracks.length !== bn[i].tracks.length))
         problem(f, `the animations changed (${bn.length}, the input's ${an.length})`);
     const u = uvInfo;
-    console.log(`load_three: ${f}: mesh ${opt.mesh} primitive ${opt.primitive}` +
+    console.log(`load_three: ${f}: ` + (scene ? `atlas of ${found} drawn triangle primitives, ${uvTotal} uvs; last` : `mesh ${opt.mesh} primitive ${opt.primitive}`) +
         (u ? `: ${u.count} uvs in [${u.umin.toPrecision(4)}, ${u.umax.toPrecision(4)}] x [${u.vmin.toPrecision(4)}, ${u.vmax.toPrecision(4)}],` +
              ` ${u.tris} triangles, ${u.flipped} flipped, ${u.zero} with zero uv area` : ': no uvs') +
         `; ${ro.length} objects, ${compared} drawables compared with the input, ${bn.length} animations` +

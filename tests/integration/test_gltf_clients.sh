@@ -33,8 +33,10 @@
 # vertex's POSITION that of the input vertex the statistics'
 # gltf_vertex_origin names, every UV triangle counter-clockwise; their OBJ
 # passes uvcheck.py --require-bounds, their preview is an SVG. (three.js's
-# check is not run on them: it asserts that the input's vertices are kept
-# in order, which an atlas splits along its seams by design.)
+# check runs on them with --atlas: the mapped primitives must have complete
+# uvs inside [0,1]^2, every triangle counter-clockwise, and keep every
+# attribute, but their vertices are not compared in order: an atlas splits
+# them along its seams by design.)
 # Negative controls show each client check can fail: a corrupted result
 # must have validator errors, an input without UVs must fail the loader
 # check, an OpenAPI document with a dangling $ref must fail the lint.
@@ -87,6 +89,12 @@ for p in "mesh 0 primitive 0" "mesh 1 primitive 0" "mesh 1 primitive 1"; do
 done
 CM_CHECKS=$((CM_CHECKS + 1))
 grep -q "mesh 1 primitive 2" "$CM_T/body" && fail "the 422 lists the LINES primitive as a choice"
+# the same document with the default spec: the whole scene in one atlas
+# (checked below by the validator and three.js; test_atlas_scene.sh checks
+# its packing)
+req POST /v1/jobs -F "mesh=@$IN/rich.glb"
+expect_eq "rich.glb, the whole scene, accepted" "$CODE" 202
+SCENE_JOB=$(body_get id)
 # one chart asked for: the writer that keeps the primitive's vertices
 submit "rich.gltf mesh 1 primitive 1" "$IN/rich.gltf" '{"gltf":{"mesh":1,"primitive":1},"charts":"single"}' 1 1
 # the default: one chart or an atlas, as the library judges the natural map
@@ -169,7 +177,7 @@ for row in "${JOBS[@]}"; do
     expect_eq "$b: stats" "$CODE" 200
     if [[ "$(body_get atlas)" != null ]]; then # a disk whose natural map missed the bounds
         note "$b: job $id is an atlas of $(body_get atlas.charts) chart(s)"
-        ATLAS_JOBS+=("$id|$file|${mesh:-0}|${prim:-0}")
+        ATLAS_JOBS+=("$id|$file|$mesh|$prim")
         continue
     fi
     flipped=$(body_get quality.flipped_faces)
@@ -218,6 +226,17 @@ for row in "${ATLAS_JOBS[@]}"; do
         problems=$(gltf_atlas_check "$out" "$file" "$OUT/${b%.*}-$id.json" "${mesh:-0}" "${prim:-0}")
         check "$b (atlas) as $fmt: split primitive, UVs, origins, orientation (${problems:-ok})" \
             test -z "$problems"
+        # three.js reads it: the mapped primitives (the whole scene unless
+        # one was chosen) with complete uvs in [0,1]^2, counter-clockwise,
+        # everything else as the input had it
+        sel=()
+        [[ -n "$mesh" ]] && sel=(--mesh "$mesh" --primitive "${prim:-0}")
+        rc=0
+        "$NODE" "$CLIENTS_DIR/load_three.mjs" --input "$file" --result "$out" --atlas "${sel[@]}" \
+            >"$CM_T/three-atlas.txt" 2>&1 || rc=$?
+        note "$(grep '^load_three:' "$CM_T/three-atlas.txt" | sed "s|$OUT/||")"
+        check "$b (atlas) as $fmt: three.js GLTFLoader loads it with complete UVs ($(grep FAIL "$CM_T/three-atlas.txt" | head -3))" \
+            test "$rc" -eq 0
     done
     req GET "/v1/jobs/$id/result?format=obj"
     expect_eq "$b (atlas): result as obj" "$CODE" 200
@@ -229,6 +248,23 @@ for row in "${ATLAS_JOBS[@]}"; do
     req GET "/v1/jobs/$id/preview.svg"
     check "$b (atlas): the preview is an SVG" is_svg "$CM_T/body"
 done
+# the whole scene of rich.glb: every triangle primitive mapped, three.js
+# reads complete uvs on each, the LINES primitive and the scene graph as
+# they were
+expect_eq "rich.glb scene: job" "$(wait_final "$SCENE_JOB" 600)" succeeded
+req GET "/v1/jobs/$SCENE_JOB/result"
+expect_eq "rich.glb scene: result" "$CODE" 200
+cp "$CM_T/body" "$OUT/rich-scene.glb"
+ATLAS_FILES+=("$OUT/rich-scene.glb")
+rc=0
+"$NODE" "$CLIENTS_DIR/load_three.mjs" --input "$IN/rich.glb" --result "$OUT/rich-scene.glb" --atlas \
+    >"$CM_T/three-scene.txt" 2>&1 || rc=$?
+note "$(grep '^load_three:' "$CM_T/three-scene.txt" | sed "s|$OUT/||")"
+check "rich.glb scene: three.js GLTFLoader loads every primitive with complete UVs ($(grep FAIL "$CM_T/three-scene.txt" | head -3))" \
+    test "$rc" -eq 0
+# negative control: the input itself has no uv on most primitives
+"$NODE" "$CLIENTS_DIR/load_three.mjs" --input "$IN/rich.glb" --result "$IN/rich.glb" --atlas >"$CM_T/three-scene-neg.txt" 2>&1 &&
+    fail "load_three.mjs --atlas passed the input, which has no new UVs"
 CM_CHECKS=$((CM_CHECKS + 1))
 (( ${#ATLAS_FILES[@]} >= 4 )) || fail "only ${#ATLAS_FILES[@]} glTF atlas results to check"
 
