@@ -123,6 +123,9 @@ typedef struct work {
                                    evaluation, see eval_half), or NULL */
     int slots_unique;        /* every off-diagonal value belongs to one edge */
     int factorizations;      /* numeric factorizations, all phases */
+    int have_S;              /* S_rho, mag_rho are S(rho) and its magnitude (energy()) at the */
+    double S_rho, mag_rho;   /* current rho: the mixed phase's last accepted trial, which
+                                newton_phase then need not evaluate again (the same bits) */
     cm_sparse *sp;
     cm_sparse *prepared;     /* cm_newton_prepare's analysed Hessian, or NULL */
 } work;
@@ -559,7 +562,14 @@ static cm_status newton_phase(work *w, int max_iterations, double tol, const cm_
     cm_status s;
     int32_t n = w->n;
     memset(out, 0, sizeof *out);
-    double mag, S = energy(w, w->rho, &mag), fl = 0;
+    double mag, S, fl = 0;
+    if (w->have_S) { /* computed at this very rho by the mixed phase */
+        S = w->S_rho;
+        mag = w->mag_rho;
+        w->have_S = 0;
+    } else {
+        S = energy(w, w->rho, &mag);
+    }
     out->energy = S;
     if (n == 0) return CM_OK; /* every face is in the fixed variable */
     double gmax = gradient(w, w->rho, w->g, 1, &fl), g0 = gmax, gprev = INFINITY, pmax = 0;
@@ -804,6 +814,10 @@ static cm_status mixed_phase(work *w, const double *phi_start, int max_iteration
         mag = magt;
         M = mixed_eval(w, w->rho, phi, w->g, R, wm, &worst);
     }
+    /* S and mag belong to w->rho when the last accepted step computed them */
+    w->have_S = s == CM_OK && have_S;
+    w->S_rho = S;
+    w->mag_rho = mag;
 out:
     free(phi); free(pt); free(R); free(dphi); free(Rs); free(wm);
     return s;
