@@ -71,6 +71,7 @@ typedef struct placed {
 typedef struct packing {
     const cm_pack_chart *charts;
     int32_t n, res, k, n_turns, max_pages, orient_up, upright;
+    const uint8_t *keep_up; /* with orient_up: which charts are held upright (NULL: all) */
     double pad;
     chart_geo *geo;
     double *seg, *pts;    /* outlines and loose points of all charts, chart frame */
@@ -279,7 +280,7 @@ static cm_status packing_init(packing *p, cm_error *err)
         g->s0 = 0;
         g->n_turns = p->n_turns;
         const double ux = ch->up[0], uy = ch->up[1], ul = hypot(ux, uy);
-        if (p->orient_up && ul > 0 && isfinite(ul)) {
+        if (p->orient_up && (!p->keep_up || p->keep_up[i]) && ul > 0 && isfinite(ul)) {
             /* R (ux, uy) = (0, ul): the turn by pi/2 - atan2(uy, ux) */
             g->c0 = uy / ul;
             g->s0 = ux / ul;
@@ -581,23 +582,14 @@ static cm_status check_options(const cm_pack_options *o, int *res, double *pad, 
     return CM_OK;
 }
 
-cm_status cm_pack_charts(const cm_pack_chart *charts, int32_t n, const cm_pack_options *opts,
-                         cm_pack_transform *out, cm_pack_report *rep, cm_error *err)
+/* One packing of the checked charts with options o (res, pad, pages from
+ * check_options); keep_up as in packing. */
+static cm_status pack_once(const cm_pack_chart *charts, int32_t n, const cm_pack_options *opts, int res,
+                           double pad, int pages, const uint8_t *keep_up, cm_pack_transform *out,
+                           cm_pack_report *rep, cm_error *err)
 {
-    cm_pack_options o = {0};
-    if (opts) o = *opts;
-    if (n < 1) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "no charts to pack (n = %d)", (int)n);
-    if (!charts || !out)
-        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "%s is NULL", charts ? "out" : "charts");
-    int res = 0, pages = 1;
-    double pad = 0;
-    cm_status st = check_options(&o, &res, &pad, &pages, err);
-    if (st != CM_OK) return st;
-    for (int32_t i = 0; i < n; i++) {
-        st = check_chart(&charts[i], i, err);
-        if (st != CM_OK) return st;
-    }
-
+    const cm_pack_options o = *opts;
+    cm_status st;
     packing p;
     memset(&p, 0, sizeof p);
     p.charts = charts;
@@ -608,6 +600,7 @@ cm_status cm_pack_charts(const cm_pack_chart *charts, int32_t n, const cm_pack_o
     p.max_pages = pages;
     p.n_turns = o.rotation == CM_PACK_ROTATE_FREE ? 8 : o.rotation == CM_PACK_ROTATE_QUARTER ? 4 : 1;
     p.orient_up = o.orient_up != 0;
+    p.keep_up = keep_up;
     /* calloc: the bytes between the fields are zero too (same bytes twice) */
     cm_pack_transform *tr = calloc((size_t)n, sizeof *tr);
     cm_pack_report r;
@@ -653,5 +646,93 @@ cm_status cm_pack_charts(const cm_pack_chart *charts, int32_t n, const cm_pack_o
     }
     free(tr);
     packing_free(&p);
+    return st;
+}
+
+/* The upright turn "where it costs little": with orient_up, fitting one
+ * square, a packing that holds every chart with an up direction upright is
+ * kept when its efficiency is at most PACK_UP_COST below the free
+ * packing's; otherwise the largest charts (by 3D area, whose turns matter
+ * most to the packing) are released from it, a quarter, a half, then all
+ * but the smallest quarter, and the first packing within the cost is kept;
+ * failing that, the free one (no chart upright). At most five packings. */
+#define PACK_UP_COST 0.02
+
+static int cmp_area_desc(const void *a, const void *b)
+{
+    const keyed *p = a, *q = b;
+    return cmp_keyed_desc(p, q);
+}
+
+cm_status cm_pack_charts(const cm_pack_chart *charts, int32_t n, const cm_pack_options *opts,
+                         cm_pack_transform *out, cm_pack_report *rep, cm_error *err)
+{
+    cm_pack_options o = {0};
+    if (opts) o = *opts;
+    if (n < 1) return cm_fail(err, CM_ERR_EMPTY, 0, -1, "no charts to pack (n = %d)", (int)n);
+    if (!charts || !out)
+        return cm_fail(err, CM_ERR_BAD_OPTION, 0, -1, "%s is NULL", charts ? "out" : "charts");
+    int res = 0, pages = 1;
+    double pad = 0;
+    cm_status st = check_options(&o, &res, &pad, &pages, err);
+    if (st != CM_OK) return st;
+    for (int32_t i = 0; i < n; i++) {
+        st = check_chart(&charts[i], i, err);
+        if (st != CM_OK) return st;
+    }
+    if (!o.orient_up || o.texel_density > 0 || n < 2)
+        return pack_once(charts, n, &o, res, pad, pages, NULL, out, rep, err);
+
+    cm_pack_report r_up, r_free, r_try;
+    cm_pack_transform *t_try = malloc((size_t)n * sizeof *t_try);
+    uint8_t *keep = malloc((size_t)n);
+    keyed *by_area = malloc((size_t)n * sizeof *by_area);
+    if (!t_try || !keep || !by_area) {
+        free(t_try); free(keep); free(by_area);
+        return cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory packing %d charts", (int)n);
+    }
+    memset(&r_up, 0, sizeof r_up);
+    st = pack_once(charts, n, &o, res, pad, pages, NULL, out, &r_up, err);
+    int32_t trials = r_up.trials;
+    cm_pack_options f = o;
+    f.orient_up = 0;
+    if (st == CM_OK && r_up.upright > 0) {
+        st = pack_once(charts, n, &f, res, pad, pages, NULL, t_try, &r_free, err);
+        trials += r_free.trials;
+    }
+    if (st == CM_OK && r_up.upright > 0 && r_up.efficiency < r_free.efficiency - PACK_UP_COST) {
+        for (int32_t i = 0; i < n; i++) by_area[i] = (keyed){charts[i].area3d, i};
+        qsort(by_area, (size_t)n, sizeof *by_area, cmp_area_desc);
+        int found = 0;
+        static const int quarters[] = {1, 2, 3};
+        cm_pack_transform *t_best = malloc((size_t)n * sizeof *t_best);
+        if (!t_best) st = cm_fail(err, CM_ERR_NOMEM, 0, -1, "out of memory packing %d charts", (int)n);
+        else memcpy(t_best, t_try, (size_t)n * sizeof *t_best); /* the free packing */
+        for (size_t q = 0; st == CM_OK && !found && q < sizeof quarters / sizeof *quarters; q++) {
+            int32_t released = (int32_t)(((int64_t)n * quarters[q] + 3) / 4);
+            memset(keep, 1, (size_t)n);
+            for (int32_t j = 0; j < released; j++) keep[by_area[j].i] = 0;
+            st = pack_once(charts, n, &o, res, pad, pages, keep, t_try, &r_try, err);
+            if (st != CM_OK) break;
+            trials += r_try.trials;
+            if (r_try.upright > 0 && r_try.efficiency >= r_free.efficiency - PACK_UP_COST) {
+                found = 1;
+                memcpy(t_best, t_try, (size_t)n * sizeof *t_best);
+                r_up = r_try;
+            }
+        }
+        if (st == CM_OK) {
+            memcpy(out, t_best, (size_t)n * sizeof *out);
+            if (!found) r_up = r_free;
+        }
+        free(t_best);
+    }
+    free(t_try);
+    free(keep);
+    free(by_area);
+    if (st == CM_OK && rep) {
+        *rep = r_up;
+        rep->trials = trials;
+    }
     return st;
 }

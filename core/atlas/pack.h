@@ -57,9 +57,11 @@ typedef struct cm_pack_options {
     double texel_density; /* texels per 3D unit; 0: the largest that fits the square */
     int max_pages;        /* with texel_density: squares to fill, side by side in u
                              (page p is [p, p + 1] x [0, 1]); 0: 1 */
-    int orient_up;        /* nonzero: a chart with an up direction is turned so that it
-                             points along +v, and only so (rotation then applies to the
-                             charts without one) */
+    int orient_up;        /* nonzero: charts with an up direction are turned so that it
+                             points along +v, and only so, where that costs at most
+                             PACK_UP_COST of efficiency against the free packing (fitting
+                             one square; with a texel density all are held); rotation
+                             applies to the others */
 } cm_pack_options;
 
 /* uv' = scale * [c -s; s c] * uv + (tx, ty); c^2 + s^2 = 1 up to rounding, so

@@ -77,9 +77,11 @@ typedef struct cm_atlas_options {
     double texel_density;    /* texels per 3D unit; 0: the largest that fits one square */
     int max_pages;           /* with texel_density: squares side by side in u (page p is
                                 [p, p + 1] x [0, 1], UDIM-style); 0: 1 */
-    int orient_up;           /* nonzero: each chart whose 3D +y (glTF's up) runs along it
-                                is turned so that up points along +v (texture up), at some
-                                cost in packing; the others turn as rotation says */
+    int orient_up;           /* nonzero: charts whose 3D +y (glTF's up) runs along them are
+                                turned so that up points along +v (texture up) where that
+                                costs at most 0.02 of packing efficiency (the largest are
+                                released first when holding all costs more; see pack.c);
+                                the others turn as rotation says */
     const int32_t *face_group; /* NULL: one atlas. Else a group id >= 0 per face (mesh->nf;
                                   read during cm_atlas_build only): each group's charts are
                                   packed into [0,1]^2 of their own (one texture per glTF mesh

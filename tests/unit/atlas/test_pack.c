@@ -500,8 +500,25 @@ static void test_interlock(void)
     charts_free(&s);
 }
 
-/* orient_up: charts with an up direction point it along +v (and keep
- * every other promise), those without one still turn freely. */
+/* Charts of s whose up direction points exactly along +v under tr. */
+static int32_t count_upright(const charts *s, const cm_pack_transform *tr)
+{
+    int32_t up = 0;
+    for (int32_t i = 0; i < s->n; i++) {
+        double ux = s->c[i].up[0], uy = s->c[i].up[1], l = hypot(ux, uy);
+        if (!(l > 0)) continue;
+        double x = tr[i].c * ux - tr[i].s * uy, y = tr[i].s * ux + tr[i].c * uy;
+        if (fabs(x) <= 1e-12 * l && y > 0) up++;
+    }
+    return up;
+}
+
+/* orient_up, "where it costs little": the charts counted upright point
+ * their up along +v (and every other promise holds), the packing is within
+ * PACK_UP_COST (0.02) of the free packing's efficiency or, if no chart could
+ * be held upright at that cost, the free packing itself (0 upright). Charts
+ * whose upright turn costs nothing (squares already upright) are all held
+ * upright. */
 static void test_orient_up(void)
 {
     charts s;
@@ -512,21 +529,34 @@ static void test_orient_up(void)
         s.c[i].up[1] = sin(a) * (0.5 + rnd());
     }
     cm_pack_transform *tr = malloc((size_t)s.n * sizeof *tr);
-    cm_pack_report r;
-    cm_pack_options o = {.orient_up = 1};
-    if (pack_checked(&s, &o, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
-        int32_t off = 0;
-        for (int32_t i = 0; i < s.n; i += 2) {
-            double ux = s.c[i].up[0], uy = s.c[i].up[1], l = hypot(ux, uy);
-            double x = tr[i].c * ux - tr[i].s * uy, y = tr[i].s * ux + tr[i].c * uy;
-            if (!(fabs(x) <= 1e-12 * l && y > 0)) off++;
-        }
-        CHECK_EQ_INT(off, 0);
-        CHECK_EQ_INT(r.upright, (s.n + 1) / 2);
-        printf("orient up: %d upright, efficiency %.3f\n", (int)r.upright, r.efficiency);
+    cm_pack_report r, rf;
+    cm_pack_options o = {.orient_up = 1}, f = {0};
+    if (pack_checked(&s, &f, (expect){.res = 1024, .pad = 2}, tr, &rf) == CM_OK &&
+        pack_checked(&s, &o, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
+        int32_t up = count_upright(&s, tr);
+        CHECK(up >= r.upright);
+        CHECK(r.upright <= (s.n + 1) / 2);
+        CHECK(r.upright == 0 ? r.efficiency == rf.efficiency : r.efficiency >= rf.efficiency - 0.02 - 1e-12);
+        printf("orient up, random charts: %d of %d upright, efficiency %.3f (free %.3f), %d trials\n",
+               (int)r.upright, (int)(s.n + 1) / 2, r.efficiency, rf.efficiency, (int)r.trials);
+    }
+    charts_free(&s);
+    /* 30 equal squares, upright in their own frame: holding them costs nothing */
+    charts q;
+    charts_init(&q, 30);
+    for (int32_t i = 0; i < 30; i++) {
+        add_rect(&q, 1, 1, 0, 0, 0, 1);
+        q.c[i].up[0] = 0;
+        q.c[i].up[1] = 1;
+    }
+    charts_done(&q);
+    if (pack_checked(&q, &o, (expect){.res = 1024, .pad = 2}, tr, &r) == CM_OK) {
+        CHECK_EQ_INT(r.upright, 30);
+        CHECK_EQ_INT(count_upright(&q, tr), 30);
+        printf("orient up, squares: %d upright, efficiency %.3f\n", (int)r.upright, r.efficiency);
     }
     free(tr);
-    charts_free(&s);
+    charts_free(&q);
 }
 
 /* A density twice the one that fits one square spreads over pages side
