@@ -9,6 +9,7 @@
  * apart), so one lock is far from contended and rules out lock-order bugs.
  */
 #include "jobs.h"
+#include "sha256.h"
 #include <errno.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -762,6 +763,19 @@ json_t *srv_jobs_page(srv_jobs *x, const char *owner, const char *cursor, int li
     return page;
 }
 
+void srv_shared_key_fingerprint(const char *owner, const char *key, char fp[65])
+{
+    srv_sha256_ctx c;
+    uint8_t d[32];
+    static const char TAG[] = "circlemap-idempotency-v1\n";
+    srv_sha256_init(&c);
+    srv_sha256_update(&c, TAG, sizeof TAG - 1);
+    srv_sha256_update(&c, owner, strlen(owner) + 1); /* with its NUL: an unambiguous end */
+    srv_sha256_update(&c, key, strlen(key));
+    srv_sha256_final(&c, d);
+    srv_sha256_hex(d, fp);
+}
+
 char *srv_job_record_text(srv_jobs *x, srv_job *j)
 {
     json_error_t je;
@@ -776,6 +790,11 @@ char *srv_job_record_text(srv_jobs *x, srv_job *j)
         "state", srv_state_name(j->state), "stage", j->stage, "progress", j->progress,
         "started_us", (json_int_t)j->started_us, "finished_us", (json_int_t)j->finished_us,
         "attempts", j->attempts);
+    if (r && j->idem_key) { /* the key's name in a shared store (store_redis.h's expire_final) */
+        char fp[65];
+        srv_shared_key_fingerprint(j->owner, j->idem_key, fp);
+        json_object_set_new(r, "idempotency_fp", json_string(fp));
+    }
     if (r && j->error) json_object_set(r, "error", j->error);
     if (r && j->stats) json_object_set(r, "stats", j->stats);
     pthread_mutex_unlock(&x->mu);

@@ -216,4 +216,7 @@ char *srv_job_record_text(srv_jobs *x, srv_job *j);
 /* A job (one reference, not in the index) from a record; NULL with a
  * message when the record is not one of ours. */
 srv_job *srv_job_from_record(const char *text, size_t len, char *msg, size_t msg_len);
+/* The cluster-wide name of (owner, Idempotency-Key): 64 hex digits. */
+void srv_shared_key_fingerprint(const char *owner, const char *key, char fp[65]);
+
 #endif

@@ -241,7 +241,8 @@ static cm_status open_store(srv_ctx *ctx, cm_error *err)
     char *pw = NULL;
     if (ctx->cfg.redis_password_file[0] && srv_redis_read_password(ctx->cfg.redis_password_file, &pw, err) != CM_OK)
         return err->status;
-    srv_store_redis_options o = {ctx->cfg.store, pw, ctx->cfg.redis_timeout, ctx->cfg.workers + 8, 0, NULL};
+    srv_store_redis_options o = {ctx->cfg.store, pw, ctx->cfg.redis_timeout, ctx->cfg.workers + 8, 0, NULL,
+                                 ctx->cfg.result_ttl};
     char durability[256];
     cm_status s = srv_store_redis_open(&o, &ctx->store, durability, sizeof durability, err);
     if (pw) {

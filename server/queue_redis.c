@@ -39,6 +39,7 @@
 typedef struct redis_queue {
     srv_redis *r;
     char prefix[64];
+    char ttl_ms[24]; /* the store's (srv_store_redis_ttl_ms) */
     char consumer[96];
     char lease[24]; /* ms, as text */
 } redis_queue;
@@ -86,12 +87,14 @@ static const char LUA_RENEW[] =
     "return 1\n";
 
 /* KEYS: stream, fence, record, blobs, jobs set. ARGV: entry, token, record
- * bytes, id, chunk base, requeue (1: add a new entry). */
-static const char LUA_FINISH[] = SRV_LUA_PERSIST_BLOBS
+ * bytes, id, chunk base, requeue (1: add a new entry), ttl ms of a final
+ * record ("0": none). */
+static const char LUA_FINISH[] = SRV_LUA_PERSIST_BLOBS SRV_LUA_EXPIRE_FINAL
     "if redis.call('GET', KEYS[2]) ~= ARGV[2] then return 0 end\n"
     "redis.call('SET', KEYS[3], ARGV[3])\n"
     "redis.call('SADD', KEYS[5], ARGV[4])\n"
     "persist_blobs(KEYS[4], ARGV[5])\n"
+    "expire_final(ARGV[3], ARGV[7], KEYS[3], KEYS[4], KEYS[2], ARGV[5])\n"
     "redis.call('XACK', KEYS[1], '" GROUP "', ARGV[1])\n"
     "redis.call('XDEL', KEYS[1], ARGV[1])\n"
     "if ARGV[6] == '1' then redis.call('XADD', KEYS[1], '*', 'id', ARGV[4]) end\n"
@@ -250,12 +253,12 @@ static cm_status finish_or_back(redis_queue *q, const srv_claim *c, const char *
     char tok[24];
     snprintf(tok, sizeof tok, "%lld", (long long)c->fence);
     const char *keys[5] = {ks, kf, kr, kb, kj};
-    const char *args[6] = {c->entry, tok, record, c->id, base, requeue ? "1" : "0"};
-    size_t lens[6] = {strlen(c->entry), strlen(tok), len, strlen(c->id), strlen(base), 1};
+    const char *args[7] = {c->entry, tok, record, c->id, base, requeue ? "1" : "0", q->ttl_ms};
+    size_t lens[7] = {strlen(c->entry), strlen(tok), len, strlen(c->id), strlen(base), 1, strlen(q->ttl_ms)};
     redisReply *rep = NULL;
     /* finish may be sent twice (the second finds its entry gone: no
      * harm); a hand-back not, as a second XADD would queue the job twice */
-    cm_status st = eval(q, LUA_FINISH, 5, keys, 6, args, lens, !requeue, &rep, err);
+    cm_status st = eval(q, LUA_FINISH, 5, keys, 7, args, lens, !requeue, &rep, err);
     if (!st) *lost = reply_int(rep) != 1;
     freeReplyObject(rep);
     return st;
@@ -367,6 +370,7 @@ cm_status srv_shared_queue_redis_open(struct srv_store *store, const char *consu
     }
     q->r = r;
     snprintf(q->prefix, sizeof q->prefix, "%s", prefix);
+    snprintf(q->ttl_ms, sizeof q->ttl_ms, "%s", srv_store_redis_ttl_ms(store));
     snprintf(q->consumer, sizeof q->consumer, "%s", consumer);
     snprintf(q->lease, sizeof q->lease, "%lld", (long long)lease_ms);
     sq->ops = &REDIS_QUEUE_OPS;

@@ -123,19 +123,6 @@ cm_status srv_shared_sync(srv_ctx *ctx, cm_error *err)
     return s;
 }
 
-void srv_shared_key_fingerprint(const char *owner, const char *key, char fp[65])
-{
-    srv_sha256_ctx c;
-    uint8_t d[32];
-    static const char TAG[] = "circlemap-idempotency-v1\n";
-    srv_sha256_init(&c);
-    srv_sha256_update(&c, TAG, sizeof TAG - 1);
-    srv_sha256_update(&c, owner, strlen(owner) + 1); /* with its NUL: an unambiguous end */
-    srv_sha256_update(&c, key, strlen(key));
-    srv_sha256_final(&c, d);
-    srv_sha256_hex(d, fp);
-}
-
 void srv_shared_forget_key(srv_ctx *ctx, const srv_job *job)
 {
     if (!job->idem_key) return;

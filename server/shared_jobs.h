@@ -14,8 +14,6 @@ srv_job *srv_shared_find(srv_ctx *ctx, const char *id, const char *owner, cm_err
 int srv_shared_wait_final(srv_ctx *ctx, srv_job *job, int64_t deadline_mono);
 /* The cache in line with the store before a listing (see shared_jobs.c). */
 cm_status srv_shared_sync(srv_ctx *ctx, cm_error *err);
-/* The cluster-wide name of (owner, Idempotency-Key): 64 hex digits. */
-void srv_shared_key_fingerprint(const char *owner, const char *key, char fp[65]);
 /* The job's key is free again (the job deleted, expired, or not made). */
 void srv_shared_forget_key(srv_ctx *ctx, const srv_job *job);
 #endif

@@ -141,6 +141,8 @@ typedef struct srv_store_redis_options {
     int pool;              /* connections; 0: 8 */
     size_t chunk_bytes;    /* largest value of one key; 0: 4 MiB */
     const char *prefix;    /* of every key; NULL: "cm:" */
+    double result_ttl_s;   /* a finished job's keys expire in Redis this long after its
+                              final record is written (--result-ttl); 0: never */
 } srv_store_redis_options;
 /* Connects (PING) and fills durability (may be NULL with len 0) with what
  * the server's persistence settings keep of acknowledged writes. A Redis

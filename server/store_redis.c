@@ -42,6 +42,7 @@
 #include "redis_conn.h"
 #include "store_redis.h"
 #include "util.h"
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -54,6 +55,7 @@ typedef struct redis_store {
     srv_redis *r;
     char prefix[64];
     size_t chunk;
+    char ttl_ms[24]; /* expire_final's ms ("0": none) */
 } redis_store;
 
 /* the old version's chunks, deleted (KEYS[1] the hash, ARGV base of the
@@ -84,12 +86,23 @@ static const char LUA_COMMIT_BLOB[] = LUA_PARSE LUA_FENCE("4", "8")
     "return 1\n";
 
 /* KEYS: record, hash, jobs set, fence. ARGV: record bytes, id, chunk base
- * ("P job:<id>:chunk:"), fencing token ("0": none). */
-static const char LUA_PUT_RECORD[] = SRV_LUA_PERSIST_BLOBS LUA_FENCE("4", "4")
+ * ("P job:<id>:chunk:"), fencing token ("0": none), ttl ms of a final
+ * record ("0": none). */
+static const char LUA_PUT_RECORD[] = SRV_LUA_PERSIST_BLOBS SRV_LUA_EXPIRE_FINAL LUA_FENCE("4", "4")
     "redis.call('SET', KEYS[1], ARGV[1])\n"
     "redis.call('SADD', KEYS[3], ARGV[2])\n"
     "persist_blobs(KEYS[2], ARGV[3])\n"
+    "expire_final(ARGV[1], ARGV[5], KEYS[1], KEYS[2], KEYS[4], ARGV[3])\n"
     "return 1\n";
+
+/* KEYS: jobs set. ARGV: record key prefix ("P job:"). The ids whose record
+ * exists; the others (expired: expire_final) leave the set. */
+static const char LUA_LIST[] =
+    "local out = {}\n"
+    "for _, id in ipairs(redis.call('SMEMBERS', KEYS[1])) do\n"
+    "  if redis.call('EXISTS', ARGV[1] .. id .. ':record') == 1 then out[#out + 1] = id\n"
+    "  else redis.call('SREM', KEYS[1], id) end end\n"
+    "return out\n";
 
 /* KEYS: hash. ARGV: name, chunk key base ("P job:<id>:chunk:<name>:"). */
 static const char LUA_DELETE_BLOB[] = LUA_PARSE
@@ -187,9 +200,9 @@ static cm_status rs_put_record_fenced(void *impl, const char *id, const char *da
     key_fence(s, id, kf);
     char tok[24];
     snprintf(tok, sizeof tok, "%lld", (long long)(fence > 0 ? fence : 0));
-    const char *keys[4] = {kr, kb, kj, kf}, *args[4] = {data, id, base, tok};
-    size_t lens[4] = {len, strlen(id), strlen(base), strlen(tok)};
-    return context(err, run_script(s, LUA_PUT_RECORD, 4, keys, 4, args, lens, err), "writing the record", id);
+    const char *keys[4] = {kr, kb, kj, kf}, *args[5] = {data, id, base, tok, s->ttl_ms};
+    size_t lens[5] = {len, strlen(id), strlen(base), strlen(tok), strlen(s->ttl_ms)};
+    return context(err, run_script(s, LUA_PUT_RECORD, 4, keys, 5, args, lens, err), "writing the record", id);
 }
 
 static cm_status rs_put_record(void *impl, const char *id, const char *data, size_t len, cm_error *err)
@@ -239,10 +252,11 @@ static cm_status rs_list_records(void *impl, char ***ids, size_t *n, cm_error *e
     redis_store *s = impl;
     *ids = NULL;
     *n = 0;
-    keybuf kj;
+    keybuf kj, kp;
     key_jobs(s, kj);
+    snprintf(kp, sizeof kp, "%sjob:", s->prefix);
     redisReply *rep = NULL;
-    cm_status st = srv_redis_commandv(s->r, 1, &rep, err, 2, "SMEMBERS", kj);
+    cm_status st = srv_redis_commandv(s->r, 1, &rep, err, 5, "EVAL", LUA_LIST, "1", kj, kp);
     if (st) return context(err, st, "listing", "(all)");
     if (rep->type != REDIS_REPLY_ARRAY) {
         freeReplyObject(rep);
@@ -457,6 +471,12 @@ static const srv_store_ops REDIS_OPS = {
     rs_put_record_fenced, rs_put_blob_fenced,
 };
 
+const char *srv_store_redis_ttl_ms(srv_store *st)
+{
+    if (!st || st->ops != &REDIS_OPS) return "0";
+    return ((redis_store *)st->impl)->ttl_ms;
+}
+
 srv_redis *srv_store_redis_conn(srv_store *st, const char **prefix)
 {
     if (!st || st->ops != &REDIS_OPS) return NULL;
@@ -495,6 +515,8 @@ cm_status srv_store_redis_open(const srv_store_redis_options *o, srv_store **out
     }
     snprintf(s->prefix, sizeof s->prefix, "%s", o->prefix && *o->prefix ? o->prefix : "cm:");
     s->chunk = o->chunk_bytes ? o->chunk_bytes : DEFAULT_CHUNK;
+    snprintf(s->ttl_ms, sizeof s->ttl_ms, "%lld",
+             o->result_ttl_s > 0 ? (long long)ceil(o->result_ttl_s * 1000.0) : 0LL);
     st = srv_redis_create(&url, o->password, o->timeout_s > 0 ? o->timeout_s : 5.0, o->pool > 0 ? o->pool : 8, &s->r, err);
     if (st) {
         free(s);

@@ -7,9 +7,13 @@
 # redis-cli, and what only Redis has:
 #  - /v1/info names the store and the daemon's id; /readyz 200;
 #  - a job's keys: the record (succeeded, its idempotency key), the blob
-#    hash with the upload and every result, no expiry left on any of them;
+#    hash with the upload and every result, each expiring with the result
+#    TTL (24 h by default), the submission's orphan expiry gone;
 #    the result read back byte for byte;
 #  - DELETE of a running job leaves no key of it; the janitor's TTL the same;
+#    --result-ttl also by EXPIRE: a finished job's keys (its idempotency key
+#    too) expire in Redis and go with no daemon running (its own killed),
+#    the next daemon does not find it and takes the key for a new job;
 #  - Redis stopped: POST 503 store_unavailable with Retry-After within a
 #    second (no hang), /readyz 503 store_unavailable, a result read and a
 #    status read 503 with Retry-After, the daemon alive; Redis back
@@ -67,7 +71,11 @@ check "A's record has its idempotency key" bash -c "redis-cli -p $REDIS_PORT GET
 expect_eq "A is in the job set" "$(rcli SISMEMBER cm:jobs "$A")" 1
 expect_eq "A's blobs" "$(rcli HKEYS "cm:job:$A:blobs" | sort | tr '\n' ' ')" "mesh preview.svg result.obj stats.json "
 for k in $(rcli --scan --pattern "cm:job:$A:*"); do
-    expect_eq "no expiry on $k" "$(rcli PTTL "$k")" -1
+    # the submission's orphan expiry (1 h) is gone: each key expires with
+    # the default --result-ttl of 24 h (86400000 ms) counted from the end
+    ttl=$(rcli PTTL "$k")
+    check "$k expires with the result TTL, not the orphan expiry ($ttl ms)" \
+        test "$ttl" -gt 3600000 -a "$ttl" -le 86400000
 done
 req GET "/v1/jobs/$A/result"
 expect_eq "A's result" "$CODE" 200
@@ -193,6 +201,35 @@ expect_eq "job T" "$(wait_final "$T")" succeeded
 check "T's keys exist" test "$(rcli -n 1 --scan --pattern "cm:job:$T:*" | wc -l)" -ge 3
 for i in $(seq 1 50); do [[ "$(rcli -n 1 --scan --pattern "cm:job:$T:*" | wc -l)" == 0 ]] && break; sleep 0.1; done
 expect_eq "no key of T after its TTL" "$(rcli -n 1 --scan --pattern "cm:job:$T:*" | wc -l)" 0
+stop_daemon TERM
+
+# ---- the TTL by Redis itself (EXPIRE): the job's daemon killed once the
+# job is done, so no janitor holds it; its keys still go, and a new
+# daemon does not find it
+start_daemon "$CM_T/data" --store "redis://127.0.0.1:$REDIS_PORT/1" --result-ttl 2
+submit_obj "$CM_T/s12.obj" "" -H 'Idempotency-Key: ttl-key-e'
+E=$JOB
+expect_eq "job E" "$(wait_final "$E")" succeeded
+IK=$(rcli -n 1 --scan --pattern 'cm:idem:*' | head -n 1)
+check "E's idempotency key exists" test -n "$IK"
+ttl=$(rcli -n 1 PTTL "$IK")
+check "E's idempotency key expires with it ($ttl ms)" test "$ttl" -gt 0 -a "$ttl" -le 2000
+ttl=$(rcli -n 1 PTTL "cm:job:$E:record")
+check "E's record expires in Redis ($ttl ms of 2000)" test "$ttl" -gt 0 -a "$ttl" -le 2000
+ttl=$(rcli -n 1 PTTL "cm:job:$E:blobs")
+check "E's blobs expire in Redis ($ttl ms)" test "$ttl" -gt 0 -a "$ttl" -le 2000
+stop_daemon KILL
+for i in $(seq 1 60); do [[ "$(rcli -n 1 --scan --pattern "cm:job:$E:*" | wc -l)" == 0 ]] && break; sleep 0.1; done
+expect_eq "no key of E after its TTL, with no daemon running" "$(rcli -n 1 --scan --pattern "cm:job:$E:*" | wc -l)" 0
+start_daemon "$CM_T/data" --store "redis://127.0.0.1:$REDIS_PORT/1" --result-ttl 2
+req GET "/v1/jobs/$E"
+expect_eq "E is not found by the next daemon" "$CODE" 404
+expect_eq "and the jobs set no longer names it" "$(rcli -n 1 SISMEMBER cm:jobs "$E")" 0
+expect_eq "no idempotency key is left" "$(rcli -n 1 --scan --pattern 'cm:idem:*' | wc -l)" 0
+t0=$SECONDS
+submit_obj "$CM_T/s12.obj" "" -H 'Idempotency-Key: ttl-key-e'
+expect_eq "the key again makes a new job at once" "$CODE $((SECONDS - t0 <= 2))" "202 1"
+check "a new job, not E" test "$JOB" != "$E"
 stop_daemon TERM
 
 # ---- rediss:// and passwords

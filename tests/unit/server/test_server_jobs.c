@@ -5,6 +5,7 @@
  * requeue of a run whose results met a full disk ("retry" in the status,
  * the attempt counted, the delay's wait cut short by a stop request). */
 #include "../../../server/jobs.c"
+#include "../../../server/sha256.c"
 #include "../../../server/util.c"
 #include "problem.h"
 #include "testlib.h"

@@ -8,6 +8,7 @@
  * at a time, a job that fits alone always runs, "waiting_for". */
 #include "../../../server/memory_budget.c"
 #include "../../../server/jobs.c"
+#include "../../../server/sha256.c"
 #include "../../../server/queue.c"
 #include "../../../server/util.c"
 #include "testlib.h"

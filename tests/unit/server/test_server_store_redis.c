@@ -130,7 +130,7 @@ static srv_store *open_store(const char *password, size_t chunk, cm_error *err)
 {
     char url[64];
     snprintf(url, sizeof url, "redis://127.0.0.1:%d/0", PORT);
-    srv_store_redis_options o = {url, password, 1.0, 4, chunk, NULL};
+    srv_store_redis_options o = {url, password, 1.0, 4, chunk, NULL, 0};
     srv_store *s = NULL;
     char dur[256];
     if (srv_store_redis_open(&o, &s, dur, sizeof dur, err) != CM_OK) return NULL;
@@ -321,6 +321,53 @@ int main(void)
     CHECK(srv_store_list_records(s, &ids, &n, &err) == CM_OK && n == 81);
     for (size_t i = 0; i < n; i++) free(ids[i]);
     free(ids);
+
+    /* --result-ttl by Redis: a final record gives every key of its job the
+     * expiry (record, blobs hash, each chunk), a record that is not final
+     * none; once they are gone the job is not listed, and the listing takes
+     * its id out of the jobs set */
+    {
+        char url[64];
+        snprintf(url, sizeof url, "redis://127.0.0.1:%d/0", PORT);
+        srv_store_redis_options o = {url, NULL, 1.0, 2, 1000, NULL, 0.5};
+        srv_store *t = NULL;
+        CHECK(srv_store_redis_open(&o, &t, NULL, 0, &err) == CM_OK);
+        const char *C = "c0ffee00c0ffee00c0ffee00c0ffee00";
+        if (t) {
+            CHECK(srv_store_put_blob(t, C, "mesh", blob, 2500, &err) == CM_OK);
+            CHECK(srv_store_put_record(t, C, rec, strlen(rec), &err) == CM_OK);
+            CHECK_EQ_INT(raw_int("PTTL %s", "cm:job:c0ffee00c0ffee00c0ffee00c0ffee00:record"), -1);
+            CHECK(srv_store_put_blob(t, C, "result.obj", blob, 1500, &err) == CM_OK);
+            CHECK(srv_store_put_record(t, C, rec2, strlen(rec2), &err) == CM_OK);
+            long long tr = raw_int("PTTL %s", "cm:job:c0ffee00c0ffee00c0ffee00c0ffee00:record");
+            CHECK(tr > 0 && tr <= 500);
+            CHECK(raw_int("PTTL %s", "cm:job:c0ffee00c0ffee00c0ffee00c0ffee00:blobs") > 0);
+            redisContext *c = raw();
+            redisReply *r = c ? redisCommand(c, "KEYS cm:job:%s:chunk:*", C) : NULL;
+            int expiring = r && r->type == REDIS_REPLY_ARRAY && r->elements == 5; /* 3 + 2 chunks */
+            for (size_t i = 0; expiring && i < r->elements; i++) {
+                redisReply *q = redisCommand(c, "PTTL %s", r->element[i]->str);
+                expiring = q && q->integer > 0;
+                if (q) freeReplyObject(q);
+            }
+            CHECK(expiring);
+            if (r) freeReplyObject(r);
+            if (c) redisFree(c);
+            usleep(800000);
+            CHECK_EQ_INT(raw_int("KEYS %s", "cm:job:c0ffee00c0ffee00c0ffee00c0ffee00*"), 0);
+            d = (char *)1;
+            CHECK(srv_store_get_record(t, C, &d, &len, &err) == CM_OK && d == NULL);
+            CHECK_EQ_INT(raw_int("SISMEMBER cm:jobs %s", C), 1); /* until a listing */
+            CHECK(srv_store_list_records(t, &ids, &n, &err) == CM_OK && n == 81);
+            for (size_t i = 0; i < n; i++) {
+                CHECK(strcmp(ids[i], C) != 0);
+                free(ids[i]);
+            }
+            free(ids);
+            CHECK_EQ_INT(raw_int("SISMEMBER cm:jobs %s", C), 0);
+            srv_store_close(t);
+        }
+    }
     srv_store_close(s);
 
     /* a password */
