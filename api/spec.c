@@ -654,7 +654,7 @@ static cm_status parse_atlas(const json_t *v, spec_path *p, cm_spec *s, cm_error
     json_object_keylen_foreach((json_t *)v, key, klen, x) {
         path_mark m = path_save(p);
         path_push_key(p, key, klen);
-        cm_status st;
+        cm_status st = CM_OK; /* the rotation branch sets it only on a refusal */
         if (klen == 10 && !memcmp(key, "resolution", 10)) {
             int64_t r = 0;
             st = get_int_range(x, p, SPEC_RESOLUTION_MIN, SPEC_RESOLUTION_MAX, &r, err);
