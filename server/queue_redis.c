@@ -115,17 +115,7 @@ static const char LUA_DEPTH[] = LUA_GROUP "return group()\n";
 static cm_status eval(redis_queue *q, const char *script, int nkeys, const char **keys, int nargs, const char **args,
                       const size_t *lens, int retry, redisReply **reply, cm_error *err)
 {
-    const char *argv[20];
-    size_t alen[20];
-    char nk[8];
-    snprintf(nk, sizeof nk, "%d", nkeys);
-    int argc = 0;
-    argv[argc] = "EVAL", alen[argc++] = 4;
-    argv[argc] = script, alen[argc++] = strlen(script);
-    argv[argc] = nk, alen[argc++] = strlen(nk);
-    for (int i = 0; i < nkeys; i++) argv[argc] = keys[i], alen[argc++] = strlen(keys[i]);
-    for (int i = 0; i < nargs; i++) argv[argc] = args[i], alen[argc++] = lens ? lens[i] : strlen(args[i]);
-    return srv_redis_command(q->r, argc, argv, alen, retry, reply, err);
+    return srv_redis_eval(q->r, script, nkeys, keys, nargs, args, lens, retry, reply, err);
 }
 
 static int reply_int(const redisReply *r) { return r && r->type == REDIS_REPLY_INTEGER ? (int)r->integer : -1; }

@@ -355,3 +355,21 @@ cm_status srv_redis_commandv(srv_redis *r, int retry, redisReply **reply, cm_err
     va_end(ap);
     return srv_redis_command(r, argc, argv, NULL, retry, reply, err);
 }
+
+cm_status srv_redis_eval(srv_redis *r, const char *script, int nkeys, const char **keys, int nargs,
+                         const char **args, const size_t *lens, int retry, redisReply **reply, cm_error *err)
+{
+    const char *argv[19];
+    size_t alen[19];
+    if (nkeys < 0 || nargs < 0 || nkeys + nargs > 16)
+        return cm_fail(err, CM_ERR_INTERNAL, 0, -1, "redis: EVAL with %d keys and %d arguments", nkeys, nargs);
+    char nk[8];
+    snprintf(nk, sizeof nk, "%d", nkeys);
+    int argc = 0;
+    argv[argc] = "EVAL", alen[argc++] = 4;
+    argv[argc] = script, alen[argc++] = strlen(script);
+    argv[argc] = nk, alen[argc++] = strlen(nk);
+    for (int i = 0; i < nkeys; i++) argv[argc] = keys[i], alen[argc++] = strlen(keys[i]);
+    for (int i = 0; i < nargs; i++) argv[argc] = args[i], alen[argc++] = lens ? lens[i] : strlen(args[i]);
+    return srv_redis_command(r, argc, argv, alen, retry, reply, err);
+}

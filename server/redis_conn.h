@@ -74,6 +74,11 @@ cm_status srv_redis_read_password(const char *path, char **out, cm_error *err);
  * pass it only for commands that may safely run twice. */
 cm_status srv_redis_command(srv_redis *r, int argc, const char **argv, const size_t *lens, int retry,
                             redisReply **reply, cm_error *err);
+/* EVAL script with nkeys keys and nargs arguments (lens: their lengths,
+ * NULL: strlen), through srv_redis_command (retry, reply as there); at most
+ * 16 keys and arguments together. */
+cm_status srv_redis_eval(srv_redis *r, const char *script, int nkeys, const char **keys, int nargs,
+                         const char **args, const size_t *lens, int retry, redisReply **reply, cm_error *err);
 
 /* The same with NUL-terminated arguments (no binary data). */
 cm_status srv_redis_commandv(srv_redis *r, int retry, redisReply **reply, cm_error *err, int argc, ...);

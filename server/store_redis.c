@@ -168,19 +168,9 @@ static cm_status context(cm_error *err, cm_status st, const char *what, const ch
 static cm_status run_script(redis_store *s, const char *script, int nkeys, const char **keys, int nargs,
                             const char **args, const size_t *arg_lens, cm_error *err)
 {
-    const char *argv[16];
-    size_t lens[16];
-    char nk[8];
-    snprintf(nk, sizeof nk, "%d", nkeys);
-    int argc = 0;
-    argv[argc] = "EVAL", lens[argc++] = 4;
-    argv[argc] = script, lens[argc++] = strlen(script);
-    argv[argc] = nk, lens[argc++] = strlen(nk);
-    for (int i = 0; i < nkeys; i++) argv[argc] = keys[i], lens[argc++] = strlen(keys[i]);
-    for (int i = 0; i < nargs; i++) argv[argc] = args[i], lens[argc++] = arg_lens ? arg_lens[i] : strlen(args[i]);
     redisReply *rep = NULL;
     /* every script sets values to what they are given: safe to send twice */
-    cm_status st = srv_redis_command(s->r, argc, argv, lens, 1, &rep, err);
+    cm_status st = srv_redis_eval(s->r, script, nkeys, keys, nargs, args, arg_lens, 1, &rep, err);
     freeReplyObject(rep);
     if (st && err && !srv_store_unavailable(err) && strstr(err->message, "FENCED")) err->line = SRV_STORE_FENCED_LINE;
     return st;
